@@ -20,6 +20,7 @@ import os
 import numpy as np
 from pickplace_ros.cli import load_problem
 from pickplace_ros.planner import Limits, MODES, plan, PlanningError
+from pickplace_ros.planner.trajectory import END_GAP_S, uniform_times
 import pytest
 import ruckig
 import trajcheck
@@ -185,3 +186,23 @@ def test_sampling_api_shapes_and_times():
     assert set(rep) == {'velocity', 'acceleration', 'jerk'}
     assert all(r.shape == (3,) and (r <= 1 + 1e-9).all() for r in rep.values())
     assert max(r.max() for r in rep.values()) > 0.99  # time-optimal: some limit is active
+
+
+@pytest.mark.parametrize('rate', [1.0, 7.0, 100.0, 250.0, 1000.0])
+def test_uniform_times_strictly_increasing_at_multiples_of_the_period(rate):
+    # Durations a rounding away from whole periods (1.2000000000000002 at 100 Hz gave the
+    # last two times 1.2 and 1.2000000000000002, the same nanosecond in a message).
+    for k in range(1, 400):
+        for duration in np.nextafter(k / rate, [-np.inf, np.inf]).tolist() + [k / rate]:
+            t = uniform_times(duration, rate)
+            ns = np.round(t * 1e9).astype(np.int64)
+            assert t[0] == 0.0 and t[-1] == duration
+            assert (np.diff(ns) > 0).all(), (rate, k, duration)
+            assert np.diff(t).min() >= END_GAP_S
+
+
+def test_readme_example_last_times_distinct():
+    limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    traj = plan([[0.4, -0.3, 0.05], [0.4, 0.0, 0.30], [0.4, 0.3, 0.05]], [0, 0.05, 0], limits)
+    t = traj.sample_uniform(100.0)[0]
+    assert t[-1] == traj.duration and (np.diff(np.round(t * 1e9)) > 0).all()

@@ -126,21 +126,27 @@ def _horner(coeffs, tau):
     return out
 
 
+# The least interval between the last grid time and the end, s: far above the nanosecond
+# resolution of builtin_interfaces/Duration, far below any period (update_rate <= 1 kHz).
+END_GAP_S = 1e-6
+
+
 def uniform_times(duration, rate):
     """
     Return the times k / rate (k = 0, 1, ...) before duration, plus exactly duration, (K,) s.
 
-    duration in s (>= 0), rate in Hz (> 0): the sampling of every sample_uniform.
+    duration in s (>= 0), rate in Hz (> 0): the sampling of every sample_uniform. The times
+    are strictly increasing by at least END_GAP_S: a grid time closer than that to the end
+    (1.19, 1.2, 1.2000000000000002 at 100 Hz) is replaced by the end itself, since messages
+    carry whole nanoseconds and a controller interpolating between two equal times divides
+    by zero.
     """
     if not rate > 0:
         raise ValueError(f'rate must be > 0, got {rate!r}')
     count = int(np.floor(duration * rate))
     t = np.arange(count + 1, dtype=float) / rate
-    if t[-1] < duration:
-        return np.append(t, duration)
-    t = t[t <= duration]
-    t[-1] = duration
-    return t
+    t = t[t <= duration - END_GAP_S]
+    return np.append(t, float(duration)) if len(t) else np.array([float(duration)])
 
 
 def peak_ratios(velocity, acceleration, jerk, limits):

@@ -43,14 +43,16 @@ from . import lloyd_hayward
 from .blend import add_blend, Corner
 from .errors import PlanningError
 from .limits import Limits
+from .optimal import plan_optimal
 from .profile import (max_reachable_speed, ramp_distance, segment_duration, segment_profile,
                       track_limits_many)
 from .trajectory import PieceBuilder, track_coeffs, Trajectory
 from .waypoints import clean_path
 
 #: The blend modes: seed 000's time-optimal blend, the Lloyd-Hayward blend
-#: (two variants) and stopping at every waypoint.
-MODES = ('fast', 'normal', 'special', 'stop')
+#: (two variants), stopping at every waypoint, and the minimum-time motion
+#: inside the blend spheres (:mod:`.optimal`, seeded by and never slower than fast).
+MODES = ('fast', 'normal', 'special', 'stop', 'optimal')
 
 # Relative slack for a ramp that fits "exactly" (rounding of the solvers).
 _FIT = 1e-12
@@ -258,6 +260,8 @@ def plan_geometry(geometry, limits, mode):
         geometry = Geometry(geometry.points, np.zeros(len(geometry.points)),
                             np.zeros(len(geometry.points)),
                             np.zeros_like(geometry.input_radii))
+    if mode == 'optimal':
+        return plan_optimal(geometry, limits, plan_geometry(geometry, limits, 'fast'))
     path = _Path(geometry, limits)
     n = path.n_seg
     if mode == 'fast':

@@ -1,0 +1,423 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``optimal`` blend mode: the minimum-time motion inside the blend spheres.
+
+The problem: from the pick at rest to the place at rest, on the straight
+segments outside the blend spheres and anywhere inside each intermediate
+waypoint's sphere (its effective radius), every axis within its velocity,
+acceleration and jerk limits, in the least time.  The ``fast`` plan is one
+feasible answer with three restrictions the optimum does not have: zero
+acceleration at every segment/blend junction, one shape for all axes in a
+blend, and its own blend geometry.
+
+Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
+
+1. The chain segment 0, blend 1, segment 1, ... is cut into steps of
+   constant jerk.  The steps are seeded from the fast plan: each of its
+   constant-jerk pieces becomes a group of STEPS_SEGMENT (segment) or
+   STEPS_BLEND (blend) equal steps sharing one duration; a corner where fast
+   stops gets a blend group of its own.  With the durations fixed,
+   feasibility is a sparse LP (HiGHS).
+2. The seed durations, scaled by the least factor of SEED_SCALES found
+   feasible, are shortened by sequential linear programming: the dynamics
+   are linearised in the durations around the current feasible solution,
+   the total time minimised inside a trust region, and the new durations
+   accepted only if the exact LP is feasible for them (else the trust region
+   shrinks).  Every accepted iterate is a feasible trajectory, so stopping
+   early is safe.
+3. The solution is exactly piecewise cubic.  Junction states are then made
+   exact (a least-norm jerk correction per phase, of the order of the LP
+   tolerance), the peaks of velocity between knots are found analytically and
+   time is scaled uniformly (v / lam, a / lam^2, j / lam^3, the same path) by
+   the least lam that brings every axis within its limits; a dense check of
+   the geometry follows.
+
+``optimal`` is never slower than ``fast``: if the LP finds no feasible seed,
+the geometry check fails or the result is not shorter, the fast plan is
+returned with ``traj.fallback`` set to the reason (None when the optimiser's
+result is returned).
+"""
+
+import math
+
+import numpy as np
+
+from .phase_lp import BlendPhase, ChainLP, SegmentPhase
+from .profile import track_limits_many
+from .trajectory import PieceBuilder, Trajectory
+
+#: Steps per constant-jerk piece of the fast plan, on segments and in blends.
+STEPS_SEGMENT = 2
+STEPS_BLEND = 3
+#: Steps of the blend group at a corner where the fast plan stops.
+STEPS_NEW_BLEND = 8
+#: Factors tried on the seed durations until the LP is feasible.
+SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
+#: Sequential LP: initial and least trust region, iteration cap, relative convergence.
+TRUST_START = 0.3
+TRUST_MIN = 2e-3
+MAX_ITERATIONS = 40
+CONVERGED = 1e-5
+#: Uniform slow-downs tried on a step, as fractions of its predicted gain.
+BACK_OFF = (0.0, 0.25, 0.5)
+#: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
+GEOMETRY_TOL = 1e-9
+
+
+def _blend_basis(e_in, e_out):
+    """Return an orthonormal basis (D, q) of the corner's plane, q = 2 (1 in 1-D)."""
+    dim = len(e_in)
+    b1 = e_in
+    w = e_out - (e_out @ b1) * b1
+    if np.linalg.norm(w) <= 1e-9:
+        if dim == 1:
+            return b1[:, None]
+        # A reversal: turn in the plane of the axis least along the segment.
+        w = np.zeros(dim)
+        w[int(np.argmin(np.abs(b1)))] = 1.0
+        w -= (w @ b1) * b1
+    return np.stack([b1, w / np.linalg.norm(w)], axis=1)
+
+
+def _fast_groups(fast):
+    """Return {(kind, index): [piece durations]} of the fast plan, s."""
+    bounds = fast.piece_boundaries
+    out = {}
+    for kind, index, t0, t1 in fast.intervals:
+        i0 = int(np.searchsorted(bounds, t0 - 1e-12))
+        i1 = int(np.searchsorted(bounds, t1 - 1e-12))
+        durs = np.diff(bounds[i0:i1 + 1])
+        out[(kind, index)] = [float(d) for d in durs if d > 1e-9]
+    return out
+
+
+class _Chain:
+    """The phases of a path and the seed durations of their groups."""
+
+    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast):
+        self.points = points
+        delta = np.diff(points, axis=0)
+        self.lengths = np.linalg.norm(delta, axis=1)
+        self.dirs = delta / self.lengths[:, None]
+        vt, at, jt = track_limits_many(self.dirs, limits.velocity, limits.acceleration,
+                                       limits.jerk)
+        n_seg = len(self.lengths)
+        blend = [0 < m < n_seg and eps_in[m] > 0.0 and eps_out[m] > 0.0 and bool(balls[m])
+                 for m in range(n_seg + 1)]
+        pieces = _fast_groups(fast)
+        seed, phases = [], []
+
+        def groups(durations, steps):
+            ids = []
+            for d in durations:
+                ids += [len(seed)] * steps
+                seed.append(d / steps)
+            return ids
+
+        for k in range(n_seg):
+            m = k + 1
+            durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
+            phases.append(SegmentPhase(
+                k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
+                eps_out[k] if blend[k] else 0.0, not blend[m],
+                self.lengths[k] - eps_in[m] if blend[m] else 0.0,
+                groups(durs, STEPS_SEGMENT)))
+            if m < n_seg and blend[m]:
+                vmax, amax, jmax = corner_limits(m)
+                basis = _blend_basis(self.dirs[k], self.dirs[m])
+                ball_rows = [(basis[axes], radius, float(np.linalg.norm(amax[axes])))
+                             for axes, radius in balls[m]]
+                durs = pieces.get(('blend', m))
+                if durs:
+                    ids = groups(durs, STEPS_BLEND)
+                else:
+                    # Fast stops here: about the time to cross the sphere from rest.
+                    radius = min(r for _, r in balls[m])
+                    ids = groups([4.0 * math.sqrt(radius / min(at[k], at[m]))], STEPS_NEW_BLEND)
+                phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
+                                         basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
+                                         ids))
+        self.phases = phases
+        self.seed = np.array(seed)
+
+
+def _optimise(lp, seed):
+    """Return (h, x) of the shortest feasible durations found, or None."""
+    x = None
+    for scale in SEED_SCALES:
+        h = seed * scale
+        x = lp.solve_fixed(h)
+        if x is not None:
+            break
+    if x is None:
+        return None
+    total = float(lp.group_steps @ h)
+    rho = TRUST_START
+    for _ in range(MAX_ITERATIONS):
+        h_new = lp.solve_step(h, x, rho)
+        if h_new is None:
+            rho *= 0.3
+        else:
+            h_new = np.maximum(h_new, 0.0)
+            gain = 1.0 - float(lp.group_steps @ h_new) / total
+            if gain < CONVERGED:
+                break
+            # The linearised step lands on the boundary of the linearised feasible set;
+            # its second-order error is made up by a uniform slow-down, a fraction of the gain.
+            for back in BACK_OFF:
+                scaled = h_new * (1.0 + back * gain)
+                x_new = lp.solve_fixed(scaled)
+                if x_new is not None:
+                    break
+            if x_new is not None:
+                h, x, total = scaled, x_new, float(lp.group_steps @ scaled)
+                rho = min(0.5, rho * 1.5)
+                continue
+            rho *= 0.3
+        if rho < TRUST_MIN:
+            break
+    return h, x
+
+
+def _transition(h):
+    return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
+
+
+def _integrate(start, steps, jerk):
+    """Return knot states (n + 1, 3, c) from start (3, c), steps (n,), jerk (n, c)."""
+    out = [start]
+    state = start
+    for h, u in zip(steps, jerk):
+        p, v, a = state
+        state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
+                          v + h * (a + 0.5 * h * u), a + h * u])
+        out.append(state)
+    return np.stack(out)
+
+
+def _repair(start, target, steps, jerk):
+    """
+    Return jerk (n, c) corrected by least norm so that start reaches target exactly.
+
+    The LP's equalities hold to its tolerance (~1e-9); re-integrating its
+    jerks from the exact start and correcting them keeps every junction
+    (and the place) exact, so the trajectory is continuous to rounding.
+    """
+    n = len(steps)
+    gamma = np.zeros((3, n))
+    acc = np.eye(3)
+    for i in range(n - 1, -1, -1):
+        h = steps[i]
+        gamma[:, i] = acc @ np.array([h ** 3 / 6.0, 0.5 * h * h, h])
+        acc = acc @ _transition(h)
+    end = _integrate(start, steps, jerk)[-1]
+    err = target - end
+    fix, *_ = np.linalg.lstsq(gamma, err, rcond=None)
+    return jerk + fix
+
+
+def _phase_motion(chain, lp, h, x):
+    """
+    Return per phase (steps (n,), knots (n + 1, 3, c), jerk (n, c)), junctions exact.
+
+    The LP's jerks are integrated from the exact start of each phase.  A
+    segment ending in a blend needs no correction (it is on its line by
+    construction); a segment ending at rest is corrected to reach its end
+    waypoint exactly, and a blend to end exactly on its outgoing line with
+    velocity and acceleration along it.  The corrections are of the order of
+    the LP's tolerance; skipping them where not needed keeps very short
+    segments (blends meeting in the middle) free of large corrective jerks.
+    """
+    states = lp.states(x)
+    phases = chain.phases
+    out = []
+    start = np.zeros((3, 1))
+    for p, ph in enumerate(phases):
+        jerk = states[p][3]
+        steps = h[ph.groups]
+        knots = _integrate(start, steps, jerk)
+        target = None
+        if ph.kind == 'segment' and ph.end_rest:
+            target = np.array([[ph.length], [0.0], [0.0]])
+        elif ph.kind == 'segment' and knots[-1, 0, 0] < ph.end_min:
+            # Drift from the LP tolerance put the junction outside the sphere: move it in.
+            target = knots[-1].copy()
+            target[0, 0] = ph.end_min
+        elif ph.kind == 'blend':
+            target = np.outer(knots[-1] @ ph.g_out, ph.g_out)
+        if target is not None:
+            jerk = _repair(start, target, steps, jerk)
+            knots = _integrate(start, steps, jerk)
+            knots[-1] = target
+        out.append((steps, knots, jerk))
+        end = knots[-1]
+        if p + 1 < len(phases):
+            nxt = phases[p + 1]
+            if nxt.kind == 'blend':
+                start = np.outer([end[0, 0] - ph.length, end[1, 0], end[2, 0]], nxt.g_in)
+            elif ph.kind == 'blend':
+                start = (end @ ph.g_out)[:, None]
+            else:
+                start = np.zeros((3, 1))
+    return out
+
+
+def _build(chain, motion, lam, limits, input_radii):
+    """Return the Trajectory of the motion with time scaled by lam >= 1."""
+    dim = chain.points.shape[1]
+    builder = PieceBuilder(dim)
+    for ph, (steps, knots, jerk) in zip(chain.phases, motion):
+        keep = steps > 0.0
+        dur = (steps * lam)[keep].tolist()
+        rows = [np.stack([knots[:-1, 0, c], knots[:-1, 1, c] / lam,
+                          0.5 * knots[:-1, 2, c] / lam ** 2,
+                          jerk[:, c] / (6.0 * lam ** 3)], axis=1)[keep]
+                for c in range(ph.dim)]
+        if ph.kind == 'segment':
+            builder.add_track('segment', ph.index, chain.points[ph.index], dur,
+                              chain.dirs[ph.index], [tuple(r) for r in rows[0]])
+        else:
+            second = (ph.basis[:, 1], [tuple(r) for r in rows[1]]) if ph.dim > 1 else (None,
+                                                                                         None)
+            builder.add_track('blend', ph.index, chain.points[ph.index], dur, ph.basis[:, 0],
+                              [tuple(r) for r in rows[0]], *second)
+    durations, coeffs, kinds, indices = builder.build()
+    return Trajectory(durations, coeffs, kinds, indices, chain.points, input_radii, limits,
+                      'optimal')
+
+
+def cubic_peaks(traj):
+    """
+    Return exact peak |v|, |a|, |j| per axis over the limits of a piecewise-cubic Trajectory.
+
+    The velocity's extremum inside a piece (where the acceleration crosses
+    zero) is found analytically; a dict as Trajectory.limit_report gives.
+    """
+    c = traj._c[0][:, :4]                # (P, 4, D): x0, v0, a0 / 2, j / 6
+    dur = traj.piece_boundaries[1:] - traj.piece_boundaries[:-1]
+    v0, a2, j6 = c[:, 1], c[:, 2], c[:, 3]
+    t = dur[:, None]
+    v1 = v0 + t * (2.0 * a2 + 3.0 * t * j6)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ts = np.where(j6 != 0.0, -a2 / (3.0 * j6), -1.0)
+    inside = (ts > 0.0) & (ts < t)
+    ts = np.where(inside, ts, 0.0)
+    vs = np.where(inside, v0 + ts * (2.0 * a2 + 3.0 * ts * j6), 0.0)
+    a1 = 2.0 * a2 + 6.0 * t * j6
+    peaks = {'velocity': np.max(np.abs(np.concatenate([v0, v1, vs])), axis=0),
+             'acceleration': np.max(np.abs(np.concatenate([2.0 * a2, a1])), axis=0),
+             'jerk': np.max(np.abs(6.0 * j6), axis=0)}
+    return {'velocity': peaks['velocity'] / limits_of(traj)[0],
+            'acceleration': peaks['acceleration'] / limits_of(traj)[1],
+            'jerk': peaks['jerk'] / limits_of(traj)[2]}
+
+
+def limits_of(traj):
+    """Return the (vmax, amax, jmax) arrays (D,) of a trajectory's limits."""
+    lim = traj.limits
+    return (np.asarray(lim.velocity, dtype=float), np.asarray(lim.acceleration, dtype=float),
+            np.asarray(lim.jerk, dtype=float))
+
+
+def time_scale(report):
+    """Return the least lam >= 1 that brings a limit report within the limits."""
+    lam = max(1.0, float(np.max(report['velocity'])),
+              float(np.max(report['acceleration'])) ** 0.5,
+              float(np.max(report['jerk'])) ** (1.0 / 3.0))
+    # The scaled peaks land on the limits up to rounding: a hair more keeps them within.
+    return lam * (1.0 + 1e-12) if lam > 1.0 else lam
+
+
+def _geometry_ok(chain, traj, balls, per_piece=16):
+    """Check densely that blends stay in their balls and segments on their lines."""
+    bounds = traj.piece_boundaries
+    t = traj.dense_times(per_piece)
+    x = traj.sample(t)[0]
+    for kind, index, t0, t1 in traj.intervals:
+        sel = (t >= t0) & (t <= t1)
+        pts = x[sel]
+        if kind == 'blend':
+            for axes, radius in balls[index]:
+                dist = np.linalg.norm(pts[:, axes] - chain.points[index, axes], axis=1)
+                if np.any(dist > radius * (1.0 + GEOMETRY_TOL) + 1e-12):
+                    return False
+        else:
+            rel = pts - chain.points[index]
+            s = rel @ chain.dirs[index]
+            off = np.linalg.norm(rel - s[:, None] * chain.dirs[index], axis=1)
+            scale = 1e-9 * (1.0 + np.abs(chain.points).max())
+            if (np.any(off > scale) or np.any(s < -scale)
+                    or np.any(s > chain.lengths[index] + scale)):
+                return False
+    del bounds
+    return True
+
+
+def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
+    """
+    Return the optimal-mode Trajectory through a cleaned Geometry, never slower than fast.
+
+    geometry: the planner's Geometry (points (M, D), eps_in, eps_out (M,),
+    input_radii, corner_limits); limits: Limits (D axes); fast: the fast
+    plan of the same geometry (the seed and the fallback).  balls: None (one
+    ball of radius min(eps_in, eps_out) over all axes at each corner) or a
+    list (M) of lists of (axes index array, radius): the regions a blend
+    must stay in.  peaks: None or a function Trajectory -> limit report
+    (the pose planner's true angular rates); the exact cubic peaks are
+    always taken too.  The result has ``fallback``: None, or why the fast
+    plan was returned instead (then its mode is 'optimal' too).
+    """
+    points = geometry.points
+    m_count = len(points)
+    dim = points.shape[1]
+    if balls is None:
+        radius = np.minimum(geometry.eps_in, geometry.eps_out)
+        balls = [[(np.arange(dim), float(radius[m]))] if 0 < m < m_count - 1 and radius[m] > 0
+                 else [] for m in range(m_count)]
+
+    def corner_limits(m):
+        special = geometry.corner_limits
+        if special is not None and special[m] is not None:
+            return tuple(np.asarray(x, dtype=float) for x in special[m])
+        return limits_of(fast)
+
+    def fallback(reason):
+        fast.mode = 'optimal'
+        fast.fallback = reason
+        return fast
+
+    chain = _Chain(points, geometry.eps_in, geometry.eps_out, balls, corner_limits, limits, fast)
+    if not any(ph.kind == 'blend' for ph in chain.phases):
+        # Rest to rest on every segment: fast's jerk-limited profiles are the optimum.
+        return fallback(None)
+    lp = ChainLP(chain.phases, len(chain.seed))
+    found = _optimise(lp, chain.seed)
+    if found is None:
+        return fallback('no feasible LP from the fast plan\'s durations')
+    motion = _phase_motion(chain, lp, *found)
+    traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
+    lam = time_scale(cubic_peaks(traj))
+    print('lam', lam, traj.duration)
+    if peaks is not None:
+        lam = max(lam, time_scale(peaks(traj)))
+    if lam > 1.0:
+        traj = _build(chain, motion, lam, limits, geometry.input_radii)
+    if not _geometry_ok(chain, traj, balls):
+        return fallback('the optimised blend left its sphere in the dense check')
+    if traj.duration >= fast.duration:
+        return fallback('the optimiser found nothing faster than fast')
+    traj.fallback = None
+    return traj

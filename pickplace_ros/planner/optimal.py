@@ -69,10 +69,10 @@ SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
 #: Sequential LP: initial and least trust region, iteration cap, relative convergence.
 TRUST_START = 0.3
 TRUST_MIN = 2e-3
-MAX_ITERATIONS = 40
-CONVERGED = 1e-5
+MAX_ITERATIONS = 20
+CONVERGED = 3e-4
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
-BACK_OFF = (0.0, 0.25, 0.5)
+BACK_OFF = (0.3, 0.7)
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -189,7 +189,9 @@ def _optimise(lp, seed):
             rho *= 0.3
         if rho < TRUST_MIN:
             break
-    return h, x
+    # The durations are final: take the smoothest feasible motion for them.
+    smooth = lp.solve_fixed(h, smooth=True)
+    return h, x if smooth is None else smooth
 
 
 def _transition(h):
@@ -257,7 +259,9 @@ def _phase_motion(chain, lp, h, x):
             target = knots[-1].copy()
             target[0, 0] = ph.end_min
         elif ph.kind == 'blend':
-            target = np.outer(knots[-1] @ ph.g_out, ph.g_out)
+            along = knots[-1] @ ph.g_out
+            along[0] = min(along[0], phases[p + 1].start_max)
+            target = np.outer(along, ph.g_out)
         if target is not None:
             jerk = _repair(start, target, steps, jerk)
             knots = _integrate(start, steps, jerk)

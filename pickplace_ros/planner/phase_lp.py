@@ -256,7 +256,7 @@ class ChainLP:
     def _dynamics_pattern(self):
         """Index arrays over every (phase, step, coordinate) for the h-dependent rows."""
         parts = {k: [] for k in ('p0', 'p1', 'v0', 'v1', 'a0', 'a1', 'u', 'g')}
-        mid = {k: [] for k in ('row', 'v', 'a', 'u', 'coef')}
+        mid = {k: [] for k in ('row', 'v', 'a', 'u', 'coef', 'frac')}
         mid_lo, mid_hi, mid_g = [], [], []
         for p, ph in enumerate(self.phases):
             pos, vel, acc, jerk = self.index[p]
@@ -272,17 +272,19 @@ class ChainLP:
                 axes = [(ph.basis[d], -ph.vmax[d], ph.vmax[d]) for d in range(ph.basis.shape[0])
                         if np.any(ph.basis[d])]
             n = len(ph.groups)
-            for coef, low, high in axes:
-                rows = len(mid_lo) + np.arange(n)
-                for c in range(ph.dim):
-                    mid['row'].append(rows)
-                    mid['v'].append(vel[:-1, c])
-                    mid['a'].append(acc[:-1, c])
-                    mid['u'].append(jerk[:, c])
-                    mid['coef'].append(np.full(n, coef[c]))
-                mid_lo += [low] * n
-                mid_hi += [high] * n
-                mid_g.append(ph.groups)
+            for frac in CHECK_FRACTIONS:
+                for coef, low, high in axes:
+                    rows = len(mid_lo) + np.arange(n)
+                    for c in range(ph.dim):
+                        mid['row'].append(rows)
+                        mid['v'].append(vel[:-1, c])
+                        mid['a'].append(acc[:-1, c])
+                        mid['u'].append(jerk[:, c])
+                        mid['coef'].append(np.full(n, coef[c]))
+                        mid['frac'].append(np.full(n, frac))
+                    mid_lo += [low] * n
+                    mid_hi += [high] * n
+                    mid_g.append(ph.groups)
         self._dyn = {k: np.concatenate(v).astype(int) if v else np.zeros(0, dtype=int)
                      for k, v in parts.items()}
         self._mid = {k: np.concatenate(v) for k, v in mid.items()}
@@ -328,11 +330,11 @@ class ChainLP:
         rhs = np.zeros(3 * n)
         m = self._mid
         n_mid = len(self._mid_lo)
-        hm = h[self._mid_g][m['row']]
+        hm = h[self._mid_g][m['row']] * m['frac']      # the check point's time in its step
         r_m = base + 3 * n + m['row']
         rows += [r_m] * 3
         cols += [m['v'], m['a'], m['u']]
-        vals += [m['coef'], m['coef'] * hm / 2.0, m['coef'] * hm * hm / 8.0]
+        vals += [m['coef'], m['coef'] * hm, m['coef'] * hm * hm / 2.0]
         shift = np.zeros(n_mid)
         if x_bar is not None:
             v, a, u = x_bar[d['v0']], x_bar[d['a0']], x_bar[d['u']]
@@ -343,11 +345,11 @@ class ChainLP:
                 cols.append(hcol)
                 vals.append(f)
             rhs = np.stack([f * hs for f in phi], axis=1).ravel()
-            phi_m = m['coef'] * (x_bar[m['a']] / 2.0 + hm * x_bar[m['u']] / 4.0)
+            phi_m = m['coef'] * m['frac'] * (x_bar[m['a']] + hm * x_bar[m['u']])
             rows.append(r_m)
             cols.append(self.n_state + self._mid_g[m['row']])
             vals.append(phi_m)
-            np.add.at(shift, m['row'], phi_m * hm)
+            np.add.at(shift, m['row'], phi_m * h[self._mid_g][m['row']])
             # Entries of one row share its group: the h column sums them (csr does).
         A = sparse.csr_array((np.concatenate([self._svals] + vals),
                               (np.concatenate([self._srows] + rows),
@@ -367,20 +369,40 @@ class ChainLP:
             return None
         return res.x
 
-    def solve_fixed(self, h):
+    def solve_fixed(self, h, smooth=False):
         """
         Return a feasible x (n_var,) for the group durations h (n_groups,) s, or None.
 
-        The h entries of x are h itself.
+        The h entries of x are h itself.  smooth: among the feasible
+        solutions take one of least sum(h |u|) (L1 jerk), which leaves no
+        jerk where none is needed (a velocity peak between knots needs jerk).
         """
         h = np.asarray(h, dtype=float)
         A, dlo, dhi = self._matrix(h)
         lo = np.concatenate([self._slo, dlo])
         hi = np.concatenate([self._polygon_rhs(h), dhi])
-        lb, ub = self.lb.copy(), self.ub.copy()
-        lb = np.append(lb, h)
-        ub = np.append(ub, h)
-        return self._solve(np.zeros(self.n_var), A, lo, hi, lb, ub)
+        lb = np.append(self.lb, h)
+        ub = np.append(self.ub, h)
+        cost = np.zeros(self.n_var)
+        if smooth:
+            # t >= |u| per coordinate-step: u - t <= 0 and -u - t <= 0.
+            n, u = self.n_cs, self._dyn['u']
+            extra = sparse.csr_array((np.concatenate([np.ones(n), -np.ones(n), -np.ones(n),
+                                                      -np.ones(n)]),
+                                      (np.concatenate([np.arange(n), np.arange(n, 2 * n),
+                                                       np.arange(n), np.arange(n, 2 * n)]),
+                                       np.concatenate([u, u, self.n_var + np.arange(n),
+                                                       self.n_var + np.arange(n)]))),
+                                     shape=(2 * n, self.n_var + n))
+            A = sparse.vstack([sparse.hstack([A, sparse.csr_array((A.shape[0], n))]), extra],
+                              format='csr')
+            lo = np.concatenate([lo, np.full(2 * n, -np.inf)])
+            hi = np.concatenate([hi, np.zeros(2 * n)])
+            lb = np.concatenate([lb, np.zeros(n)])
+            ub = np.concatenate([ub, np.full(n, np.inf)])
+            cost = np.concatenate([cost, h[self._dyn['g']]])
+        x = self._solve(cost, A, lo, hi, lb, ub)
+        return None if x is None else x[:self.n_var]
 
     def solve_step(self, h, x, rho):
         """
@@ -406,7 +428,10 @@ class ChainLP:
         return [tuple(x[i] for i in idx) for idx in self.index]
 
 
+#: Where inside each step the velocity limits are imposed too (fractions of the step):
+#: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
+CHECK_FRACTIONS = (0.25, 0.5, 0.75)
 #: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.
-JUNCTION_MARGIN = 1e-6
+JUNCTION_MARGIN = 1e-5
 #: Sides of the regular polygon inscribed in each blend ball (radius kept: cos(pi / 32)).
 SIDES = 32

@@ -38,6 +38,7 @@ def _all_modes(pts, radii, limits):
         traj = plan(pts, radii, limits, mode=mode)
         trajcheck.check_all(traj, pts, limits)
         out[mode] = traj
+    assert out['optimal'].duration <= out['fast'].duration * (1 + 1e-9)
     return out
 
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The core planner imports numpy and the standard library only."""
+"""The core planner imports numpy, scipy (the optimal mode's LP) and the standard library only."""
 
 import ast
 import os
@@ -32,12 +32,13 @@ def _imported_modules(path):
             yield node.module.split('.')[0]
 
 
-def test_planner_sources_import_numpy_and_stdlib_only():
+def test_planner_sources_import_numpy_scipy_and_stdlib_only():
     files = [f for f in os.listdir(PLANNER) if f.endswith('.py')]
     assert 'planner.py' in files
     for name in files:
         for module in _imported_modules(os.path.join(PLANNER, name)):
-            assert module == 'numpy' or module in sys.stdlib_module_names, (name, module)
+            assert module in ('numpy', 'scipy') or module in sys.stdlib_module_names, (name,
+                                                                                      module)
 
 
 def test_planner_import_pulls_in_no_ros():

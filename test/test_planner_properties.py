@@ -21,11 +21,15 @@ import pytest
 import trajcheck
 
 
+#: The modes planned in closed form; the optimal mode (an LP per plan) runs on fewer examples.
+CLOSED_FORM = tuple(m for m in MODES if m != 'optimal')
+
+
 @st.composite
-def problems(draw):
+def problems(draw, max_waypoints=30):
     """Random paths: 2-30 waypoints, 1-6 axes, limits differing up to 10x per axis."""
     dim = draw(st.integers(1, 6))
-    n = draw(st.integers(2, 30))
+    n = draw(st.integers(2, max_waypoints))
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-1.0, 1.0, size=(n, dim))
@@ -47,27 +51,45 @@ def problems(draw):
     return pts, radii, limits
 
 
-def _check_modes(pts, radii, limits):
+def _check_modes(pts, radii, limits, modes=MODES):
     durations = {}
-    for mode in MODES:
+    for mode in ('fast',) + tuple(m for m in modes if m != 'fast'):
         traj = plan(pts, radii, limits, mode=mode)
         trajcheck.check_all(traj, pts, limits)
         durations[mode] = traj.duration
-    assert durations['fast'] <= durations['stop'] * (1 + 1e-9) + 1e-12, durations
+    if 'stop' in durations:
+        assert durations['fast'] <= durations['stop'] * (1 + 1e-9) + 1e-12, durations
+    if 'optimal' in durations:
+        assert durations['optimal'] <= durations['fast'] * (1 + 1e-9), durations
 
 
 @settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(problems())
 def test_properties_every_mode(problem):
-    _check_modes(*problem)
+    _check_modes(*problem, modes=CLOSED_FORM)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(problems(max_waypoints=8))
+def test_properties_optimal(problem):
+    _check_modes(*problem, modes=('optimal',))
+
+
+def _seeded(seed, max_waypoints):
+    rng = np.random.default_rng(1000 + seed)
+    dim = int(rng.integers(1, 7))
+    n = int(rng.integers(2, max_waypoints + 1))
+    pts = rng.uniform(-1, 1, size=(n, dim))
+    radii = rng.uniform(0, 0.5, size=n)
+    limits = Limits(rng.uniform(0.2, 2, dim), rng.uniform(1, 10, dim), rng.uniform(10, 100, dim))
+    return pts, radii, limits
 
 
 @pytest.mark.parametrize('seed', range(20))
 def test_seeded_random_paths(seed):
-    rng = np.random.default_rng(1000 + seed)
-    dim = int(rng.integers(1, 7))
-    n = int(rng.integers(2, 31))
-    pts = rng.uniform(-1, 1, size=(n, dim))
-    radii = rng.uniform(0, 0.5, size=n)
-    limits = Limits(rng.uniform(0.2, 2, dim), rng.uniform(1, 10, dim), rng.uniform(10, 100, dim))
-    _check_modes(pts, radii, limits)
+    _check_modes(*_seeded(seed, 30), modes=CLOSED_FORM)
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_seeded_random_paths_optimal(seed):
+    _check_modes(*_seeded(seed, 8), modes=('optimal',))

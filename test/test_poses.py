@@ -78,9 +78,9 @@ def pose_problems(draw):
     return pos, quats, radii, angles, limits
 
 
-def _check_modes(pos, quats, radii, angles, limits, rate=500.0):
+def _check_modes(pos, quats, radii, angles, limits, rate=500.0, modes=MODES):
     out = {}
-    for mode in MODES:
+    for mode in ('fast', 'stop') + tuple(m for m in modes if m not in ('fast', 'stop')):
         traj = plan_poses(pos, quats, radii, angles, limits, mode=mode)
         trajcheck.check_pose_all(traj, pos, quats, limits, rate=rate)
         assert (traj.effective_blend_radii <= _run_max(radii, pos, quats) * (1 + 1e-12)).all()
@@ -88,6 +88,8 @@ def _check_modes(pos, quats, radii, angles, limits, rate=500.0):
                                                           MAX_BLEND_ANGLE) * (1 + 1e-12)).all()
         out[mode] = traj
     assert out['fast'].duration <= out['stop'].duration * (1 + 1e-9) + 1e-12
+    if 'optimal' in out:
+        assert out['optimal'].duration <= out['fast'].duration * (1 + 1e-9)
     _check_rotation_moving(out['fast'], pos, quats, rate)
     return out
 
@@ -133,7 +135,14 @@ def _check_rotation_moving(traj, pos, quats, rate):
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pose_problems())
 def test_pose_properties_every_mode(problem):
-    _check_modes(*problem)
+    _check_modes(*problem, modes=tuple(m for m in MODES if m != 'optimal'))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(pose_problems())
+def test_pose_properties_optimal(problem):
+    # An LP per plan: fewer examples than the closed-form modes.
+    _check_modes(*problem, modes=('optimal',))
 
 
 # --------------------------------------------------------------------------- worked cases

@@ -42,7 +42,7 @@ ELL_RADII = [0.0, 0.1, 0.0]
 
 
 @st.composite
-def stops(draw):
+def stops(draw, modes=tuple(m for m in MODES if m != 'optimal')):
     """Random plans (2-12 waypoints, 1-6 axes, every mode) and a stop time in [0, duration]."""
     dim = draw(st.sampled_from([3, 3, 3, 1, 2, 6]))
     n = draw(st.integers(2, 12))
@@ -59,7 +59,7 @@ def stops(draw):
     base = draw(st.floats(0.2, 2.0))
     limits = Limits(base * rng.uniform(1.0, spread, dim), 5 * base * rng.uniform(1.0, spread, dim),
                     50 * base * rng.uniform(1.0, spread, dim))
-    mode = draw(st.sampled_from(MODES))
+    mode = draw(st.sampled_from(modes))
     traj = plan(pts, radii, limits, mode=mode)
     where = draw(st.one_of(st.floats(0.0, 1.0), st.sampled_from([0.0, 1.0])))
     return traj, pts, limits, where * traj.duration
@@ -114,6 +114,13 @@ def check_stop(traj, pts, limits, t_stop):
 @given(stops())
 def test_stop_properties(case):
     """Any plan, any mode, any stop time: continuous, on the path, within limits, at rest."""
+    check_stop(*case)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stops(modes=('optimal',)))
+def test_stop_properties_optimal(case):
+    """The same for optimal plans (an LP per plan: fewer examples)."""
     check_stop(*case)
 
 

@@ -66,10 +66,10 @@ STEPS_BLEND = 3
 STEPS_NEW_BLEND = 8
 #: Factors tried on the seed durations until the LP is feasible.
 SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
-#: Sequential LP: initial and least trust region, iteration cap, relative convergence.
+#: Sequential LP: initial and least trust region, LP budget, relative convergence.
 TRUST_START = 0.3
 TRUST_MIN = 2e-3
-MAX_ITERATIONS = 20
+MAX_LPS = 40
 CONVERGED = 3e-4
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
@@ -145,7 +145,7 @@ class _Chain:
                     ids = groups(durs, STEPS_BLEND)
                 else:
                     # Fast stops here: about the time to cross the sphere from rest.
-                    radius = min(r for _, r in balls[m])
+                    radius = min(eps_in[m], eps_out[m])
                     ids = groups([4.0 * math.sqrt(radius / min(at[k], at[m]))], STEPS_NEW_BLEND)
                 phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
                                          basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
@@ -155,40 +155,53 @@ class _Chain:
 
 
 def _optimise(lp, seed):
-    """Return (h, x) of the shortest feasible durations found, or None."""
+    """
+    Return (h, x) of the shortest feasible durations found, or None.
+
+    At most MAX_LPS linear programs are solved; every accepted iterate is
+    feasible, so running out of them only stops the improvement.
+    """
+    budget = [MAX_LPS]
+
+    def fixed(h, smooth=False):
+        budget[0] -= 1
+        return lp.solve_fixed(h, smooth=smooth)
+
     x = None
     for scale in SEED_SCALES:
         h = seed * scale
-        x = lp.solve_fixed(h)
-        if x is not None:
+        x = fixed(h)
+        if x is not None or budget[0] <= 1:
             break
     if x is None:
         return None
     total = float(lp.group_steps @ h)
     rho = TRUST_START
-    for _ in range(MAX_ITERATIONS):
+    while budget[0] > 2 and rho >= TRUST_MIN:
+        budget[0] -= 1
         h_new = lp.solve_step(h, x, rho)
         if h_new is None:
             rho *= 0.3
-        else:
-            h_new = np.maximum(h_new, 0.0)
-            gain = 1.0 - float(lp.group_steps @ h_new) / total
-            if gain < CONVERGED:
-                break
-            # The linearised step lands on the boundary of the linearised feasible set;
-            # its second-order error is made up by a uniform slow-down, a fraction of the gain.
-            for back in BACK_OFF:
-                scaled = h_new * (1.0 + back * gain)
-                x_new = lp.solve_fixed(scaled)
-                if x_new is not None:
-                    break
-            if x_new is not None:
-                h, x, total = scaled, x_new, float(lp.group_steps @ scaled)
-                rho = min(0.5, rho * 1.5)
-                continue
-            rho *= 0.3
-        if rho < TRUST_MIN:
+            continue
+        h_new = np.maximum(h_new, 0.0)
+        gain = 1.0 - float(lp.group_steps @ h_new) / total
+        if gain < CONVERGED:
             break
+        # The linearised step lands on the boundary of the linearised feasible set; its
+        # second-order error is made up by a uniform slow-down, a fraction of the gain.
+        x_new = None
+        for back in BACK_OFF:
+            if budget[0] <= 1:
+                break
+            scaled = h_new * (1.0 + back * gain)
+            x_new = fixed(scaled)
+            if x_new is not None:
+                break
+        if x_new is None:
+            rho *= 0.3
+            continue
+        h, x, total = scaled, x_new, float(lp.group_steps @ scaled)
+        rho = min(0.5, rho * 1.5)
     # The durations are final: take the smoothest feasible motion for them.
     smooth = lp.solve_fixed(h, smooth=True)
     return h, x if smooth is None else smooth
@@ -414,7 +427,6 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
     motion = _phase_motion(chain, lp, *found)
     traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
     lam = time_scale(cubic_peaks(traj))
-    print('lam', lam, traj.duration)
     if peaks is not None:
         lam = max(lam, time_scale(peaks(traj)))
     if lam > 1.0:

@@ -412,7 +412,9 @@ class ChainLP:
         trust region (relative change of every h at most rho).
         """
         h = np.asarray(h, dtype=float)
-        h_lo, h_hi = h * (1.0 - rho), h * (1.0 + rho)
+        # Relative, with a floor: a group shrunk to nothing may grow back.
+        room = rho * np.maximum(h, GROW_FLOOR * float(np.mean(h)))
+        h_lo, h_hi = np.maximum(0.0, h - room), h + room
         A, dlo, dhi = self._matrix(h, x_bar=x)
         lo = np.concatenate([self._slo, dlo])
         hi = np.concatenate([self._polygon_rhs(h_hi), dhi])
@@ -431,6 +433,8 @@ class ChainLP:
 #: Where inside each step the velocity limits are imposed too (fractions of the step):
 #: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
 CHECK_FRACTIONS = (0.25, 0.5, 0.75)
+#: A group's trust region is at least this fraction of the mean group duration.
+GROW_FLOOR = 0.05
 #: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.
 JUNCTION_MARGIN = 1e-5
 #: Sides of the regular polygon inscribed in each blend ball (radius kept: cos(pi / 32)).

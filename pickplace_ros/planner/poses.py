@@ -105,7 +105,13 @@ keep the full limits: rho and its derivatives are then parallel and
 1e-9).
 
 Modes: ``stop`` stops at every pose; ``fast``, ``normal``, ``special`` blend in
-6-D as :func:`~pickplace_ros.planner.planner.plan` does.
+6-D as :func:`~pickplace_ros.planner.planner.plan` does.  ``optimal``
+(:mod:`~pickplace_ros.planner.optimal`) keeps each blend inside its position
+ball (the effective radius) and its rotation zone (the effective angle, a
+ball in the tangent coordinates) and plans in the plane of the two 6-D
+segments with the fast mode's corner limits; the true angular rates are then
+checked on dense samples and the time scaled uniformly if one exceeds its
+limit.
 """
 
 from collections import namedtuple
@@ -116,6 +122,7 @@ import numpy as np
 from . import rotation
 from .errors import PlanningError
 from .limits import Limits
+from .optimal import plan_optimal
 from .planner import Geometry, MODES, plan_geometry
 from .profile import track_limits_many
 from .trajectory import peak_ratios, uniform_times
@@ -125,6 +132,10 @@ from .waypoints import as_waypoints, clamp_radii, group_max, per_input, reduce_w
 MAX_BLEND_ANGLE = 0.5 * math.pi
 #: Rotation directions whose unit vectors differ by less than this sine are parallel.
 PARALLEL_SINE = 1e-9
+
+#: Samples per piece and relative margin of the optimal mode's check of the true angular rates.
+RATE_SAMPLES = 64
+RATE_SAMPLING_MARGIN = 1e-6
 
 #: One sample of a :class:`PoseTrajectory`; each field (K, 3) or (3,), orientation (K, 4).
 PoseSample = namedtuple('PoseSample', (
@@ -300,7 +311,10 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='
     corner_limits, scales = _corner_limits(dirs, eps_in, eps_out, limits, mode)
     geometry = Geometry(points, eps_in, eps_out, per_input(radius, members, n),
                         corner_limits=corner_limits)
-    path = plan_geometry(geometry, limits, mode)
+    if mode == 'optimal':
+        path = _plan_optimal(geometry, limits, radius, zone, signed[kept], kept, scales)
+    else:
+        path = plan_geometry(geometry, limits, mode)
     # Where the speed planning chose to stop rather than blend there is no deviation.
     blended = np.zeros(m_count, dtype=bool)
     blended[[iv[1] for iv in path.intervals if iv[0] == 'blend']] = True
@@ -308,6 +322,28 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='
     zone[~blended] = 0.0
     return PoseTrajectory(path, signed[kept], kept, per_input(radius, members, n),
                           per_input(zone, members, n), scales)
+
+
+def _plan_optimal(geometry, limits, radius, zone, orientations, kept, scales):
+    """
+    Return the optimal-mode 6-D path: each blend inside its position ball and rotation zone.
+
+    The blends use the corner limits (reduced rotational rates) of the fast
+    plan; the true angular rates are then checked on the samples and the
+    time scaled where they exceed a limit (see :mod:`.optimal`).
+    """
+    fast = plan_geometry(geometry, limits, 'fast')
+    balls = [[] if r <= 0.0 and z <= 0.0 else [(np.arange(3), float(r)), (np.arange(3, 6),
+                                                                           float(z))]
+             for r, z in zip(radius, zone)]
+
+    def true_rates(traj):
+        pose = PoseTrajectory(traj, orientations, kept, radius, zone, scales)
+        # Sampled, not exact: a relative hair covers the peaks between the samples.
+        return {k: v * (1.0 + RATE_SAMPLING_MARGIN)
+                for k, v in pose.limit_report(per_piece=RATE_SAMPLES).items()}
+
+    return plan_optimal(geometry, limits, fast, balls=balls, peaks=true_rates)
 
 
 def _corner_limits(dirs, eps_in, eps_out, limits, mode):

@@ -1,0 +1,180 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The optimal mode: worked cases against the issue's figures, what the optimum must capture.
+
+Bounds are issue 11's: the free-geometry optimum of a CasADi/IPOPT NLP
+(zig-zag of 7 waypoints 1.731 s, zigzag.yaml 1.627 s, five_points_2d 1.588 s,
+seven_points_3d 3.038 s, the README's three-pose arch 1.057 s) times the
+target 1.03, and the measured gains (<= 1.80 s on the zig-zag, <= 1.09 s on
+the arch).
+"""
+
+import os
+
+import numpy as np
+from pickplace_ros.cli import load_problem
+from pickplace_ros.planner import Limits, optimal, phase_lp, plan, plan_poses
+import pytest
+import trajcheck
+
+EXAMPLES = os.path.join(os.path.dirname(__file__), '..', 'config', 'examples')
+LIMITS_2D = Limits([1.0, 1.0], [5.0, 5.0], [50.0, 50.0])
+POSE_LIMITS = Limits([1.0, 1.0, 1.0, 1.5, 1.5, 1.5], [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
+                     [50.0, 50.0, 50.0, 80.0, 80.0, 80.0])
+# The README's service-call example: up 0.25 m and over, down again (a pick-and-place arch).
+ARCH = np.array([[0.4, -0.3, 0.05], [0.4, 0.0, 0.30], [0.4, 0.3, 0.05]])
+
+
+def _zigzag(n=7, step=0.1):
+    """The issue's zig-zag: n waypoints step apart in x, alternating 0 and step in y (m)."""
+    pts = np.zeros((n, 2))
+    pts[:, 0] = step * np.arange(n)
+    pts[1::2, 1] = step
+    return pts
+
+
+def _both(pts, radii, limits):
+    fast = plan(pts, radii, limits, mode='fast')
+    best = plan(pts, radii, limits, mode='optimal')
+    trajcheck.check_all(best, pts, limits)
+    assert best.fallback is None, best.fallback
+    assert best.mode == 'optimal'
+    return fast, best
+
+
+def test_zigzag_of_seven_waypoints():
+    fast, best = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    # fast 2.007 s; the free-geometry NLP optimum 1.731 s (measured here 1.7315).
+    assert fast.duration == pytest.approx(2.007, abs=1e-3)
+    assert best.duration <= 1.80
+    assert best.duration <= 1.03 * 1.731
+
+
+@pytest.mark.parametrize('name, optimum', [('zigzag.yaml', 1.627),
+                                           ('five_points_2d.yaml', 1.588),
+                                           ('seven_points_3d.yaml', 3.038)])
+def test_examples_within_three_percent_of_the_nlp(name, optimum):
+    pts, radii, limits = load_problem(os.path.join(EXAMPLES, name))
+    fast, best = _both(pts, radii, limits)
+    assert best.duration <= 1.03 * optimum
+    assert best.duration < 0.95 * fast.duration
+
+
+def test_arch_blends_where_fast_stops():
+    """The README's three-pose example: fast stops at the top (1.2 s), the optimum blends."""
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
+    radii, angles = [0.0, 0.05, 0.0], [0.0, 0.2, 0.0]
+    fast = plan_poses(ARCH, quats, radii, angles, POSE_LIMITS, mode='fast')
+    best = plan_poses(ARCH, quats, radii, angles, POSE_LIMITS, mode='optimal')
+    trajcheck.check_pose_all(best, ARCH, quats, POSE_LIMITS)
+    assert [iv[0] for iv in fast.intervals] == ['segment', 'segment']
+    assert [iv[0] for iv in best.intervals] == ['segment', 'blend', 'segment']
+    assert best.path.fallback is None
+    assert best.effective_blend_radii[1] == pytest.approx(0.05)
+    # Through the top at speed, not at rest.
+    (t0, t1), = [(a, b) for kind, _, a, b in best.intervals if kind == 'blend']
+    speed = np.linalg.norm(best.sample(np.linspace(t0, t1, 50)).linear_velocity, axis=1)
+    assert speed.min() > 0.3
+    assert best.duration <= 1.09
+    assert best.duration <= 1.03 * 1.057
+
+
+def test_acceleration_carried_through_junctions():
+    """Unlike fast (zero acceleration at every junction), the optimum keeps accelerating."""
+    fast, best = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    peaks = {}
+    for traj in (fast, best):
+        junctions = [iv[2] for iv in traj.intervals[1:]]
+        _, _, acc, _ = traj.sample(np.array(junctions))
+        peaks[traj.mode] = np.abs(acc).max()
+    # Measured 2.33 m/s^2 (of 5) at the optimum's junctions.
+    assert peaks['fast'] <= 1e-9 and peaks['optimal'] >= 0.3 * LIMITS_2D.acceleration[0], peaks
+
+
+def test_every_axis_at_its_limit_inside_the_blends():
+    """
+    In the zig-zag's blends both axes reach their jerk limit.
+
+    fast turns with jerk along the velocity change only (y on this symmetric
+    zig-zag), leaving x idle; the optimum also brakes and speeds up along x.
+    """
+    fast, best = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    peaks = {}
+    for traj in (fast, best):
+        t = traj.dense_times(32)
+        blend = np.zeros(len(t), dtype=bool)
+        for kind, _, t0, t1 in traj.intervals:
+            if kind == 'blend':
+                blend |= (t > t0) & (t < t1)
+        _, _, acc, jerk = traj.sample(t[blend])
+        peaks[traj.mode] = np.abs(jerk).max(axis=0) / LIMITS_2D.jerk
+    assert (peaks['optimal'] >= 0.98).all() and peaks['fast'].min() < 0.5, peaks
+
+
+def test_blends_use_their_sphere():
+    """Each blend of the zig-zag reaches the sphere's boundary (0.05 m) and stays inside."""
+    pts = _zigzag()
+    _, best = _both(pts, np.full(7, 0.05), LIMITS_2D)
+    t = best.dense_times(64)
+    x = best.sample(t)[0]
+    for kind, m, t0, t1 in best.intervals:
+        if kind == 'blend':
+            dist = np.linalg.norm(x[(t >= t0) & (t <= t1)] - pts[m], axis=1)
+            assert 0.999 * 0.05 <= dist.max() <= 0.05 * (1 + 1e-9)
+
+
+def test_fallback_returns_fast_and_says_why(monkeypatch):
+    """If no seed durations are feasible the fast plan comes back, labelled."""
+    pts, radii = _zigzag(), np.full(7, 0.05)
+    fast = plan(pts, radii, LIMITS_2D, mode='fast')
+    monkeypatch.setattr(optimal, 'SEED_SCALES', ())
+    best = plan(pts, radii, LIMITS_2D, mode='optimal')
+    assert best.duration == fast.duration
+    assert best.mode == 'optimal'
+    assert 'no feasible LP' in best.fallback
+
+
+def test_straight_rest_to_rest_is_fast():
+    """No blend anywhere: fast's rest-to-rest profiles are optimal already, not a fallback."""
+    pts = np.array([[0.0, 0.0], [0.3, 0.1], [0.6, -0.2]])
+    fast = plan(pts, [0.0, 0.0, 0.0], LIMITS_2D, mode='fast')
+    best = plan(pts, [0.0, 0.0, 0.0], LIMITS_2D, mode='optimal')
+    assert best.duration == fast.duration and best.fallback is None
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_polygon_inside_its_disc(seed):
+    """The polygon rows bound a region inside the disc |w y| <= R that reaches the lines."""
+    rng = np.random.default_rng(seed)
+    w = rng.normal(size=(3, 2))
+    lines = [rng.normal(size=2), rng.normal(size=2)]
+    rows = phase_lp.polygon_rows(w, lines, phase_lp.SIDES)
+    radius = 0.3
+    # Vertices: intersections of consecutive facets (sorted by angle in the plane).
+    for k in range(len(rows)):
+        a = np.array([rows[k], rows[(k + 1) % len(rows)]])
+        y = np.linalg.solve(a, [radius, radius])
+        assert np.linalg.norm(w @ y) <= radius * (1 + 1e-9)
+    # Along each line, the point on the circle is inside the polygon (a vertex).
+    for d in lines:
+        y = radius * d / np.linalg.norm(w @ d)
+        assert (rows @ y <= radius * (1 + 1e-9)).all()
+    # And the polygon keeps most of the disc: every direction reaches cos(pi / SIDES).
+    basis = np.linalg.svd(w, full_matrices=False)[0]      # (3, 2): the image of w
+    for ang in np.linspace(0.0, 2 * np.pi, 17):
+        y = np.linalg.pinv(w) @ (basis @ [np.cos(ang), np.sin(ang)])
+        y *= radius * np.cos(np.pi / phase_lp.SIDES) / np.linalg.norm(w @ y)
+        assert (rows @ y <= radius * (1 + 1e-9)).all()

@@ -19,6 +19,7 @@
   <depend>rcl_interfaces</depend>
   <depend>pickplace_interfaces</depend>
   <depend>python3-numpy</depend>
+  <exec_depend>python3-scipy</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

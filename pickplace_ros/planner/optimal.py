@@ -51,6 +51,7 @@ returned with ``traj.fallback`` set to the reason (None when the optimiser's
 result is returned).
 """
 
+import copy
 import math
 
 import numpy as np
@@ -69,8 +70,11 @@ SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
 #: Sequential LP: initial and least trust region, LP budget, relative convergence.
 TRUST_START = 0.3
 TRUST_MIN = 2e-3
-MAX_LPS = 40
-CONVERGED = 3e-4
+MAX_LPS = 24
+CONVERGED = 1e-3
+#: Blends per LP window on long paths, and passes over the windows (cuts alternating).
+WINDOW_BLENDS = 8
+PASSES = 3
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
@@ -130,6 +134,9 @@ class _Chain:
         for k in range(n_seg):
             m = k + 1
             durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
+            if len(durs) == 1:
+                # Two groups at least: a window may cut the segment between them.
+                durs = [0.5 * durs[0], 0.5 * durs[0]]
             phases.append(SegmentPhase(
                 k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
                 eps_out[k] if blend[k] else 0.0, not blend[m],
@@ -152,6 +159,8 @@ class _Chain:
                                          ids))
         self.phases = phases
         self.seed = np.array(seed)
+        self.fast_start = {key: t0 for (key, t0) in
+                           (((kind, index), t0) for kind, index, t0, _ in fast.intervals)}
 
 
 def _optimise(lp, seed):
@@ -207,6 +216,104 @@ def _optimise(lp, seed):
     return h, x if smooth is None else smooth
 
 
+def _cut_knot(groups):
+    """Return the knot between two groups nearest the middle of a phase's steps, or None."""
+    bounds = np.flatnonzero(groups[1:] != groups[:-1]) + 1
+    if len(bounds) == 0:
+        return None
+    return int(bounds[np.argmin(np.abs(bounds - 0.5 * len(groups)))])
+
+
+def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
+    """
+    Optimise phases p0..p1 (segments) with fixed states at their cuts, in place.
+
+    cut_start, cut_end: None or (knot, (s, v, a)): the window starts (ends)
+    at that knot of phase p0 (p1) in that state.  h (n_groups,) and states
+    (per phase [pos, vel, acc, jerk]) are updated.  Returns False if the
+    window's LP had no feasible seed.
+    """
+    phases, ranges = [], []
+    for p in range(p0, p1 + 1):
+        ph = copy.copy(chain.phases[p])
+        first = cut_start[0] if p == p0 and cut_start is not None else 0
+        last = cut_end[0] if p == p1 and cut_end is not None else len(ph.groups)
+        ph.groups = ph.groups[first:last]
+        if p == p0 and cut_start is not None:
+            ph.start_state, ph.start_rest = np.asarray(cut_start[1], dtype=float), False
+        if p == p1 and cut_end is not None:
+            ph.end_state, ph.end_rest = np.asarray(cut_end[1], dtype=float), False
+        phases.append(ph)
+        ranges.append((p, first, last))
+    glob = np.unique(np.concatenate([ph.groups for ph in phases]))
+    for ph in phases:
+        ph.groups = np.searchsorted(glob, ph.groups)
+    lp = ChainLP(phases, len(glob))
+    found = _optimise(lp, h[glob])
+    if found is None:
+        return False
+    h[glob] = found[0]
+    for (p, first, last), part in zip(ranges, lp.states(found[1])):
+        for k in range(3):
+            states[p][k][first:last + 1] = part[k]
+        states[p][3][first:last] = part[3]
+    return True
+
+
+def _optimise_windows(chain, fast):
+    """
+    Return (jerks per phase, h) of the optimised chain, or None.
+
+    Up to WINDOW_BLENDS blends the whole chain is one LP.  Longer chains are
+    optimised in windows of that many blends, cut inside segments (at a
+    boundary between two step groups) with the state there fixed: first at
+    the fast plan's state, then, with the cuts moved by half a window, at the
+    previous pass's; PASSES passes in all.  The cost grows linearly with the
+    path.  Every window's result is feasible and joins its neighbours at the
+    shared cut states, so the chain stays feasible throughout.
+    """
+    phases = chain.phases
+    h = chain.seed.copy()
+    states = [[np.zeros((len(ph.groups) + 1, ph.dim)) for _ in range(3)]
+              + [np.zeros((len(ph.groups), ph.dim))] for ph in phases]
+    seg_phase = [p for p, ph in enumerate(phases) if ph.kind == 'segment']
+    blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
+    n_blends = int(blends_before[-1])
+    offsets = [0] if n_blends <= WINDOW_BLENDS else [
+        (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
+    for number, offset in enumerate(offsets):
+        cuts = []
+        if n_blends > WINDOW_BLENDS:
+            # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
+            target = offset if offset > 0 else WINDOW_BLENDS
+            for p in seg_phase[1:-1]:
+                knot = _cut_knot(phases[p].groups)
+                if knot is None or blends_before[p] < target:
+                    continue
+                if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
+                    continue        # no fast state to cut at: fast crosses it in its blends
+                cuts.append((p, knot, _cut_state(chain, fast, p, knot, h, states, number)))
+                target = blends_before[p] + WINDOW_BLENDS
+        bounds = [(0, None)] + [(p, (knot, state)) for p, knot, state in cuts] + [
+            (len(phases) - 1, None)]
+        for (p0, start), (p1, end) in zip(bounds[:-1], bounds[1:]):
+            ok = _solve_window(chain, p0, p1, start, end, h, states)
+            if not ok and number == 0:
+                return None
+    return [st[3] for st in states], h
+
+
+def _cut_state(chain, fast, p, knot, h, states, number):
+    """Return (s, v, a) at a knot of segment phase p: from fast first, then the last pass."""
+    ph = chain.phases[p]
+    if number > 0:
+        return [states[p][k][knot, 0] for k in range(3)]
+    t = chain.fast_start[('segment', ph.index)] + float(np.sum(h[ph.groups[:knot]]))
+    x, v, a, _ = fast.sample(t)
+    e = chain.dirs[ph.index]
+    return [float((x - chain.points[ph.index]) @ e), float(v @ e), float(a @ e)]
+
+
 def _transition(h):
     return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
 
@@ -244,7 +351,7 @@ def _repair(start, target, steps, jerk):
     return jerk + fix
 
 
-def _phase_motion(chain, lp, h, x):
+def _phase_motion(chain, jerks, h):
     """
     Return per phase (steps (n,), knots (n + 1, 3, c), jerk (n, c)), junctions exact.
 
@@ -256,12 +363,11 @@ def _phase_motion(chain, lp, h, x):
     the LP's tolerance; skipping them where not needed keeps very short
     segments (blends meeting in the middle) free of large corrective jerks.
     """
-    states = lp.states(x)
     phases = chain.phases
     out = []
     start = np.zeros((3, 1))
     for p, ph in enumerate(phases):
-        jerk = states[p][3]
+        jerk = jerks[p]
         steps = h[ph.groups]
         knots = _integrate(start, steps, jerk)
         target = None
@@ -420,11 +526,10 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
     if not any(ph.kind == 'blend' for ph in chain.phases):
         # Rest to rest on every segment: fast's jerk-limited profiles are the optimum.
         return fallback(None)
-    lp = ChainLP(chain.phases, len(chain.seed))
-    found = _optimise(lp, chain.seed)
+    found = _optimise_windows(chain, fast)
     if found is None:
         return fallback('no feasible LP from the fast plan\'s durations')
-    motion = _phase_motion(chain, lp, *found)
+    motion = _phase_motion(chain, *found)
     traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
     lam = time_scale(cubic_peaks(traj))
     if peaks is not None:

@@ -70,7 +70,9 @@ class SegmentPhase:
 
     start_rest / end_rest: at the waypoint at rest (pick, place, corner
     without a blend); otherwise start_max (end_min) bounds the junction
-    position s.  groups: (n,) the group of every step.
+    position s.  groups: (n,) the group of every step.  start_state /
+    end_state: None, or a fixed (s, v, a) there instead (a window of a
+    longer chain cut inside this segment).
     """
 
     kind = 'segment'
@@ -84,6 +86,7 @@ class SegmentPhase:
         self.start_rest, self.start_max = start_rest, float(start_max)
         self.end_rest, self.end_min = end_rest, float(end_min)
         self.groups = np.asarray(groups, dtype=int)
+        self.start_state = self.end_state = None
 
 
 class BlendPhase:
@@ -188,6 +191,10 @@ class ChainLP:
                     lo[-1, 0] = hi[-1, 0] = ph.length
                 else:
                     lo[-1, 0] = max(0.0, ph.end_min + (ph.length - ph.end_min) * JUNCTION_MARGIN)
+                if ph.start_state is not None:
+                    lo[0, :, 0] = hi[0, :, 0] = ph.start_state
+                if ph.end_state is not None:
+                    lo[-1, :, 0] = hi[-1, :, 0] = ph.end_state
             lb += [lo.ravel(), jlo.ravel()]
             ub += [hi.ravel(), jhi.ravel()]
         self.n_state = offset

@@ -39,7 +39,7 @@ ARCH = np.array([[0.4, -0.3, 0.05], [0.4, 0.0, 0.30], [0.4, 0.3, 0.05]])
 
 
 def _zigzag(n=7, step=0.1):
-    """The issue's zig-zag: n waypoints step apart in x, alternating 0 and step in y (m)."""
+    """Return the issue's zig-zag: n waypoints step apart in x, alternating 0 and step in y."""
     pts = np.zeros((n, 2))
     pts[:, 0] = step * np.arange(n)
     pts[1::2, 1] = step

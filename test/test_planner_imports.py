@@ -37,8 +37,8 @@ def test_planner_sources_import_numpy_scipy_and_stdlib_only():
     assert 'planner.py' in files
     for name in files:
         for module in _imported_modules(os.path.join(PLANNER, name)):
-            assert module in ('numpy', 'scipy') or module in sys.stdlib_module_names, (name,
-                                                                                      module)
+            allowed = module in ('numpy', 'scipy') or module in sys.stdlib_module_names
+            assert allowed, (name, module)
 
 
 def test_planner_import_pulls_in_no_ros():

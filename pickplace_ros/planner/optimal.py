@@ -159,8 +159,7 @@ class _Chain:
                                          ids))
         self.phases = phases
         self.seed = np.array(seed)
-        self.fast_start = {key: t0 for (key, t0) in
-                           (((kind, index), t0) for kind, index, t0, _ in fast.intervals)}
+        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
 def _optimise(lp, seed):
@@ -413,8 +412,8 @@ def _build(chain, motion, lam, limits, input_radii):
             builder.add_track('segment', ph.index, chain.points[ph.index], dur,
                               chain.dirs[ph.index], [tuple(r) for r in rows[0]])
         else:
-            second = (ph.basis[:, 1], [tuple(r) for r in rows[1]]) if ph.dim > 1 else (None,
-                                                                                         None)
+            second = ((ph.basis[:, 1], [tuple(r) for r in rows[1]]) if ph.dim > 1
+                      else (None, None))
             builder.add_track('blend', ph.index, chain.points[ph.index], dur, ph.basis[:, 0],
                               [tuple(r) for r in rows[0]], *second)
     durations, coeffs, kinds, indices = builder.build()
@@ -422,35 +421,33 @@ def _build(chain, motion, lam, limits, input_radii):
                       'optimal')
 
 
-def cubic_peaks(traj):
+def motion_peaks(chain, motion, limits):
     """
-    Return exact peak |v|, |a|, |j| per axis over the limits of a piecewise-cubic Trajectory.
+    Return exact peak |v|, |a|, |j| per axis over the limits of a phase motion.
 
-    The velocity's extremum inside a piece (where the acceleration crosses
-    zero) is found analytically; a dict as Trajectory.limit_report gives.
+    motion: as from :func:`_phase_motion`.  Per step and axis the velocity is
+    quadratic: its extremum inside the step (where the acceleration crosses
+    zero) is found in closed form.  A dict as Trajectory.limit_report gives.
     """
-    c = traj._c[0][:, :4]                # (P, 4, D): x0, v0, a0 / 2, j / 6
-    dur = traj.piece_boundaries[1:] - traj.piece_boundaries[:-1]
-    v0, a2, j6 = c[:, 1], c[:, 2], c[:, 3]
-    t = dur[:, None]
-    v1 = v0 + t * (2.0 * a2 + 3.0 * t * j6)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        ts = np.where(j6 != 0.0, -a2 / (3.0 * j6), -1.0)
-    inside = (ts > 0.0) & (ts < t)
-    ts = np.where(inside, ts, 0.0)
-    vs = np.where(inside, v0 + ts * (2.0 * a2 + 3.0 * ts * j6), 0.0)
-    a1 = 2.0 * a2 + 6.0 * t * j6
-    peaks = {'velocity': np.max(np.abs(np.concatenate([v0, v1, vs])), axis=0),
-             'acceleration': np.max(np.abs(np.concatenate([2.0 * a2, a1])), axis=0),
-             'jerk': np.max(np.abs(6.0 * j6), axis=0)}
-    return {'velocity': peaks['velocity'] / limits_of(traj)[0],
-            'acceleration': peaks['acceleration'] / limits_of(traj)[1],
-            'jerk': peaks['jerk'] / limits_of(traj)[2]}
+    v_peak = a_peak = j_peak = 0.0
+    for ph, (steps, knots, jerk) in zip(chain.phases, motion):
+        basis = chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis
+        v, a = knots[:, 1] @ basis.T, knots[:, 2] @ basis.T     # (n + 1, D)
+        u = jerk @ basis.T                                      # (n, D)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ts = np.where(u != 0.0, -a[:-1] / u, -1.0)
+        inside = (ts > 0.0) & (ts < steps[:, None])
+        ts = np.where(inside, ts, 0.0)
+        vs = np.where(inside, v[:-1] + ts * (a[:-1] + 0.5 * ts * u), 0.0)
+        v_peak = np.maximum(v_peak, np.abs(np.vstack([v, vs])).max(axis=0))
+        a_peak = np.maximum(a_peak, np.abs(a).max(axis=0))
+        j_peak = np.maximum(j_peak, np.abs(u[steps > 0.0]).max(axis=0, initial=0.0))
+    vmax, amax, jmax = limits_of(limits)
+    return {'velocity': v_peak / vmax, 'acceleration': a_peak / amax, 'jerk': j_peak / jmax}
 
 
-def limits_of(traj):
-    """Return the (vmax, amax, jmax) arrays (D,) of a trajectory's limits."""
-    lim = traj.limits
+def limits_of(lim):
+    """Return the (vmax, amax, jmax) arrays (D,) of a Limits."""
     return (np.asarray(lim.velocity, dtype=float), np.asarray(lim.acceleration, dtype=float),
             np.asarray(lim.jerk, dtype=float))
 
@@ -466,7 +463,6 @@ def time_scale(report):
 
 def _geometry_ok(chain, traj, balls, per_piece=16):
     """Check densely that blends stay in their balls and segments on their lines."""
-    bounds = traj.piece_boundaries
     t = traj.dense_times(per_piece)
     x = traj.sample(t)[0]
     for kind, index, t0, t1 in traj.intervals:
@@ -485,7 +481,6 @@ def _geometry_ok(chain, traj, balls, per_piece=16):
             if (np.any(off > scale) or np.any(s < -scale)
                     or np.any(s > chain.lengths[index] + scale)):
                 return False
-    del bounds
     return True
 
 
@@ -515,7 +510,7 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
         special = geometry.corner_limits
         if special is not None and special[m] is not None:
             return tuple(np.asarray(x, dtype=float) for x in special[m])
-        return limits_of(fast)
+        return limits_of(limits)
 
     def fallback(reason):
         fast.mode = 'optimal'
@@ -528,10 +523,10 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
         return fallback(None)
     found = _optimise_windows(chain, fast)
     if found is None:
-        return fallback('no feasible LP from the fast plan\'s durations')
+        return fallback("no feasible LP from the fast plan's durations")
     motion = _phase_motion(chain, *found)
+    lam = time_scale(motion_peaks(chain, motion, limits))
     traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
-    lam = time_scale(cubic_peaks(traj))
     if peaks is not None:
         lam = max(lam, time_scale(peaks(traj)))
     if lam > 1.0:

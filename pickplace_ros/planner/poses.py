@@ -333,8 +333,8 @@ def _plan_optimal(geometry, limits, radius, zone, orientations, kept, scales):
     time scaled where they exceed a limit (see :mod:`.optimal`).
     """
     fast = plan_geometry(geometry, limits, 'fast')
-    balls = [[] if r <= 0.0 and z <= 0.0 else [(np.arange(3), float(r)), (np.arange(3, 6),
-                                                                           float(z))]
+    balls = [[] if r <= 0.0 and z <= 0.0 else
+             [(np.arange(3), float(r)), (np.arange(3, 6), float(z))]
              for r, z in zip(radius, zone)]
 
     def true_rates(traj):

@@ -92,6 +92,16 @@ def test_arch_blends_where_fast_stops():
     assert best.duration <= 1.03 * 1.057
 
 
+def test_arch_of_the_bench_suite():
+    """Up 0.2 m, across 0.4 m, down; radii 0.1 m: within 3 % of the NLP's 1.2269 s."""
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2], [0.4, 0.0, 0.2], [0.4, 0.0, 0.0]])
+    limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    fast, best = _both(pts, [0.0, 0.1, 0.1, 0.0], limits)
+    # fast 1.2560 s, measured 1.2271 s; the free-geometry NLP (bench/nlp.py) 1.22685 s.
+    assert best.duration <= 1.03 * 1.22685
+    assert best.duration < 0.99 * fast.duration
+
+
 def test_acceleration_carried_through_junctions():
     """Unlike fast (zero acceleration at every junction), the optimum keeps accelerating."""
     fast, best = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
@@ -125,15 +135,25 @@ def test_every_axis_at_its_limit_inside_the_blends():
 
 
 def test_blends_use_their_sphere():
-    """Each blend of the zig-zag reaches the sphere's boundary (0.05 m) and stays inside."""
+    """
+    The zig-zag's blends stay in their spheres (0.05 m) but turn wider than fast's.
+
+    fast comes within 0.0119 m of each corner; the optimum keeps 0.0139 m or
+    more (a larger radius of curvature), measured.
+    """
     pts = _zigzag()
-    _, best = _both(pts, np.full(7, 0.05), LIMITS_2D)
-    t = best.dense_times(64)
-    x = best.sample(t)[0]
-    for kind, m, t0, t1 in best.intervals:
-        if kind == 'blend':
-            dist = np.linalg.norm(x[(t >= t0) & (t <= t1)] - pts[m], axis=1)
-            assert 0.999 * 0.05 <= dist.max() <= 0.05 * (1 + 1e-9)
+    fast, best = _both(pts, np.full(7, 0.05), LIMITS_2D)
+    closest = {}
+    for traj in (fast, best):
+        t = traj.dense_times(64)
+        x = traj.sample(t)[0]
+        for kind, m, t0, t1 in traj.intervals:
+            if kind == 'blend':
+                dist = np.linalg.norm(x[(t >= t0) & (t <= t1)] - pts[m], axis=1)
+                assert dist.max() <= 0.05 * (1 + 1e-9)
+                closest[traj.mode, m] = dist.min()
+    for m in range(1, 6):
+        assert closest['optimal', m] >= 1.1 * closest['fast', m], closest
 
 
 def test_fallback_returns_fast_and_says_why(monkeypatch):

@@ -13,11 +13,12 @@
 # limitations under the License.
 
 """
-The pickplace_ros core planner: numpy only, no ROS.
+The pickplace_ros core planner: numpy (and scipy for the optimal mode's LP), no ROS.
 
 Jerk-limited, time-optimal trajectories through pick-and-place waypoints,
-with the time-optimal blend of Schuurbiers (2007) and the conventional
-Lloyd-Hayward blend as a baseline::
+with the time-optimal blend of Schuurbiers (2007), the conventional
+Lloyd-Hayward blend as a baseline, and ``mode='optimal'``, the minimum-time
+motion inside the blend spheres (:mod:`.optimal`)::
 
     from pickplace_ros.planner import Limits, plan, PlanningError
     limits = Limits(max_velocity=[1, 1, 1], max_acceleration=[5, 5, 5], max_jerk=[50, 50, 50])

@@ -70,6 +70,7 @@ SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
 #: Sequential LP: initial and least trust region, LP budget, relative convergence.
 TRUST_START = 0.3
 TRUST_MIN = 2e-3
+TRUST_MAX = 0.5
 MAX_LPS = 24
 CONVERGED = 1e-3
 #: Blends per LP window on long paths, and passes over the windows (cuts alternating).
@@ -209,7 +210,7 @@ def _optimise(lp, seed):
             rho *= 0.3
             continue
         h, x, total = scaled, x_new, float(lp.group_steps @ scaled)
-        rho = min(0.5, rho * 1.5)
+        rho = min(TRUST_MAX, rho * 1.5)
     # The durations are final: take the smoothest feasible motion for them.
     smooth = lp.solve_fixed(h, smooth=True)
     return h, x if smooth is None else smooth

@@ -23,6 +23,15 @@ feasible answer with three restrictions the optimum does not have: zero
 acceleration at every segment/blend junction, one shape for all axes in a
 blend, and its own blend geometry.
 
+Why this method: with the step durations fixed the problem (limits per axis,
+the sphere as an inscribed polygon, junctions on the lines) is linear and
+exactly solvable by a sparse LP, and the result is exactly piecewise cubic,
+so it is an ordinary Trajectory (sampling, limit reports and the stop work
+unchanged); only the durations are nonlinear, and sequential LP on them
+converges in a few tens of LPs from the fast plan's durations.  A path-
+parameter (TOPP) formulation would fix the geometry, and a general NLP
+solver is too heavy for the core.
+
 Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
 
 1. The chain segment 0, blend 1, segment 1, ... is cut into steps of
@@ -37,7 +46,9 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    the total time minimised inside a trust region, and the new durations
    accepted only if the exact LP is feasible for them (else the trust region
    shrinks).  Every accepted iterate is a feasible trajectory, so stopping
-   early is safe.
+   early is safe.  Paths of more than WINDOW_BLENDS blends are optimised in
+   windows of that many, cut inside segments with the state there fixed,
+   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance), the peaks of velocity between knots are found analytically and
@@ -46,9 +57,18 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    the geometry follows.
 
 ``optimal`` is never slower than ``fast``: if the LP finds no feasible seed,
-the geometry check fails or the result is not shorter, the fast plan is
-returned with ``traj.fallback`` set to the reason (None when the optimiser's
-result is returned).
+the solver fails, the geometry check fails or the result is not shorter, the
+fast plan is returned with ``traj.fallback`` set to the reason (None when the
+optimiser's result is returned).
+
+Limits of the method: a blend moves in the plane of its two segments (the
+optimum might leave it where per-axis limits favour a tilted motion); the
+polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
+and the junctions a relative 1e-5; the step structure follows the fast
+plan's pieces, so the optimum found is the best of that structure (the
+durations are free, the number of steps is not); sequential LP finds a
+local optimum.  Planning takes tens of LPs: far slower than the closed-form
+modes.
 """
 
 import copy
@@ -522,10 +542,14 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
     if not any(ph.kind == 'blend' for ph in chain.phases):
         # Rest to rest on every segment: fast's jerk-limited profiles are the optimum.
         return fallback(None)
-    found = _optimise_windows(chain, fast)
-    if found is None:
-        return fallback("no feasible LP from the fast plan's durations")
-    motion = _phase_motion(chain, *found)
+    try:
+        found = _optimise_windows(chain, fast)
+        if found is None:
+            return fallback("no feasible LP from the fast plan's durations")
+        motion = _phase_motion(chain, *found)
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        # The solver or the repair failed numerically: never worse than fast.
+        return fallback(f'the optimiser failed: {exc}')
     lam = time_scale(motion_peaks(chain, motion, limits))
     traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
     if peaks is not None:

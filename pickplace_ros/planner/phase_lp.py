@@ -60,7 +60,8 @@ from scipy.optimize import linprog
 # HiGHS status 0 is "optimal" (for a zero objective: feasible).
 _OPTIMAL = 0
 # Tight feasibility: the rows' residuals become the trajectory's drift from its LP states.
-_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-9,
+# (1e-9; at 1e-10 the dual simplex can crawl for a minute on an infeasible LP.)
+_OPTIONS = {'primal_feasibility_tolerance': 1e-9, 'dual_feasibility_tolerance': 1e-7,
             'presolve': True}
 
 
@@ -369,9 +370,14 @@ class ChainLP:
         eq = lo == hi
         up = ~eq & np.isfinite(hi)
         down = ~eq & np.isfinite(lo)
+        # Proving infeasibility can take HiGHS a hundred times a feasible solve's
+        # iterations or time; past a generous cap the durations count as infeasible, which
+        # only shrinks the trust region (the time limit is a guard for those rare solves).
+        options = dict(_OPTIONS, maxiter=ITERATIONS_PER_ROW * A.shape[0] + 1000,
+                       time_limit=LP_TIME_LIMIT)
         res = linprog(cost, A_ub=sparse.vstack([A[up], -A[down]], format='csr'),
                       b_ub=np.concatenate([hi[up], -lo[down]]), A_eq=A[eq], b_eq=lo[eq],
-                      bounds=np.stack([lb, ub], axis=1), method='highs', options=_OPTIONS)
+                      bounds=np.stack([lb, ub], axis=1), method='highs', options=options)
         if res.status != _OPTIMAL or res.x is None:
             return None
         return res.x
@@ -440,6 +446,10 @@ class ChainLP:
 #: Where inside each step the velocity limits are imposed too (fractions of the step):
 #: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
 CHECK_FRACTIONS = (0.25, 0.5, 0.75)
+#: Simplex iterations allowed per constraint row (a feasible solve takes about 0.3), and
+#: seconds per LP (a feasible solve of a window takes 0.02-0.5 s on one core).
+ITERATIONS_PER_ROW = 2
+LP_TIME_LIMIT = 2.0
 #: A group's trust region is at least this fraction of the mean group duration.
 GROW_FLOOR = 0.05
 #: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.

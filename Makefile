@@ -28,7 +28,8 @@ COLCON_BUILD := colcon --log-base log build --base-paths . pickplace_interfaces 
 # --symlink-install, edits to existing or new modules under pickplace_ros/ need no rebuild.
 BUILD_INPUTS := package.xml setup.py setup.cfg $(wildcard resource/*) $(wildcard config/*.yaml) \
     pickplace_interfaces/package.xml pickplace_interfaces/CMakeLists.txt \
-    $(wildcard pickplace_interfaces/srv/*.srv) $(wildcard pickplace_interfaces/msg/*.msg)
+    $(wildcard pickplace_interfaces/srv/*.srv) $(wildcard pickplace_interfaces/msg/*.msg) \
+    $(wildcard pickplace_interfaces/action/*.action)
 BUILD_STAMP := install/.pickplace-build-stamp
 
 .PHONY: env build test lint demo bench clean distclean

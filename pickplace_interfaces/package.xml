@@ -3,7 +3,7 @@
 <package format="3">
   <name>pickplace_interfaces</name>
   <version>0.1.0</version>
-  <description>Service definitions of the pickplace_ros trajectory planner (PlanPath).</description>
+  <description>Service and action definitions of the pickplace_ros trajectory planner (PlanPath, ExecutePath).</description>
   <maintainer email="maintainers@pickplace-ros.invalid">pickplace_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,9 @@
 
   <depend>nav_msgs</depend>
   <depend>trajectory_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>builtin_interfaces</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

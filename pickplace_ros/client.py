@@ -19,7 +19,9 @@ Client-side helpers shared by the demo, the tests and the benchmarks.
 - PlannerClient: an rclpy node in its own context (spun in a background
   thread) that calls ~/plan_path and ~/stop, sets and gets parameters, and
   records streamed setpoints and latched topics.
-- make_request: a PlanPath request from arrays.
+- make_request, make_goal: a PlanPath request, an ExecutePath goal from arrays.
+- GoalRun: one ExecutePath goal sent by PlannerClient.send_goal (feedback,
+  result, cancel).
 
 Times are in s, positions in m.
 """
@@ -33,19 +35,21 @@ import tempfile
 import threading
 import time
 
+from typing import Dict, List, Optional, Sequence, Tuple
+
 import numpy as np
+from pickplace_interfaces.action import ExecutePath
 from pickplace_interfaces.srv import PlanPath
 from pickplace_ros import messages
+from pickplace_ros.qos import LATCHED_QOS
+from pickplace_ros.qos import RECORDER_QOS
 from rcl_interfaces.msg import Parameter as ParameterMsg
 import rclpy
+from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -53,14 +57,6 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 ROOT = FilePath(__file__).resolve().parent.parent
 DEFAULT_PARAMS_FILE = ROOT / 'config' / 'planner.yaml'
 DEFAULT_PLANNER = '/pickplace_planner'
-
-#: Subscriber side of the setpoint stream: deep, so that a burst is never dropped here.
-RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def pick_domain_id():
@@ -153,8 +149,20 @@ class NodeProcess:
         return False
 
 
-def make_request(positions, blend_radii=(), frame_id='world', orientation=(0.0, 0.0, 0.0, 1.0),
-                 execute=False, blend_mode='', blend_angles=(), pose_frame_ids=None):
+def _fill(msg, positions, blend_radii, frame_id, orientation, blend_mode, blend_angles,
+          pose_frame_ids):
+    msg.path = messages.arrays_to_path(positions, orientation, frame_id,
+                                       pose_frame_ids=pose_frame_ids)
+    msg.blend_radii = [float(r) for r in blend_radii]
+    msg.blend_angles = [float(a) for a in blend_angles]
+    msg.blend_mode = blend_mode
+    return msg
+
+
+def make_request(positions, blend_radii: Sequence[float] = (), frame_id: str = 'world',
+                 orientation=(0.0, 0.0, 0.0, 1.0), execute: bool = False, blend_mode: str = '',
+                 blend_angles: Sequence[float] = (),
+                 pose_frame_ids: Optional[Sequence[str]] = None) -> PlanPath.Request:
     """
     Build a PlanPath request.
 
@@ -162,14 +170,19 @@ def make_request(positions, blend_radii=(), frame_id='world', orientation=(0.0, 
     orientation: (4,) x, y, z, w for every pose, or (N, 4); blend_angles:
     (N,) rad or empty; pose_frame_ids: None or N per-pose frame ids.
     """
-    request = PlanPath.Request()
-    request.path = messages.arrays_to_path(positions, orientation, frame_id,
-                                           pose_frame_ids=pose_frame_ids)
-    request.blend_radii = [float(r) for r in blend_radii]
-    request.blend_angles = [float(a) for a in blend_angles]
-    request.blend_mode = blend_mode
+    request = _fill(PlanPath.Request(), positions, blend_radii, frame_id, orientation,
+                    blend_mode, blend_angles, pose_frame_ids)
     request.execute = bool(execute)
     return request
+
+
+def make_goal(positions, blend_radii: Sequence[float] = (), frame_id: str = 'world',
+              orientation=(0.0, 0.0, 0.0, 1.0), blend_mode: str = '',
+              blend_angles: Sequence[float] = (),
+              pose_frame_ids: Optional[Sequence[str]] = None) -> ExecutePath.Goal:
+    """Build an ExecutePath goal (the arguments as make_request's)."""
+    return _fill(ExecutePath.Goal(), positions, blend_radii, frame_id, orientation, blend_mode,
+                 blend_angles, pose_frame_ids)
 
 
 def _wait(future, timeout, what):
@@ -268,6 +281,42 @@ class SetpointRecorder:
         self._node.destroy_subscription(self.subscription)
 
 
+class GoalRun:
+    """
+    One ExecutePath goal sent to the planner: its handle, feedback and result.
+
+    feedback: the Feedback messages received, arrival: their arrival times
+    (s, time.monotonic).  accepted tells whether the node took the goal.
+    """
+
+    def __init__(self, action_client, goal, timeout):
+        self._lock = threading.Lock()
+        self.feedback: List = []
+        self.arrival: List[float] = []
+        future = action_client.send_goal_async(goal, feedback_callback=self._on_feedback)
+        self.handle = _wait(future, timeout, 'execute_path goal')
+        self.accepted = bool(self.handle.accepted)
+
+    def _on_feedback(self, msg):
+        with self._lock:
+            self.feedback.append(msg.feedback)
+            self.arrival.append(time.monotonic())
+
+    def feedback_snapshot(self) -> Tuple[list, list]:
+        """Return (feedback messages, arrival times) received so far."""
+        with self._lock:
+            return list(self.feedback), list(self.arrival)
+
+    def result(self, timeout: float = 30.0):
+        """Wait for the goal to end; return (GoalStatus status, ExecutePath.Result)."""
+        response = _wait(self.handle.get_result_async(), timeout, 'execute_path result')
+        return response.status, response.result
+
+    def cancel(self, timeout: float = 10.0):
+        """Ask to cancel the goal; return the CancelGoal response."""
+        return _wait(self.handle.cancel_goal_async(), timeout, 'execute_path cancel')
+
+
 class PlannerClient:
     """
     Talk to a running pickplace_planner from an rclpy node spun in a background thread.
@@ -285,6 +334,7 @@ class PlannerClient:
         self.executor.add_node(self.node)
         self.plan_client = self.node.create_client(PlanPath, planner + '/plan_path')
         self.stop_client = self.node.create_client(Trigger, planner + '/stop')
+        self.action_client = ActionClient(self.node, ExecutePath, planner + '/execute_path')
         self.parameters = AsyncParameterClient(self.node, planner)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -301,6 +351,9 @@ class PlannerClient:
         for client in (self.plan_client, self.stop_client):
             if not client.wait_for_service(timeout_sec=max(0.0, deadline - time.monotonic())):
                 raise TimeoutError(f'{client.srv_name} not available within {timeout:g} s')
+        if not self.action_client.wait_for_server(
+                timeout_sec=max(0.1, deadline - time.monotonic())):
+            raise TimeoutError(f'{self.planner}/execute_path not available within {timeout:g} s')
         if not self.parameters.wait_for_services(
                 timeout_sec=max(0.1, deadline - time.monotonic())):
             raise TimeoutError(f'parameter services of {self.planner} not available')
@@ -327,6 +380,10 @@ class PlannerClient:
     def stop(self, timeout=10.0):
         """Call ~/stop; return the Trigger response."""
         return self.call(self.stop_client, Trigger.Request(), timeout)
+
+    def send_goal(self, goal: ExecutePath.Goal, timeout: float = 10.0) -> GoalRun:
+        """Send an ExecutePath goal; return its GoalRun once the node accepted or rejected it."""
+        return GoalRun(self.action_client, goal, timeout)
 
     def set_parameters(self, values, timeout=10.0):
         """

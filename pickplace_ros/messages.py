@@ -25,42 +25,38 @@ shares its point with the trajectory it comes from): treat built messages as
 read-only.
 """
 
-from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import Point
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import Transform
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Path
 import numpy as np
-from std_msgs.msg import ColorRGBA
 from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from trajectory_msgs.msg import MultiDOFJointTrajectoryPoint
-from visualization_msgs.msg import Marker
-from visualization_msgs.msg import MarkerArray
 
 _NS_PER_S = 1_000_000_000
-
-#: Marker namespaces of marker_array(), in the order they appear.
-MARKER_NAMESPACES = ('waypoints', 'blend_zones', 'path')
+Arrays = Dict[str, np.ndarray]
 
 
 # --------------------------------------------------------------------------- time
 
 
-def duration_to_msg(seconds):
-    """Return a builtin_interfaces/Duration for a time in s (rounded to the nanosecond)."""
-    sec, nanosec = divmod(int(round(float(seconds) * _NS_PER_S)), _NS_PER_S)
-    return Duration(sec=sec, nanosec=nanosec)
+def time_from_ns(nanoseconds: int) -> Time:
+    """Return a builtin_interfaces/Time for a time in whole ns (>= 0)."""
+    sec, nanosec = divmod(int(nanoseconds), _NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
 
 
-def duration_from_msg(msg):
+def duration_from_msg(msg) -> float:
     """Return the time in s of a builtin_interfaces Duration or Time message."""
     return msg.sec + msg.nanosec * 1e-9
 
 
-def durations_from_msgs(msgs):
+def durations_from_msgs(msgs: Sequence) -> np.ndarray:
     """Return the times in s of a sequence of Duration/Time messages, shape (K,)."""
     return np.array([m.sec for m in msgs], dtype=float) + \
         np.array([m.nanosec for m in msgs], dtype=float) * 1e-9
@@ -69,7 +65,7 @@ def durations_from_msgs(msgs):
 # --------------------------------------------------------------------------- paths
 
 
-def path_to_arrays(path):
+def path_to_arrays(path: Path) -> Tuple[np.ndarray, np.ndarray, List[str]]:
     """
     Split a nav_msgs/Path into arrays.
 
@@ -89,7 +85,8 @@ def path_to_arrays(path):
     return positions, quaternions, frame_ids
 
 
-def arrays_to_path(positions, quaternions=None, frame_id='', stamp=None, pose_frame_ids=None):
+def arrays_to_path(positions, quaternions=None, frame_id: str = '', stamp: Optional[Time] = None,
+                   pose_frame_ids: Optional[Sequence[str]] = None) -> Path:
     """
     Build a nav_msgs/Path.
 
@@ -118,9 +115,21 @@ def arrays_to_path(positions, quaternions=None, frame_id='', stamp=None, pose_fr
     return msg
 
 
-def planned_path_message(positions, orientation, frame_id, stamp=None):
-    """Build the nav_msgs/Path of sampled positions (N, 3) in m; orientation (4,) or (N, 4)."""
-    return arrays_to_path(positions, orientation, frame_id, stamp)
+def pose_message(position, quaternion) -> Pose:
+    """Build a geometry_msgs/Pose from a position (3,) m and a quaternion (4,) x, y, z, w."""
+    pose = Pose()
+    pos, ori = pose.position, pose.orientation
+    pos.x, pos.y, pos.z = (float(x) for x in position)
+    ori.x, ori.y, ori.z, ori.w = (float(x) for x in quaternion)
+    return pose
+
+
+def twist_message(linear, angular) -> Twist:
+    """Build a geometry_msgs/Twist from linear (3,) m/s and angular (3,) rad/s velocities."""
+    twist = Twist()
+    twist.linear.x, twist.linear.y, twist.linear.z = (float(x) for x in linear)
+    twist.angular.x, twist.angular.y, twist.angular.z = (float(x) for x in angular)
+    return twist
 
 
 def _orientations(quaternions, count):
@@ -144,7 +153,8 @@ def _vectors(values, count):
 
 
 def trajectory_points(times, position, velocity, acceleration, orientation=None,
-                      angular_velocity=None, angular_acceleration=None):
+                      angular_velocity=None,
+                      angular_acceleration=None) -> List[MultiDOFJointTrajectoryPoint]:
     """
     Build one MultiDOFJointTrajectoryPoint per sample (one joint each).
 
@@ -191,7 +201,8 @@ def trajectory_points(times, position, velocity, acceleration, orientation=None,
     return points
 
 
-def pose_trajectory_points(times, sample, start=0):
+def pose_trajectory_points(times, sample,
+                           start: int = 0) -> List[MultiDOFJointTrajectoryPoint]:
     """
     Build trajectory points from sampled poses (see trajectory_points).
 
@@ -206,7 +217,8 @@ def pose_trajectory_points(times, sample, start=0):
         sample.angular_velocity[start:], sample.angular_acceleration[start:])
 
 
-def trajectory_message(points, frame_id, joint_name, stamp=None):
+def trajectory_message(points: Sequence[MultiDOFJointTrajectoryPoint], frame_id: str,
+                       joint_name: str, stamp: Optional[Time] = None) -> MultiDOFJointTrajectory:
     """
     Build the whole MultiDOFJointTrajectory from points (see trajectory_points).
 
@@ -222,12 +234,13 @@ def trajectory_message(points, frame_id, joint_name, stamp=None):
     return msg
 
 
-def setpoint_header(frame_id, stamp):
+def setpoint_header(frame_id: str, stamp: Time) -> Header:
     """Build the std_msgs/Header shared by every setpoint of one stream (stamp: start time)."""
     return Header(frame_id=frame_id, stamp=stamp)
 
 
-def setpoint_message(header, joint_names, point):
+def setpoint_message(header: Header, joint_names: List[str],
+                     point: MultiDOFJointTrajectoryPoint) -> MultiDOFJointTrajectory:
     """
     Build a one-point MultiDOFJointTrajectory for the setpoint stream.
 
@@ -242,7 +255,7 @@ def setpoint_message(header, joint_names, point):
     return msg
 
 
-def trajectory_to_arrays(msg):
+def trajectory_to_arrays(msg: MultiDOFJointTrajectory) -> Arrays:
     """
     Convert the first joint of a MultiDOFJointTrajectory's points into arrays.
 
@@ -254,7 +267,7 @@ def trajectory_to_arrays(msg):
     return points_to_arrays(msg.points)
 
 
-def points_to_arrays(points):
+def points_to_arrays(points: Sequence[MultiDOFJointTrajectoryPoint]) -> Arrays:
     """
     Convert MultiDOFJointTrajectoryPoints (first joint of each) into arrays.
 
@@ -287,7 +300,7 @@ def points_to_arrays(points):
     return out
 
 
-def setpoints_to_arrays(msgs):
+def setpoints_to_arrays(msgs: Sequence[MultiDOFJointTrajectory]) -> Arrays:
     """
     Convert received one-point setpoint messages into arrays.
 
@@ -299,80 +312,3 @@ def setpoints_to_arrays(msgs):
     out['stamp'] = durations_from_msgs([m.header.stamp for m in msgs])
     out['frame_id'] = [m.header.frame_id for m in msgs]
     return out
-
-
-# --------------------------------------------------------------------------- markers
-
-_WAYPOINT_COLOR = (0.9, 0.3, 0.1, 1.0)
-_BLEND_COLOR = (0.2, 0.5, 1.0, 0.25)
-_PATH_COLOR = (0.1, 0.8, 0.2, 1.0)
-
-
-def _color(rgba):
-    r, g, b, a = rgba
-    return ColorRGBA(r=r, g=g, b=b, a=a)
-
-
-def _points(positions):
-    out = []
-    for x, y, z in np.asarray(positions, dtype=float).reshape(-1, 3).tolist():
-        out.append(Point(x=x, y=y, z=z))
-    return out
-
-
-def _marker(header, namespace, marker_id, marker_type, scale, rgba):
-    """Return an ADD Marker at the identity pose, scale (m) on all three axes, colour rgba."""
-    marker = Marker()
-    marker.header = header
-    marker.ns = namespace
-    marker.id = marker_id
-    marker.type = marker_type
-    marker.action = Marker.ADD
-    marker.pose = Pose()
-    marker.pose.orientation.w = 1.0
-    marker.scale.x = marker.scale.y = marker.scale.z = float(scale)
-    marker.color = _color(rgba)
-    return marker
-
-
-def marker_array(waypoints, blend_radii, path_positions, frame_id, stamp=None,
-                 waypoint_diameter=0.02, line_width=0.005):
-    """
-    Build a self-contained MarkerArray of one plan for RViz.
-
-    waypoints: (N, 3) in m; blend_radii: (N,) effective blend radius per
-    waypoint in m (zones drawn where > 0); path_positions: (K, 3) sampled
-    positions in m; waypoint_diameter, line_width in m.  The array starts
-    with a DELETEALL marker (so it replaces any earlier plan), then namespace
-    'waypoints' (one SPHERE_LIST), 'blend_zones' (one transparent SPHERE of
-    diameter 2 * radius per blended waypoint, id = waypoint index) and
-    'path' (one LINE_STRIP).
-    """
-    header = Header(frame_id=frame_id)
-    if stamp is not None:
-        header.stamp = stamp
-    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 3)
-    radii = np.asarray(blend_radii, dtype=float).reshape(-1)
-
-    clear = Marker()
-    clear.header = header
-    clear.action = Marker.DELETEALL
-    markers = [clear]
-
-    spheres = _marker(header, MARKER_NAMESPACES[0], 0, Marker.SPHERE_LIST,
-                      waypoint_diameter, _WAYPOINT_COLOR)
-    spheres.points = _points(waypoints)
-    markers.append(spheres)
-
-    for i, ((x, y, z), r) in enumerate(zip(waypoints.tolist(), radii.tolist())):
-        if not r > 0.0:
-            continue
-        zone = _marker(header, MARKER_NAMESPACES[1], i, Marker.SPHERE, 2.0 * r, _BLEND_COLOR)
-        zone.pose.position = Point(x=x, y=y, z=z)
-        markers.append(zone)
-
-    line = _marker(header, MARKER_NAMESPACES[2], 0, Marker.LINE_STRIP, line_width, _PATH_COLOR)
-    line.points = _points(path_positions)
-    markers.append(line)
-
-    return MarkerArray(markers=markers)

@@ -23,6 +23,7 @@ finite differences against the limits, geometry against the waypoints.
 from nav_msgs.msg import Path
 import numpy as np
 from pickplace_ros import messages
+from pickplace_ros import views
 from pickplace_ros.client import make_request
 import pytest
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -202,7 +203,7 @@ def test_latched_topics(client):
     for marker in markers[1:]:
         assert marker.header.frame_id == 'world'
         by_ns.setdefault(marker.ns, []).append(marker)
-    assert set(by_ns) == set(messages.MARKER_NAMESPACES)
+    assert set(by_ns) == set(views.MARKER_NAMESPACES)
     (spheres,) = by_ns['waypoints']
     assert spheres.type == Marker.SPHERE_LIST
     np.testing.assert_array_equal([[q.x, q.y, q.z] for q in spheres.points], path_in)
@@ -277,7 +278,7 @@ BAD_REQUESTS = [
          orientation=np.array([IDENTITY, IDENTITY, IDENTITY, (0.0, 0.0, 0.0, np.nan)]),
          expect=['pose 3', 'not finite']),
     _bad('tiny quaternion',
-         orientation=np.array([IDENTITY, (1e-9, 0.0, 0.0, 0.0), IDENTITY, IDENTITY]),
+         orientation=np.array([IDENTITY, (1e-12, 0.0, 0.0, 0.0), IDENTITY, IDENTITY]),
          expect=['pose 1', 'rotation']),
 ]
 

@@ -1,0 +1,195 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A setpoint stream: the samples of one plan, when each is due, and its stop.
+
+Pure bookkeeping on the node clock (integers in ns), no ROS entities: the
+node's Motion publishes what due() says and replaces the tail to stop.
+"""
+
+import math
+
+import numpy as np
+from pickplace_ros import messages
+
+#: The stream starts this long after the plan, plus STREAM_LEAD_PER_SAMPLE per sample: the
+#: response and the latched topics are converted to C (holding the GIL) before the first
+#: setpoint is due, instead of delaying the first setpoints into a burst.
+STREAM_LEAD = 0.02
+STREAM_LEAD_PER_SAMPLE = 30e-6
+#: Phases of a setpoint, as the action feedback names them.
+SEGMENT, BLEND, STOPPING = 'segment', 'blend', 'stopping'
+#: Two poses are the same when within this distance (m) and angle (rad).
+POSE_TOLERANCE_M = 1e-6
+POSE_TOLERANCE_RAD = 1e-6
+
+
+def seconds_to_ns(seconds):
+    """Return a time in s as whole ns."""
+    return int(round(seconds * 1e9))
+
+
+def lead_start_ns(now_ns, rate, count):
+    """
+    Return the start time (ns) of a stream of count samples at rate Hz planned at now_ns.
+
+    The lead is a whole number of periods: a timer created at now_ns ticks
+    half a period after the times at which the samples become due, so that
+    jitter of up to half a period either way changes nothing.
+    """
+    periods = math.ceil((STREAM_LEAD + STREAM_LEAD_PER_SAMPLE * count) * rate)
+    return now_ns + seconds_to_ns(periods / rate)
+
+
+def next_start_ns(end_ns, rate):
+    """Return the start (ns) of a stream that follows one ending at end_ns: one period later."""
+    return end_ns + seconds_to_ns(1.0 / rate)
+
+
+def phases(trajectory, times):
+    """
+    Return (phase (K,) str, waypoint (K,) int) of the samples at times (K,) s.
+
+    trajectory.intervals gives (kind, planned index, t_start, t_end);
+    trajectory.input_index maps a planned pose to its request pose.  A
+    segment reports its start pose, a blend its pose.
+    """
+    intervals = trajectory.intervals
+    if not intervals:
+        return np.full(len(times), SEGMENT, dtype=object), np.zeros(len(times), dtype=int)
+    starts = np.array([iv[2] for iv in intervals])
+    at = np.clip(np.searchsorted(starts, times, side='right') - 1, 0, len(intervals) - 1)
+    kinds = np.array([iv[0] for iv in intervals], dtype=object)
+    planned = np.array([iv[1] for iv in intervals], dtype=int)
+    inputs = np.asarray(trajectory.input_index, dtype=int)
+    return kinds[at], inputs[planned[at]]
+
+
+def pose_gap(position_a, quaternion_a, position_b, quaternion_b):
+    """Return (distance m, angle rad) between two poses; quaternions x, y, z, w (either sign)."""
+    distance = float(np.linalg.norm(np.asarray(position_a) - np.asarray(position_b)))
+    qa = np.asarray(quaternion_a, dtype=float)
+    qb = np.asarray(quaternion_b, dtype=float)
+    dot = abs(float(qa @ qb)) / (np.linalg.norm(qa) * np.linalg.norm(qb))
+    return distance, 2.0 * math.acos(min(1.0, dot))
+
+
+def same_pose(position_a, quaternion_a, position_b, quaternion_b):
+    """Return True if two poses agree within POSE_TOLERANCE_M and POSE_TOLERANCE_RAD."""
+    distance, angle = pose_gap(position_a, quaternion_a, position_b, quaternion_b)
+    return distance <= POSE_TOLERANCE_M and angle <= POSE_TOLERANCE_RAD
+
+
+class Stream:
+    """
+    The samples of one executing plan and its progress.
+
+    The samples are held once: times (K,) s from the start, sample (the
+    planner's PoseSample arrays, (K, ...)) and points (their K messages,
+    built once).  t0_ns: start time on the node clock; next_index: the
+    first sample not yet published.  owner: whoever started it (a goal, or
+    None for a PlanPath call).  stopped_at: the trajectory time (s) from
+    which a stop replaced the tail, or None.
+    """
+
+    def __init__(self, plan, t0_ns, owner=None):
+        self.plan = plan
+        self.owner = owner
+        self.trajectory = plan.trajectory
+        self.times = plan.times
+        self.sample = plan.sample
+        self.points = plan.points
+        self.rate = plan.rate
+        self.t0_ns = t0_ns
+        self.stamp = messages.time_from_ns(t0_ns)
+        self.header = messages.setpoint_header(plan.job.frame_id, self.stamp)
+        self.joint_names = [plan.config.joint_name]
+        self.phase, self.waypoint = phases(plan.trajectory, plan.times)
+        self.next_index = 0
+        self.stopped_at = None
+
+    @property
+    def done(self):
+        """True once every sample is published."""
+        return self.next_index >= len(self.times)
+
+    @property
+    def end_ns(self):
+        """Time of the last sample on the node clock, ns."""
+        return self.t0_ns + seconds_to_ns(self.times[-1])
+
+    @property
+    def motion_time(self):
+        """The planned duration, s (before any stop)."""
+        return float(self.plan.trajectory.duration)
+
+    def due(self, now_ns):
+        """
+        Return how many samples are due at now_ns (ns on the node clock).
+
+        A sample is due half a period before its time, so that timer jitter
+        of up to half a period neither delays it by a period nor doubles up.
+        """
+        elapsed = (now_ns - self.t0_ns) * 1e-9
+        return int(np.searchsorted(self.times, elapsed + 0.5 / self.rate, side='right'))
+
+    def setpoint(self, index):
+        """Return the one-point setpoint message of sample index."""
+        return messages.setpoint_message(self.header, self.joint_names, self.points[index])
+
+    def last_pose(self):
+        """Return (position (3,) m, quaternion (4,)) of the last sample: where it comes to rest."""
+        return self.sample.position[-1], self.sample.orientation[-1]
+
+    def stop_time(self, now_ns, margin):
+        """
+        Return the trajectory time (s) to brake from: margin s after now_ns.
+
+        Never before the last published sample (samples go out up to half a
+        period early).
+        """
+        published = self.next_index
+        last = float(self.times[published - 1]) if published else 0.0
+        return max((now_ns - self.t0_ns) * 1e-9 + margin, last)
+
+    def replace_tail(self, stopped, times, sample, t_stop):
+        """
+        Replace the samples not yet published by those of a stop; return '' or why not.
+
+        stopped: the stop trajectory (equal to the running one up to t_stop
+        s, then braking to rest); times (K',) and sample: it sampled at the
+        stream's rate from 0.  'late' means a sample past t_stop is already
+        out (compute again from later).
+        """
+        published = self.next_index
+        if published and self.times[published - 1] > t_stop:
+            return 'late'
+        if len(times) < published or not np.allclose(
+                times[:published], self.times[:published], rtol=0.0, atol=1e-9):
+            return 'the stop trajectory is not on the running time base'
+        tail = messages.pose_trajectory_points(times, sample, start=published)
+        self.sample = type(sample)(*(np.concatenate([old[:published], new[published:]])
+                                     for old, new in zip(self.sample, sample)))
+        self.points = self.points[:published] + tail
+        self.times = times
+        self.trajectory = stopped
+        # Up to the (first) stop the phases are the plan's; after it, braking.
+        self.stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
+        self.phase, self.waypoint = phases(self.plan.trajectory, times)
+        stopping = times > self.stopped_at
+        self.phase[stopping] = STOPPING
+        before = np.flatnonzero(~stopping)
+        self.waypoint[stopping] = self.waypoint[before[-1]] if before.size else 0
+        return ''

@@ -190,5 +190,3 @@ class GoalServer:
         """Destroy the action server."""
         self._server.destroy()
         self._motion.on_feedback = self._motion.on_start = self._motion.on_end = None
-
-

@@ -35,7 +35,7 @@ import tempfile
 import threading
 import time
 
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 from pickplace_interfaces.action import ExecutePath

@@ -30,8 +30,7 @@ import time
 
 from pickplace_ros import messages
 from pickplace_ros import streaming
-from pickplace_ros.qos import SETPOINT_QOS
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from pickplace_ros.setpoints import SetpointStreamer
 
 #: Tries at computing a stop before the stream overtakes its start (margin doubling each time).
 STOP_ATTEMPTS = 4
@@ -82,37 +81,105 @@ def mismatch(previous, plan):
             f'{streaming.POSE_TOLERANCE_RAD:g} rad)')
 
 
+def outcome(stream):
+    """Return (outcome, message) of the goal whose stream has just ended."""
+    early = stream.stopped_at is not None
+    if stream.owner.cancel_requested:
+        return CANCELED, ('canceled: brought to rest along the path' if early
+                          else 'canceled, but it ran to its end')
+    if early:
+        return ABORTED, 'stopped by ~/stop: brought to rest along the path'
+    return SUCCEEDED, 'reached the last pose'
+
+
+def busy_message(stream, queued, now_ns):
+    """Return why a PlanPath execute is refused while stream runs with queued goals behind."""
+    end_ns = stream.end_ns
+    behind = f', then {queued} queued goal(s)' if queued else ''
+    return (f'busy until t = {end_ns * 1e-9:.3f} s on the node clock '
+            f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now{behind}): a trajectory is '
+            'streaming; plan-only requests (execute: false) are served meanwhile')
+
+
+class GoalQueue:
+    """
+    The goals waiting behind the running motion, FIFO, and those accepted but not yet planned.
+
+    No lock of its own: Motion's guards it.
+    """
+
+    def __init__(self):
+        self._goals = deque()
+        self._reserved = 0
+
+    def __len__(self):
+        """Return how many goals wait."""
+        return len(self._goals)
+
+    def reserve(self, running, max_queued):
+        """Count in one more goal if there is room beside running (bool) and max_queued."""
+        if running + len(self._goals) + self._reserved >= 1 + max_queued:
+            return False
+        self._reserved += 1
+        return True
+
+    def planned(self):
+        """Release the reservation of a goal that has been planned: queued, started or ended."""
+        self._reserved -= 1
+
+    def append(self, goal):
+        """Queue goal at the end."""
+        self._goals.append(goal)
+
+    def remove(self, goal):
+        """Remove goal if it waits; return True if it did."""
+        if goal in self._goals:
+            self._goals.remove(goal)
+            return True
+        return False
+
+    def next_after(self, stream, finish):
+        """
+        Pop and return the next goal that starts where stream came to rest, or None.
+
+        Goals that start elsewhere are popped and ended with finish(goal,
+        ABORTED, reason).
+        """
+        while self._goals:
+            goal = self._goals.popleft()
+            reason = mismatch(stream, goal.plan)
+            if not reason:
+                return goal
+            finish(goal, ABORTED, reason)
+        return None
+
+    def drain(self):
+        """Pop and return every waiting goal."""
+        goals = list(self._goals)
+        self._goals.clear()
+        return goals
+
+
 class Motion:
     """The setpoint stream of a node and the queue of goals behind it (see the module)."""
 
     def __init__(self, node, timer_group, views, on_error):
         """on_error(where) logs an exception being handled; views: the node's Views."""
-        self._node = node
-        self._group = timer_group
         self._views = views
-        self._on_error = on_error
         self._lock = threading.Lock()
-        self._stream = None
-        self._timer = None
-        self._queue = deque()
-        self._reserved = 0
+        self._streamer = SetpointStreamer(node, self._lock, timer_group, on_error)
+        self._streamer.on_phase = self._on_phase
+        self._streamer.on_end = self._ended
+        self._queue = GoalQueue()
         self._stop_cost = STOP_COST_GUESS
-        self._publisher = node.create_publisher(MultiDOFJointTrajectory, '~/setpoints',
-                                                SETPOINT_QOS)
-        #: on_feedback(goal, stream, index): called (lock held) on every phase change.
+        #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
         #: on_start(goal) and on_end(goal): a goal began streaming / ended (lock held).
         self.on_start = None
         self.on_end = None
 
-    def _now_ns(self):
-        return self._node.get_clock().now().nanoseconds
-
     def _running(self):
-        stream = self._stream
-        return None if stream is None or stream.done else stream
-
-    # ----------------------------------------------------------------- PlanPath
+        return self._streamer.running()
 
     def busy(self):
         """Return why a PlanPath execute must wait ('' if nothing streams)."""
@@ -121,14 +188,8 @@ class Motion:
 
     def _busy(self):
         stream = self._running()
-        if stream is None:
-            return ''
-        end_ns = stream.end_ns
-        queued = f', then {len(self._queue)} queued goal(s)' if self._queue else ''
-        return (f'busy until t = {end_ns * 1e-9:.3f} s on the node clock '
-                f'({max(0.0, (end_ns - self._now_ns()) * 1e-9):.3f} s from now{queued}): a '
-                'trajectory is streaming; plan-only requests (execute: false) are served '
-                'meanwhile')
+        return '' if stream is None else busy_message(stream, len(self._queue),
+                                                      self._streamer.now_ns())
 
     def execute(self, plan):
         """Stream plan a short lead from now; return (start stamp, '') or (None, busy reason)."""
@@ -136,32 +197,23 @@ class Motion:
             busy = self._busy()  # checked again here: a stream may have started meanwhile
             if busy:
                 return None, busy
-            stream = self._start(plan, streaming.lead_start_ns(
-                self._now_ns(), plan.rate, len(plan.points)))
-            return stream.stamp, ''
-
-    # ----------------------------------------------------------------- goals
+            return self._start(plan).stamp, ''
 
     def reserve(self, max_queued):
         """Count in one more goal if it finds room (the running one + max_queued); say if so."""
         with self._lock:
-            active = (self._running() is not None) + len(self._queue) + self._reserved
-            if active >= 1 + max_queued:
-                return False
-            self._reserved += 1
-            return True
+            return self._queue.reserve(self._running() is not None, max_queued)
 
     def submit(self, goal):
         """Start a reserved goal now if nothing streams, else queue it (FIFO)."""
         with self._lock:
-            self._reserved -= 1
+            self._queue.planned()
             if goal.plan is None:
                 self._finish(goal, ABORTED, goal.error)
             elif goal.cancel_requested:
                 self._finish(goal, CANCELED, 'canceled before it started')
-            elif self._running() is None and not self._queue:
-                self._start(goal.plan, streaming.lead_start_ns(
-                    self._now_ns(), goal.plan.rate, len(goal.plan.points)), goal)
+            elif self._running() is None and not len(self._queue):
+                self._start(goal.plan, goal=goal)
             else:
                 self._queue.append(goal)
 
@@ -169,8 +221,7 @@ class Motion:
         """Cancel a goal: drop it from the queue, or stop it along its path if it runs."""
         with self._lock:
             goal.cancel_requested = True
-            if goal in self._queue:
-                self._queue.remove(goal)
+            if self._queue.remove(goal):
                 self._finish(goal, CANCELED, 'canceled while queued: removed from the queue')
                 return
             running = self._running()
@@ -188,100 +239,56 @@ class Motion:
                 return None
             return stream, stream.next_index - 1
 
-    def _finish(self, goal, outcome, message):
+    def _finish(self, goal, result, message):
         if goal.outcome is None:
-            goal.outcome = outcome
+            goal.outcome = result
             goal.message = message if not goal.message else f'{message}; {goal.message}'
         if self.on_end is not None:
             self.on_end(goal)
 
-    # ----------------------------------------------------------------- streaming
-
-    def _start(self, plan, t0_ns, goal=None):
-        """Make plan the running stream from t0_ns (lock held); return the Stream."""
-        stream = streaming.Stream(plan, t0_ns, goal)
-        previous = self._stream
-        self._stream = stream
+    def _start(self, plan, t0_ns=None, goal=None):
+        """Stream plan from t0_ns (None: a lead from now); return the Stream (lock held)."""
+        if t0_ns is None:
+            t0_ns = streaming.lead_start_ns(self._streamer.now_ns(), plan.rate,
+                                            len(plan.points))
+        stream = self._streamer.start(plan, t0_ns, goal)
         if goal is not None:
             goal.stream = stream
             if self.on_start is not None:
                 self.on_start(goal)
-        if (self._timer is None or self._timer.is_canceled() or previous is None
-                or previous.rate != stream.rate):
-            if self._timer is not None:
-                self._node.destroy_timer(self._timer)
-            self._timer = self._node.create_timer(1.0 / stream.rate, self._on_timer,
-                                                  callback_group=self._group)
-        self._views.publish(plan, self._trajectory_msg(stream), stream.sample, stream.stamp)
+        self._publish_views(stream)
         return stream
 
-    @staticmethod
-    def _trajectory_msg(stream):
-        return messages.trajectory_message(stream.points, stream.header.frame_id,
-                                           stream.joint_names[0], stream.stamp)
+    def _publish_views(self, stream):
+        self._views.publish(stream.plan, messages.trajectory_message(
+            stream.points, stream.header.frame_id, stream.joint_names[0], stream.stamp),
+            stream.sample, stream.stamp)
 
-    def _on_timer(self):
-        try:
-            with self._lock:
-                stream = self._running()
-                if stream is not None:
-                    # Due samples follow from the clock, not from counting ticks: rcl timers
-                    # skip missed periods, and every sample must still go out once.
-                    self._publish_due(stream, self._now_ns())
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('setpoint timer')
-
-    def _publish_due(self, stream, now_ns):
-        goal = stream.owner
-        for i in range(stream.next_index, stream.due(now_ns)):
-            self._publisher.publish(stream.setpoint(i))
-            # Advance per message: if a publish raises, nothing is sent twice.
-            stream.next_index = i + 1
-            if goal is not None and self.on_feedback is not None and (
-                    i == 0 or stream.phase[i] != stream.phase[i - 1]
-                    or stream.waypoint[i] != stream.waypoint[i - 1]):
-                self.on_feedback(goal, stream, i)
-        if stream.done:
-            self._ended(stream)
+    def _on_phase(self, stream, index):
+        if self.on_feedback is not None:
+            self.on_feedback(stream.owner, stream, index)
 
     def _ended(self, stream):
-        """The last sample of stream is out: end its goal, start the next goal (lock held)."""
-        self._node.get_logger().info(f'stream finished: {len(stream.times)} setpoints, '
-                                     f'{stream.times[-1]:.3f} s')
-        goal = stream.owner
-        if goal is not None:
-            early = stream.stopped_at is not None
-            if goal.cancel_requested:
-                self._finish(goal, CANCELED, 'canceled: brought to rest along the path'
-                             if early else 'canceled, but it ran to its end')
-            elif early:
-                self._finish(goal, ABORTED, 'stopped by ~/stop: brought to rest along the path')
-            else:
-                self._finish(goal, SUCCEEDED, 'reached the last pose')
-        while self._queue:
-            following = self._queue.popleft()
-            reason = mismatch(stream, following.plan)
-            if reason:
-                self._finish(following, ABORTED, reason)
-                continue
+        """End the goal of a stream whose last sample is out; start the next goal (lock held)."""
+        if stream.owner is not None:
+            self._finish(stream.owner, *outcome(stream))
+        following = self._queue.next_after(stream, self._finish)
+        if following is None:
+            self._streamer.idle()
+        else:
             self._start(following.plan, streaming.next_start_ns(
                 stream.end_ns, following.plan.rate), following)
-            return
-        self._timer.cancel()
-
-    # ----------------------------------------------------------------- stop
 
     def stop(self, cancel=None):
         """
         Bring the running stream to rest along its path; return (success, message).
 
-        Uses Trajectory.stop_trajectory(t_stop): equal to the running one up
-        to t_stop (s), then braking to rest along the same path within the
-        limits.  It is computed outside the lock, from a t_stop a margin
-        ahead (the expected computation time), so the stream keeps its rate
-        meanwhile; if the computation outlasts the margin it is redone with a
-        larger one.  cancel: the goal being cancelled (it must be the
-        running one), or None for ~/stop, which also aborts every queued goal.
+        The stop (streaming.brake) is computed outside the lock, from a
+        t_stop a margin ahead (the expected computation time), so the stream
+        keeps its rate meanwhile; if the computation outlasts the margin it
+        is redone with a larger one.  Then the stream's tail is replaced.
+        cancel: the goal being cancelled (it must be the running one), or
+        None for ~/stop, which also aborts every queued goal.
         """
         for attempt in range(STOP_ATTEMPTS):
             with self._lock:
@@ -289,20 +296,15 @@ class Motion:
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
                 margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * 2 ** attempt
-                t_stop = stream.stop_time(self._now_ns(), margin)
+                t_stop = stream.stop_time(self._streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()
-            stopped = running.stop_trajectory(t_stop)
-            if not stopped.found:
-                return False, (
-                    f'no stop along the planned path within the limits near t = {t_stop:.3f} s '
-                    'of the trajectory (the plan is at a jerk limit nearly all the time there, '
-                    'as on densely blended paths); the stream continues to its next rest at '
-                    f't = {stopped.duration:.3f} s of the trajectory')
-            times, sample = stopped.sample_uniform(stream.rate)
+            stopped, times, sample, reason = streaming.brake(running, t_stop, stream.rate)
+            if reason:
+                return False, reason
             self._stop_cost = max(time.perf_counter() - start, 0.5 * self._stop_cost)
             with self._lock:
-                if self._stream is not stream or stream.done:
+                if self._streamer.stream is not stream or stream.done:
                     return False, 'nothing is streaming (the stream ended meanwhile)'
                 if stream.trajectory is not running:
                     continue  # another stop came first: brake from its plan
@@ -312,10 +314,8 @@ class Motion:
                 if reason:
                     return False, f'stop failed: {reason}; the stream continues'
                 dropped = self._drop_queue() if cancel is None else ''
-                self._views.publish(stream.plan, self._trajectory_msg(stream), stream.sample,
-                                    stream.stamp)
-                end_ns = stream.end_ns
-                now_ns = self._now_ns()
+                self._publish_views(stream)
+                end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
             return True, (f'stopping from t = {t_stop:.3f} s of the trajectory: at rest at '
                           f't = {end_ns * 1e-9:.3f} s on the node clock '
                           f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now), '
@@ -325,18 +325,16 @@ class Motion:
 
     def _drop_queue(self):
         """Abort every queued goal (~/stop means stop); return a note for the message."""
-        count = len(self._queue)
-        while self._queue:
-            self._finish(self._queue.popleft(), ABORTED, 'dropped from the queue by ~/stop')
-        return f'; {count} queued goal(s) aborted' if count else ''
+        goals = self._queue.drain()
+        for goal in goals:
+            self._finish(goal, ABORTED, 'dropped from the queue by ~/stop')
+        return f'; {len(goals)} queued goal(s) aborted' if goals else ''
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""
         with self._lock:
-            if self._timer is not None:
-                self._timer.cancel()
+            self._streamer.idle()
             stream = self._running()
-            goals = list(self._queue) + ([stream.owner] if stream and stream.owner else [])
-            self._queue.clear()
+            goals = self._queue.drain() + ([stream.owner] if stream and stream.owner else [])
             for goal in goals:
                 self._finish(goal, ABORTED, 'the node is shutting down')

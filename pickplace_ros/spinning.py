@@ -61,7 +61,7 @@ class ShutdownRequest:
 
     @property
     def requested(self):
-        """True once a signal arrived (or request() was called)."""
+        """Return True once a signal arrived (or request() was called)."""
         return self._event.is_set()
 
 
@@ -90,16 +90,22 @@ class DrainingExecutor(Executor):
             return
         self._pool.submit(handler)
         self._running.append(handler)
+        self._collect()
+
+    def _collect(self):
+        """Forget finished callbacks, reporting what escaped one (the node's catch their own)."""
         for task in [t for t in self._running if t.done()]:
             self._running.remove(task)
-            if task.exception() is not None:
-                # The node's callbacks catch their own; this is one of rclpy's.
-                self._on_error(f'executor task ({type(task.exception()).__name__}: '
-                               f'{task.exception()})')
+            exc = task.exception()
+            # A timer cancelled between being ready and being called (the stream ended)
+            # fails in rclpy with 'timer is canceled': nothing was lost.
+            if exc is not None and 'timer is canceled' not in str(exc):
+                self._on_error(f'executor task ({type(exc).__name__}: {exc})')
 
     def shutdown(self, timeout_sec=None):
         """Wait for every callback handed out, then shut the executor down."""
         self._pool.shutdown(wait=True)
+        self._collect()
         return super().shutdown(timeout_sec)
 
 

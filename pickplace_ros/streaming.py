@@ -92,6 +92,26 @@ def same_pose(position_a, quaternion_a, position_b, quaternion_b):
     return distance <= POSE_TOLERANCE_M and angle <= POSE_TOLERANCE_RAD
 
 
+def brake(trajectory, t_stop, rate):
+    """
+    Compute the stop of trajectory from t_stop (s); return (stopped, times, sample, '').
+
+    stopped: trajectory.stop_trajectory(t_stop), equal to trajectory up to
+    t_stop, then braking to rest along the same path within the limits;
+    times, sample: it sampled at rate Hz.  When there is no such stop,
+    return (None, None, None, the reason).
+    """
+    stopped = trajectory.stop_trajectory(t_stop)
+    if not stopped.found:
+        return None, None, None, (
+            f'no stop along the planned path within the limits near t = {t_stop:.3f} s of the '
+            'trajectory (the plan is at a jerk limit nearly all the time there, as on densely '
+            'blended paths); the stream continues to its next rest at '
+            f't = {stopped.duration:.3f} s of the trajectory')
+    times, sample = stopped.sample_uniform(rate)
+    return stopped, times, sample, ''
+
+
 class Stream:
     """
     The samples of one executing plan and its progress.
@@ -122,7 +142,7 @@ class Stream:
 
     @property
     def done(self):
-        """True once every sample is published."""
+        """Return True once every sample is published."""
         return self.next_index >= len(self.times)
 
     @property
@@ -132,7 +152,7 @@ class Stream:
 
     @property
     def motion_time(self):
-        """The planned duration, s (before any stop)."""
+        """Return the planned duration, s (before any stop)."""
         return float(self.plan.trajectory.duration)
 
     def due(self, now_ns):
@@ -144,6 +164,13 @@ class Stream:
         """
         elapsed = (now_ns - self.t0_ns) * 1e-9
         return int(np.searchsorted(self.times, elapsed + 0.5 / self.rate, side='right'))
+
+    def phase_changed(self, index):
+        """Return True if sample index starts the stream or a phase (or another pose's)."""
+        if index == 0:
+            return True
+        return (self.phase[index] != self.phase[index - 1]
+                or self.waypoint[index] != self.waypoint[index - 1])
 
     def setpoint(self, index):
         """Return the one-point setpoint message of sample index."""

@@ -22,8 +22,10 @@ by every process a test starts (nodes, clients).
 
 
 import os
+import time
 
 import hypothesis
+import numpy as np
 import pytest
 
 
@@ -104,3 +106,26 @@ def session(request, ros_domain_id):
 def client(session):
     """Return the module's PlannerClient (the session's, spun in its own thread)."""
     return session.client
+
+
+@pytest.fixture(scope='module')
+def limits(client):
+    """Return the node's translational limits: vmax, amax, jmax, each (3,), m/s, m/s^2, m/s^3."""
+    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
+    return tuple(np.asarray(values[name], dtype=float)[:3]
+                 for name in ('max_velocity', 'max_acceleration', 'max_jerk'))
+
+
+@pytest.fixture
+def recorder(client):
+    """
+    Subscribe to ~/setpoints (matched to the node's publisher) for one test.
+
+    Matching is seen from this side; the node's writer matches the new
+    reader on its own discovery: give it a moment, so that a stream started
+    next is received from its first setpoint.
+    """
+    rec = client.record_setpoints()
+    time.sleep(0.3)
+    yield rec
+    rec.close()

@@ -62,14 +62,6 @@ def config(client):
     return limits, values['update_rate'], values['default_blend_angle']
 
 
-@pytest.fixture
-def recorder(client):
-    """Subscribe to ~/setpoints (matched to the node's publisher) for one test."""
-    rec = client.record_setpoints()
-    yield rec
-    rec.close()
-
-
 def as_sample(arr):
     """Return the PoseSample-like view of message arrays (messages.points_to_arrays)."""
     return SimpleNamespace(position=arr['position'], orientation=arr['orientation'],

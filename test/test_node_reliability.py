@@ -43,7 +43,8 @@ from pickplace_ros import messages
 from pickplace_ros.client import make_request
 from pickplace_ros.client import PlannerClient
 import pytest
-from test_node_stream import check_sequence
+from streamcheck import check_sequence
+from streamcheck import check_taylor
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
 #: A good request, asked after faults to show the node still serves.
@@ -66,29 +67,6 @@ def rss_kb(pid):
 def report(text):
     """Print one figure for docs/reliability.md (shown with pytest -s)."""
     print(f'reliability: {text}', flush=True)
-
-
-@pytest.fixture(scope='module')
-def limits(client):
-    """Return (vmax, amax, jmax), each (3,), of the node's translational limits."""
-    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
-    return tuple(np.asarray(values[name], dtype=float)[:3]
-                 for name in ('max_velocity', 'max_acceleration', 'max_jerk'))
-
-
-@pytest.fixture
-def recorder(client):
-    """
-    Subscribe to ~/setpoints (matched to the node's publisher) for one test.
-
-    Matching is seen from this side; the node's writer matches the new
-    reader on its own discovery: give it a moment, so that a stream started
-    next is received from its first setpoint.
-    """
-    rec = client.record_setpoints()
-    time.sleep(0.3)
-    yield rec
-    rec.close()
 
 
 @pytest.fixture
@@ -209,13 +187,7 @@ def test_stop_at_cruise_is_as_fast_as_the_limits(client, recorder, limits, rate_
     # On the line, moving forward only, within the limits; C2 with |jerk| <= jmax.
     np.testing.assert_array_equal(p[:, 1:], 0.0)
     assert np.all(np.diff(p[:, 0]) >= 0.0)
-    assert np.all(np.abs(v) <= vmax * (1 + 1e-9)) and np.all(np.abs(a) <= amax * (1 + 1e-9))
-    dt = np.diff(t)[:, None]
-    slack = 2e-9 / dt  # time_from_start has 1 ns resolution
-    assert np.all(np.abs(np.diff(p, axis=0) / dt - v[:-1] - a[:-1] * dt / 2)
-                  <= jmax * dt ** 2 / 6 + vmax * slack + 1e-12)
-    assert np.all(np.abs(np.diff(v, axis=0) / dt - a[:-1]) <= jmax * dt / 2 + amax * slack)
-    assert np.all(np.abs(np.diff(a, axis=0)) / dt <= jmax * (1 + slack + 1e-9))
+    check_taylor(t, p, v, a, vmax, amax, jmax)
     assert not np.any(v[-1]) and not np.any(a[-1])
     # As fast as the limits allow: braking from cruise takes v/A + A/J, reaching -A.
     cruise = np.flatnonzero(v[:, 0] >= vmax[0] * (1 - 1e-9))

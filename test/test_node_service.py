@@ -26,6 +26,7 @@ from pickplace_ros import messages
 from pickplace_ros import views
 from pickplace_ros.client import make_request
 import pytest
+from streamcheck import check_taylor
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
@@ -51,9 +52,7 @@ def check_trajectory(msg, motion_time, rate, limits, pick, place):
     """
     Check a sampled trajectory message on its own samples; return its arrays.
 
-    limits: (vmax, amax, jmax), each (3,).  The bounds used follow from
-    Taylor's theorem with |jerk| <= jmax: over a step dt,
-    |dp/dt - v - a dt/2| <= jmax dt^2 / 6 and |dv/dt - a| <= jmax dt / 2.
+    limits: (vmax, amax, jmax), each (3,), checked by streamcheck.check_taylor.
     """
     vmax, amax, jmax = limits
     arr = messages.trajectory_to_arrays(msg)
@@ -68,15 +67,7 @@ def check_trajectory(msg, motion_time, rate, limits, pick, place):
     np.testing.assert_allclose(p[-1], place, rtol=0, atol=1e-12)
     for end in (0, -1):
         assert not np.any(v[end]) and not np.any(a[end]), 'ends must be at rest'
-    dt = np.diff(t)[:, None]
-    # time_from_start is rounded to 1 ns: allow that much relative error in dt.
-    slack = 2e-9 / dt
-    assert np.all(np.abs(np.diff(p, axis=0) / dt - v[:-1] - a[:-1] * dt / 2)
-                  <= jmax * dt ** 2 / 6 + vmax * slack + 1e-12)
-    assert np.all(np.abs(np.diff(v, axis=0) / dt - a[:-1]) <= jmax * dt / 2 + amax * slack)
-    assert np.all(np.abs(v) <= vmax * (1 + 1e-9))
-    assert np.all(np.abs(a) <= amax * (1 + 1e-9))
-    assert np.all(np.abs(np.diff(a, axis=0)) / dt <= jmax * (1 + slack + 1e-9))
+    check_taylor(t, p, v, a, vmax, amax, jmax)
     np.testing.assert_allclose(arr['orientation'], np.broadcast_to(IDENTITY, (count, 4)))
     assert not np.any(arr['angular_velocity']) and not np.any(arr['angular_acceleration'])
     return arr

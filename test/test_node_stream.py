@@ -24,8 +24,8 @@ import time
 import numpy as np
 from pickplace_ros import messages
 from pickplace_ros.client import make_request
-from pickplace_ros.planner import Trajectory
 import pytest
+from streamcheck import check_sequence
 
 #: About 0.6 s of motion.
 SHORT = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.1, 0.05]])
@@ -33,22 +33,6 @@ SHORT_RADII = [0.0, 0.03, 0.0]
 #: About 1.6 s of motion: long enough to act on mid-stream.
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 LONG_RADII = [0.0, 0.1, 0.0]
-
-
-@pytest.fixture
-def recorder(client):
-    """Subscribe to ~/setpoints (matched to the node's publisher) for one test."""
-    rec = client.record_setpoints()
-    yield rec
-    rec.close()
-
-
-@pytest.fixture(scope='module')
-def limits(client):
-    """Return (vmax, amax, jmax), each (3,), of the node's configuration."""
-    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
-    return tuple(np.asarray(values[name], dtype=float)[:3]
-                 for name in ('max_velocity', 'max_acceleration', 'max_jerk'))
 
 
 def execute(client, recorder, positions, radii, timeout=None):
@@ -62,18 +46,6 @@ def execute(client, recorder, positions, radii, timeout=None):
     recorder.wait_until_quiet(0.2, timeout=5.0)
     msgs, _ = recorder.snapshot()
     return response, recorder.arrays(), msgs
-
-
-def check_sequence(recorded, rate, stamp):
-    """Check k = 0.. (or a contiguous run) at k / rate, one header.stamp, rest at the end."""
-    t = recorded['t']
-    k = np.round(t[:-1] * rate).astype(int)
-    assert np.all(np.diff(k) == 1), 'every k once, in order'
-    np.testing.assert_allclose(t[:-1], k / rate, rtol=0, atol=1e-9)
-    assert 0.0 < t[-1] - t[-2] <= 1.0 / rate + 1e-9
-    np.testing.assert_array_equal(recorded['stamp'], np.full(len(t), stamp))
-    assert not np.any(recorded['velocity'][-1]) and not np.any(recorded['acceleration'][-1])
-    return k
 
 
 def check_stream(recorded, msgs, response, rate, place):
@@ -189,8 +161,6 @@ def test_stop_when_idle(client):
     assert 'nothing is streaming' in response.message
 
 
-@pytest.mark.skipif(not hasattr(Trajectory, 'stop_trajectory'),
-                    reason='the planner has no Trajectory.stop_trajectory() yet')
 def test_stop_mid_stream(client, recorder, limits):
     """Stop brings the stream to rest early, along the planned path, within the limits."""
     first = client.plan(make_request(LONG, LONG_RADII, execute=True))

@@ -181,6 +181,7 @@ def main(args=None):
     except InvalidParameterValueException as exc:
         print(f'{NODE_NAME}: invalid parameter: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
+        shutdown.ignore()
         return 1
     # Start-up objects (modules, the node) are never garbage: keep them out of the scans.
     gc.freeze()

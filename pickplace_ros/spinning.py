@@ -59,6 +59,17 @@ class ShutdownRequest:
         """Ask for the shutdown, as a signal does."""
         self._event.set()
 
+    def ignore(self):
+        """
+        Ignore SIGINT and SIGTERM from now on (the shutdown is done; the process exits).
+
+        Python resets its own handlers to the default (terminate) when the
+        interpreter finalizes; a signal then would end the process with
+        -2 or -15.  Ignored signals stay ignored.
+        """
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
     @property
     def requested(self):
         """Return True once a signal arrived (or request() was called)."""
@@ -113,6 +124,8 @@ def spin_until_shutdown(node, request, num_threads, before_drain):
     """
     Spin node until request is set; then end it: before_drain(), drain, destroy, shut down.
 
+    Signals are ignored from then on: the process only has to exit.
+
     before_drain() must make every running callback return (a goal's execute
     callback waits for its motion).
     """
@@ -130,3 +143,4 @@ def spin_until_shutdown(node, request, num_threads, before_drain):
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        request.ignore()

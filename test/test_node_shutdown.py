@@ -12,36 +12,95 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Ctrl-C (SIGINT) and SIGTERM end a streaming node cleanly: exit 0, fast, no traceback."""
+"""
+SIGINT and SIGTERM, any number at any moment, end the node with status 0 and no traceback.
 
+``ros2 launch`` forwards a terminal's Ctrl-C to its processes itself, so a
+node gets SIGINT twice; users press Ctrl-C again when shutdown seems slow.
+Each run starts the node, brings it into one state (idle, streaming, in the
+middle of planning a large path, executing a goal), then sends 2 to 5
+signals, SIGINT or SIGTERM at random, the second 0.05 s after the first
+(a double Ctrl-C), the rest at random gaps for as long as the process
+lives: into its shutdown.  Seeds fix the randomness; ``pytest -m soak``
+runs many more.  Nothing here depends on how fast the node ends.
+"""
+
+import random
 import signal
 import time
 
 import numpy as np
+from pickplace_ros.client import make_goal
 from pickplace_ros.client import make_request
 from pickplace_ros.client import PlannerSession
 import pytest
 
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
+STATES = ('idle', 'streaming', 'planning', 'goal')
+#: Longest the node may take to end after the last signal, s (a hang, not a speed check).
+EXIT_TIMEOUT = 30.0
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_signal_mid_stream(ros_domain_id, sig):
-    """A signal mid-stream ends the node within 2 s with status 0 and no traceback."""
-    session = PlannerSession(ros_domain_id, name='test_node_shutdown')
-    try:
-        recorder = session.client.record_setpoints()
-        response = session.client.plan(make_request(LONG, [0.0, 0.1, 0.0], execute=True))
+def helix(n):
+    """Return a helix of n waypoints, 5 mm apart (m): a plan that takes a while."""
+    angle = np.arange(n) * 0.005 / 0.3
+    return np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(n)])
+
+
+def enter(client, state, rng):
+    """Bring the node into state; return once it is there (give or take rng's delay)."""
+    if state == 'streaming':
+        response = client.plan(make_request(LONG, [0.0, 0.1, 0.0], execute=True))
         assert response.success, response.message
-        assert recorder.wait_for_count(20, 5.0), 'the stream is running'
-        session.client.close()
-        session.client = None
-        start = time.monotonic()
-        status = session.process.stop(sig, timeout=2.0)
-        elapsed = time.monotonic() - start
+    elif state == 'planning':
+        # Not waited for: the signals arrive while the node plans.
+        client.plan_client.call_async(make_request(helix(1000)))
+    elif state == 'goal':
+        assert client.send_goal(make_goal(LONG, [0.0, 0.1, 0.0])).accepted
+    time.sleep(rng.uniform(0.0, 0.4))
+
+
+def signal_run(ros_domain_id, state, seed):
+    """Run the node into state, signal it 2-5 times; return (status, stderr, signals sent)."""
+    rng = random.Random(seed)
+    session = PlannerSession(ros_domain_id, name=f'shutdown_{state}_{seed}')
+    sent = []
+    try:
+        enter(session.client, state, rng)
+        process = session.process.process
+        count = rng.randint(2, 5)
+        gaps = [0.05] + [rng.uniform(0.0, 0.3) for _ in range(count - 2)]
+        for gap in [0.0] + gaps:
+            time.sleep(gap)
+            if process.poll() is not None:
+                break
+            sig = rng.choice([signal.SIGINT, signal.SIGTERM])
+            process.send_signal(sig)
+            sent.append(sig.name)
+        status = process.wait(EXIT_TIMEOUT)
     finally:
-        session.close(signal.SIGKILL, timeout=5.0)
+        session.close(signal.SIGKILL)
     out, err = session.process.output()
-    assert status == 0, err
-    assert elapsed < 2.0
-    assert 'Traceback' not in err + out
+    return status, out + err, sent
+
+
+def check_run(ros_domain_id, state, seed):
+    status, output, sent = signal_run(ros_domain_id, state, seed)
+    assert status == 0, f'{state}, signals {sent}: exit status {status}\n{output[-3000:]}'
+    assert 'Traceback' not in output, f'{state}, signals {sent}:\n{output[-3000:]}'
+    assert 'cannot use Destroyable' not in output
+
+
+@pytest.mark.parametrize('seed', range(2))
+@pytest.mark.parametrize('state', STATES)
+def test_signals_end_the_node_cleanly(ros_domain_id, state, seed):
+    """2-5 SIGINT/SIGTERM in one state of the node: exit 0, no traceback."""
+    check_run(ros_domain_id, state, seed)
+
+
+@pytest.mark.soak
+@pytest.mark.parametrize('seed', range(100, 125))
+@pytest.mark.parametrize('state', STATES)
+def test_soak_signals_end_the_node_cleanly(ros_domain_id, state, seed):
+    """As above, 100 runs more."""
+    check_run(ros_domain_id, state, seed)

@@ -12,3 +12,4 @@ pickplace_planner:
     frame_id: "world"
     joint_name: "end_effector"
     max_waypoints: 10000
+    max_queued_goals: 8

@@ -35,7 +35,7 @@ import tempfile
 import threading
 import time
 
-from typing import List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from pickplace_interfaces.action import ExecutePath
@@ -401,6 +401,18 @@ class PlannerClient:
         response = _wait(self.parameters.get_parameters(list(names)), timeout, 'get_parameters')
         return {name: Parameter.from_parameter_msg(_named(name, value)).value
                 for name, value in zip(names, response.values)}
+
+    def get_parameter_types(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, int]:
+        """Return a dict name -> rcl_interfaces ParameterType value of the planner's parameters."""
+        response = _wait(self.parameters.get_parameter_types(list(names)), timeout,
+                         'get_parameter_types')
+        return dict(zip(names, response.types))
+
+    def delete_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
+        """Ask the planner to delete (undeclare) parameters; return name -> SetParametersResult."""
+        response = _wait(self.parameters.delete_parameters(list(names)), timeout,
+                         'delete_parameters')
+        return dict(zip(names, response.results))
 
     def describe_parameters(self, names, timeout=10.0):
         """Return a dict name -> rcl_interfaces ParameterDescriptor of the planner's parameters."""

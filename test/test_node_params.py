@@ -29,6 +29,7 @@ from pickplace_ros.client import make_request
 from pickplace_ros.client import NodeProcess
 from pickplace_ros.client import PlannerSession
 import pytest
+from rcl_interfaces.msg import ParameterType
 
 PATH = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.2, 0.1]])
 RADII = [0.0, 0.05, 0.0]
@@ -43,7 +44,27 @@ DEFAULTS = {
     'frame_id': 'world',
     'joint_name': 'end_effector',
     'max_waypoints': 10000,
+    'max_queued_goals': 8,
 }
+#: The type each parameter is declared with (rcl_interfaces/ParameterType).
+TYPES = {name: (ParameterType.PARAMETER_DOUBLE_ARRAY if isinstance(value, list) else
+                ParameterType.PARAMETER_DOUBLE if isinstance(value, float) else
+                ParameterType.PARAMETER_INTEGER if isinstance(value, int) else
+                ParameterType.PARAMETER_STRING) for name, value in DEFAULTS.items()}
+#: Stands for a `ros2 param delete` in REJECTED_SETS.
+DELETE = object()
+#: Sets every parameter must refuse, of every kind: wrong type, out of range, deletion.
+REJECTED_SETS = [
+    ('update_rate', 'abc'), ('update_rate', True), ('update_rate', [1.0] * 6),
+    ('update_rate', ['a', 'b']), ('update_rate', 0), ('update_rate', 5000.0),
+    ('update_rate', DELETE), ('frame_id', 5), ('frame_id', 2.5), ('frame_id', False),
+    ('frame_id', [1, 2]), ('frame_id', DELETE), ('max_velocity', 'fast'),
+    ('max_velocity', [1, 2, 3]), ('max_velocity', [True] * 6), ('max_velocity', 1.0),
+    ('max_velocity', DELETE), ('max_waypoints', 2.5), ('max_waypoints', 'many'),
+    ('max_waypoints', [b'a']), ('max_waypoints', DELETE), ('blend_mode', 3),
+    ('blend_mode', ['fast']), ('joint_name', ''), ('max_queued_goals', -1),
+    ('max_queued_goals', 'eight'), ('default_blend_angle', [0.1]),
+]
 
 
 @pytest.fixture(scope='module')
@@ -149,6 +170,7 @@ def test_integers_accepted_for_doubles(client, name, value, expected):
     ('joint_name', '', ['joint_name']),
     ('max_waypoints', 1, ['max_waypoints', 'range']),
     ('max_waypoints', 2.5, ['max_waypoints', 'integer']),
+    ('max_queued_goals', 1001, ['max_queued_goals', 'range']),
 ])
 def test_invalid_values_rejected(client, name, value, words):
     """An invalid value is rejected with its reason and changes nothing, not even the plan."""
@@ -162,6 +184,31 @@ def test_invalid_values_rejected(client, name, value, words):
     again, _ = plan(client)
     assert again.motion_time == reference.motion_time
     assert len(again.trajectory.points) == len(reference.trajectory.points)
+
+
+def test_types_survive_rejected_sets(client):
+    """
+    After each of 27 kinds of rejected set or delete, every parameter keeps its declared type.
+
+    Checked through both parameter services that report types
+    (describe_parameters, as `ros2 param describe` and `ros2 param list
+    --param-type` use it, and get_parameter_types), and the values too.
+    """
+    names = list(DEFAULTS)
+    assert {n: d.type for n, d in client.describe_parameters(names).items()} == TYPES
+    for name, value in REJECTED_SETS:
+        if value is DELETE:
+            result = client.delete_parameters([name])[name]
+        else:
+            result = client.set_parameters({name: value})[name]
+        assert not result.successful, (name, value)
+        described = {n: d.type for n, d in client.describe_parameters(names).items()}
+        assert described == TYPES, (name, value, described)
+        assert client.get_parameter_types(names) == TYPES, (name, value)
+        assert as_lists(client.get_parameters(names)) == DEFAULTS, (name, value)
+    # And accepted sets still go through, integers for doubles included.
+    assert client.set_parameters({'update_rate': 50})['update_rate'].successful
+    assert client.describe_parameters(['update_rate'])['update_rate'].type == TYPES['update_rate']
 
 
 def test_rclpy_parameters_left_alone(client):

@@ -68,7 +68,7 @@ def result_message(goal):
     if stream is not None and stream.next_index > 0:
         last = stream.next_index - 1
         result.executed_time = float(stream.times[last] - stream.times[0])
-        result.stopped_early = stream.stopped_at is not None
+        result.stopped_early = bool(stream.stopped_early)
         result.final_pose = messages.pose_message(stream.sample.position[last],
                                                   stream.sample.orientation[last])
     return result
@@ -100,7 +100,7 @@ class GoalServer:
     def _on_goal(self, request):
         try:
             limit = self._config().max_queued_goals
-            if self._motion.reserve(limit):
+            if self._motion.has_room(limit):
                 return GoalResponse.ACCEPT
             self._node.get_logger().warning(
                 f'execute_path goal rejected: the queue is full (max_queued_goals = {limit})')

@@ -83,7 +83,7 @@ def mismatch(previous, plan):
 
 def outcome(stream):
     """Return (outcome, message) of the goal whose stream has just ended."""
-    early = stream.stopped_at is not None
+    early = stream.stopped_early
     if stream.owner.cancel_requested:
         return CANCELED, ('canceled: brought to rest along the path' if early
                           else 'canceled, but it ran to its end')
@@ -103,29 +103,23 @@ def busy_message(stream, queued, now_ns):
 
 class GoalQueue:
     """
-    The goals waiting behind the running motion, FIFO, and those accepted but not yet planned.
+    The goals waiting behind the running motion, FIFO.
 
-    No lock of its own: Motion's guards it.
+    No lock of its own: Motion's guards it.  Goals are accepted one at a
+    time (the action server's callback group is mutually exclusive), so
+    the queue's order is the order they were sent in.
     """
 
     def __init__(self):
         self._goals = deque()
-        self._reserved = 0
 
     def __len__(self):
         """Return how many goals wait."""
         return len(self._goals)
 
-    def reserve(self, running, max_queued):
-        """Count in one more goal if there is room beside running (bool) and max_queued."""
-        if running + len(self._goals) + self._reserved >= 1 + max_queued:
-            return False
-        self._reserved += 1
-        return True
-
-    def planned(self):
-        """Release the reservation of a goal that has been planned: queued, started or ended."""
-        self._reserved -= 1
+    def has_room(self, running, max_queued):
+        """Return True if one more goal fits beside running (bool) and max_queued waiting."""
+        return running + len(self._goals) < 1 + max_queued
 
     def append(self, goal):
         """Queue goal at the end."""
@@ -199,15 +193,14 @@ class Motion:
                 return None, busy
             return self._start(plan).stamp, ''
 
-    def reserve(self, max_queued):
-        """Count in one more goal if it finds room (the running one + max_queued); say if so."""
+    def has_room(self, max_queued):
+        """Return True if a goal may be accepted: the running one + max_queued waiting."""
         with self._lock:
-            return self._queue.reserve(self._running() is not None, max_queued)
+            return self._queue.has_room(self._running() is not None, max_queued)
 
     def submit(self, goal):
-        """Start a reserved goal now if nothing streams, else queue it (FIFO)."""
+        """Start an accepted goal now if nothing streams, else queue it (FIFO)."""
         with self._lock:
-            self._queue.planned()
             if goal.plan is None:
                 self._finish(goal, ABORTED, goal.error)
             elif goal.cancel_requested:

@@ -56,7 +56,6 @@ from pickplace_ros.spinning import spin_until_shutdown
 from pickplace_ros.views import Views
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -87,10 +86,11 @@ class PlannerNode(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_service(Trigger, '~/stop', self._on_stop,
                             callback_group=MutuallyExclusiveCallbackGroup())
-        # Reentrant: the running goal's execute callback waits for its motion while new
-        # goals and cancels are served.
+        # Mutually exclusive: goals are accepted (and planned) one at a time, in the order
+        # they came; execute callbacks are tasks outside any group, so the running goal's
+        # (which waits for its motion) holds nothing up.
         self.goals = GoalServer(self, self.motion, self.settings.config,
-                                ReentrantCallbackGroup(), self._log_exception)
+                                MutuallyExclusiveCallbackGroup(), self._log_exception)
         config = self.settings.config()
         self.get_logger().info(
             f'ready: {self.resolve_service_name("~/plan_path")}, update_rate '

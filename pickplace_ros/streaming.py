@@ -151,6 +151,11 @@ class Stream:
         return self.t0_ns + seconds_to_ns(self.times[-1])
 
     @property
+    def stopped_early(self):
+        """Return True if a stop brought the stream to rest before the planned end."""
+        return bool(self.stopped_at is not None and self.times[-1] < self.motion_time - 1e-9)
+
+    @property
     def motion_time(self):
         """Return the planned duration, s (before any stop)."""
         return float(self.plan.trajectory.duration)

@@ -289,21 +289,21 @@ def test_queue_hands_over_only_at_the_rest_pose():
     why = mismatch(first, elsewhere.plan)
     assert 'position (1, 1, 1) m' in why and 'position (0.3, 0.3, 0.1) m' in why
     queue = GoalQueue()
-    assert queue.reserve(True, 2) and queue.reserve(True, 2) and not queue.reserve(True, 2)
-    queue.planned()
-    queue.planned()
+    assert queue.has_room(True, 2) and queue.has_room(False, 0) and not queue.has_room(True, 0)
     queue.append(elsewhere)
     queue.append(follows)
+    assert not queue.has_room(True, 2) and queue.has_room(True, 3)
     ended = []
     assert queue.next_after(first, lambda g, o, m: ended.append((g, o, m))) is follows
     assert ended == [(elsewhere, ABORTED, why)] and len(queue) == 0
-    assert queue.reserve(False, 0) and not queue.reserve(False, 0)
 
 
 def test_outcomes_and_busy_message():
     stream = Stream(planned(), 10**9, owner=Goal(None, None))
     assert outcome(stream)[0] == SUCCEEDED
     stream.stopped_at = 0.2
+    assert outcome(stream)[0] == SUCCEEDED, 'a stop that runs to the end is no early stop'
+    stream.times = stream.times[:10]
     assert outcome(stream) == (ABORTED, 'stopped by ~/stop: brought to rest along the path')
     stream.owner.cancel_requested = True
     assert outcome(stream)[0] == CANCELED

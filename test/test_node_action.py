@@ -135,8 +135,8 @@ def test_result_and_feedback(client, recorder, node_limits):
     sent = {(round(f.time_from_start * 1e9), f.phase, f.waypoint_index) for f in feedback}
     for k in starts:
         assert (round(want['t'][k] * 1e9), phase[k], pose[k]) in sent, (k, phase[k], pose[k])
-    assert [(phase[k], pose[k]) for k in starts] == [('segment', 0), ('blend', 1),
-                                                      ('segment', 1)]
+    expected = [('segment', 0), ('blend', 1), ('segment', 1)]
+    assert [(phase[k], pose[k]) for k in starts] == expected
 
 
 def test_cancel_mid_motion(client, recorder, limits):
@@ -255,7 +255,7 @@ def test_invalid_goal_is_aborted_with_the_reason(client):
     assert 'pose 0: position.y' in result.message or 'pose 1: position.y' in result.message
 
 
-CLIENT = '''
+CLIENT = """
 import os, sys, time
 import numpy as np
 from pickplace_ros.client import PlannerClient, make_goal
@@ -266,7 +266,7 @@ while not run.feedback_snapshot()[0]:
     time.sleep(0.01)
 print('accepted', run.accepted, flush=True)
 os._exit(0)  # gone mid-goal, without a word
-'''
+"""
 
 
 def test_client_disconnects_mid_goal(ros_domain_id, client, recorder, session):

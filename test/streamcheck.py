@@ -31,6 +31,21 @@ def check_increasing(t, where):
                           f'{bad[:5].tolist()}: {np.asarray(t)[bad[0]:bad[0] + 2].tolist()}')
 
 
+def receive_all(recorder, response, timeout=None):
+    """
+    Wait for the whole stream of an executed PlanPath response; return its recorded arrays.
+
+    Asserts that exactly as many setpoints as the response's points arrived.
+    """
+    count = len(response.trajectory.points)
+    assert recorder.wait_for_count(count, timeout or response.motion_time + 10.0), \
+        f'{len(recorder.messages)} of {count} setpoints arrived'
+    recorder.wait_until_quiet(0.2, timeout=5.0)
+    recorded = recorder.arrays()
+    assert len(recorded['t']) == count
+    return recorded
+
+
 def check_sequence(recorded, rate, stamp):
     """
     Check a recorded stream: k = 0.. (or a contiguous run) at k / rate, one stamp, rest at the end.

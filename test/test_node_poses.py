@@ -34,6 +34,7 @@ from pickplace_ros.client import make_request
 from pickplace_ros.planner import Limits, rotation
 from pickplace_ros.planner.poses import MAX_BLEND_ANGLE
 import pytest
+from streamcheck import receive_all
 import trajcheck
 
 #: Lift, carry, lower (m), turning the wrist by 90 degrees about z over the three waypoints.
@@ -81,11 +82,8 @@ def test_streamed_poses_pass_the_orientation_checks(client, recorder, config):
     response = client.plan(make_request(POSITIONS, RADII, orientation=QUATS,
                                         blend_angles=ANGLES, execute=True))
     assert response.success, response.message
-    count = len(response.trajectory.points)
-    assert recorder.wait_for_count(count, response.motion_time + 10.0)
-    recorder.wait_until_quiet(0.2, timeout=5.0)
-    arr = recorder.arrays()
-    assert len(arr['t']) == count
+    arr = receive_all(recorder, response)
+    count = len(arr['t'])
     check_poses(arr, POSITIONS, QUATS, response.effective_blend_radii, ANGLES, limits)
     # The stream is the response's trajectory, orientation and angular rates included.
     want = messages.trajectory_to_arrays(response.trajectory)

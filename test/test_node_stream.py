@@ -26,6 +26,7 @@ from pickplace_ros import messages
 from pickplace_ros.client import make_request
 import pytest
 from streamcheck import check_sequence
+from streamcheck import receive_all
 
 #: About 0.6 s of motion.
 SHORT = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.1, 0.05]])
@@ -39,13 +40,9 @@ def execute(client, recorder, positions, radii, timeout=None):
     """Execute a plan and record its whole stream; return (response, recorded arrays, msgs)."""
     response = client.plan(make_request(positions, radii, execute=True))
     assert response.success, response.message
-    count = len(response.trajectory.points)
-    timeout = timeout or response.motion_time + 10.0
-    assert recorder.wait_for_count(count, timeout), \
-        f'{len(recorder.messages)} of {count} setpoints arrived'
-    recorder.wait_until_quiet(0.2, timeout=5.0)
+    recorded = receive_all(recorder, response, timeout)
     msgs, _ = recorder.snapshot()
-    return response, recorder.arrays(), msgs
+    return response, recorded, msgs
 
 
 def check_stream(recorded, msgs, response, rate, place):

@@ -30,6 +30,7 @@ from pickplace_ros import messages
 from pickplace_ros.client import make_request
 import pytest
 from streamcheck import check_increasing
+from streamcheck import receive_all
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 #: Line lengths (m) and the durations (s) they take: L + 0.3 s.
@@ -91,11 +92,7 @@ def test_stream(client, recorder, at_rate, length, rate):
     response = client.plan(make_request(line(length), [0.0, 0.0], blend_mode='stop',
                                         execute=True))
     assert response.success, response.message
-    count = len(response.trajectory.points)
-    assert recorder.wait_for_count(count, response.motion_time + 10.0)
-    recorder.wait_until_quiet(0.2, timeout=5.0)
-    streamed = recorder.arrays()
-    assert len(streamed['t']) == count
+    streamed = receive_all(recorder, response)
     check_increasing(streamed['t'], f'~/setpoints, {length} m at {rate} Hz')
     check_increasing(streamed['stamp'] + streamed['t'], 'setpoint times on the node clock')
     assert streamed['t'][-1] == pytest.approx(response.motion_time, abs=1e-9)

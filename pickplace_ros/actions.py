@@ -23,6 +23,7 @@ change) and returns the result when the goal ends.
 """
 
 import threading
+import time
 
 from pickplace_interfaces.action import ExecutePath
 from pickplace_ros import messages
@@ -87,7 +88,7 @@ class GoalServer:
         self._lock = threading.Lock()
         motion.on_feedback = self._on_feedback
         motion.on_start = self._on_start
-        motion.on_end = self._on_end
+        motion.queue.on_end = self._on_end
         self._server = ActionServer(
             node, ExecutePath, '~/execute_path', self._execute, callback_group=callback_group,
             goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
@@ -177,7 +178,7 @@ class GoalServer:
             for _ in range(int(CANCEL_STATE_WAIT * 100)):
                 if handle.is_cancel_requested:
                     break
-                threading.Event().wait(0.01)
+                time.sleep(0.01)
             if handle.is_cancel_requested:
                 handle.canceled()
                 return
@@ -189,4 +190,4 @@ class GoalServer:
     def destroy(self):
         """Destroy the action server."""
         self._server.destroy()
-        self._motion.on_feedback = self._motion.on_start = self._motion.on_end = None
+        self._motion.on_feedback = self._motion.on_start = self._motion.queue.on_end = None

@@ -59,7 +59,7 @@ DEFAULT_PARAMS_FILE = ROOT / 'config' / 'planner.yaml'
 DEFAULT_PLANNER = '/pickplace_planner'
 
 
-def pick_domain_id():
+def pick_domain_id() -> int:
     """Return a ROS_DOMAIN_ID in 1..100 for this process (PICKPLACE_DOMAIN_ID overrides)."""
     if os.environ.get('PICKPLACE_DOMAIN_ID'):
         return int(os.environ['PICKPLACE_DOMAIN_ID'])
@@ -67,7 +67,7 @@ def pick_domain_id():
     return 1 + (os.getpid() * 7 + int(time.time())) % 100
 
 
-def isolated_env(domain_id, base=None):
+def isolated_env(domain_id: int, base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     """Return a copy of the environment (base or os.environ) isolated to domain_id on localhost."""
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain_id)
@@ -87,7 +87,8 @@ class NodeProcess:
     with output().  stop() ends it with a signal and kills it on timeout.
     """
 
-    def __init__(self, domain_id, ros_args=(), params_file=DEFAULT_PARAMS_FILE, cwd=ROOT):
+    def __init__(self, domain_id: int, ros_args: Sequence[str] = (),
+                 params_file=DEFAULT_PARAMS_FILE, cwd=ROOT):
         self.domain_id = domain_id
         self.command = [sys.executable, '-m', 'pickplace_ros.node', '--ros-args']
         if params_file is not None:
@@ -99,14 +100,14 @@ class NodeProcess:
         self.process = None
         self.returncode = None
 
-    def start(self):
+    def start(self) -> 'NodeProcess':
         """Start the process; return self."""
         self.process = subprocess.Popen(
             self.command, cwd=self._cwd, env=isolated_env(self.domain_id),
             stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL)
         return self
 
-    def alive(self):
+    def alive(self) -> bool:
         """Return True while the process runs."""
         return self.process is not None and self.process.poll() is None
 
@@ -115,7 +116,7 @@ class NodeProcess:
         """Process id."""
         return self.process.pid
 
-    def stop(self, sig=signal.SIGINT, timeout=5.0):
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> Optional[int]:
         """Send sig, wait up to timeout s, kill if still running; return the exit status."""
         if self.process is None:
             return None
@@ -129,7 +130,7 @@ class NodeProcess:
         self.returncode = self.process.returncode
         return self.returncode
 
-    def output(self):
+    def output(self) -> Tuple[str, str]:
         """Return (stdout, stderr) of the process so far, as text."""
         texts = []
         for handle in (self._out, self._err):
@@ -317,7 +318,50 @@ class GoalRun:
         return _wait(self.handle.cancel_goal_async(), timeout, 'execute_path cancel')
 
 
-class PlannerClient:
+class ParameterCalls:
+    """
+    The planner's parameter services, for PlannerClient: set, get, describe, types, delete.
+
+    Needs self.parameters, an rclpy AsyncParameterClient spun elsewhere.
+    """
+
+    def set_parameters(self, values: Dict[str, object], timeout: float = 10.0) -> Dict:
+        """
+        Set parameters from a dict name -> value (each set on its own).
+
+        Python ints stay INTEGER, floats DOUBLE, lists *_ARRAY (as ros2 param
+        set sends them).  Returns a dict name -> SetParametersResult.
+        """
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        response = _wait(self.parameters.set_parameters(params), timeout, 'set_parameters')
+        return dict(zip(values, response.results))
+
+    def get_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, object]:
+        """Return a dict name -> Python value of the planner's parameters."""
+        response = _wait(self.parameters.get_parameters(list(names)), timeout, 'get_parameters')
+        return {name: Parameter.from_parameter_msg(_named(name, value)).value
+                for name, value in zip(names, response.values)}
+
+    def get_parameter_types(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, int]:
+        """Return a dict name -> rcl_interfaces ParameterType value of the planner's parameters."""
+        response = _wait(self.parameters.get_parameter_types(list(names)), timeout,
+                         'get_parameter_types')
+        return dict(zip(names, response.types))
+
+    def delete_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
+        """Ask the planner to delete (undeclare) parameters; return name -> SetParametersResult."""
+        response = _wait(self.parameters.delete_parameters(list(names)), timeout,
+                         'delete_parameters')
+        return dict(zip(names, response.results))
+
+    def describe_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
+        """Return a dict name -> rcl_interfaces ParameterDescriptor of the planner's parameters."""
+        response = _wait(self.parameters.describe_parameters(list(names)), timeout,
+                         'describe_parameters')
+        return dict(zip(names, response.descriptors))
+
+
+class PlannerClient(ParameterCalls):
     """
     Talk to a running pickplace_planner from an rclpy node spun in a background thread.
 
@@ -325,7 +369,8 @@ class PlannerClient:
     other ROS users) stay independent.  Use as a context manager or close().
     """
 
-    def __init__(self, domain_id=None, planner=DEFAULT_PLANNER, name='pickplace_client'):
+    def __init__(self, domain_id: Optional[int] = None, planner: str = DEFAULT_PLANNER,
+                 name: str = 'pickplace_client'):
         self.planner = planner
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
@@ -345,7 +390,7 @@ class PlannerClient:
         except Exception:  # noqa: B902 (a context shut down under spin ends the thread)
             pass
 
-    def wait_for_planner(self, timeout=30.0):
+    def wait_for_planner(self, timeout: float = 30.0) -> None:
         """Wait for the plan, stop and parameter services; raise TimeoutError if absent."""
         deadline = time.monotonic() + timeout
         for client in (self.plan_client, self.stop_client):
@@ -358,6 +403,15 @@ class PlannerClient:
                 timeout_sec=max(0.1, deadline - time.monotonic())):
             raise TimeoutError(f'parameter services of {self.planner} not available')
 
+    def wait_until_gone(self, timeout: float = 5.0) -> bool:
+        """Wait until no planner serves ~/plan_path and ~/execute_path; return True if so."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not (self.plan_client.service_is_ready() or self.action_client.server_is_ready()):
+                return True
+            time.sleep(0.02)
+        return False
+
     def call(self, client, request, timeout=10.0):
         """Call a service client with request; return the response or raise TimeoutError."""
         future = client.call_async(request)
@@ -367,17 +421,18 @@ class PlannerClient:
             client.remove_pending_request(future)
             raise
 
-    def plan(self, request, timeout=10.0):
+    def plan(self, request: PlanPath.Request, timeout: float = 10.0) -> PlanPath.Response:
         """Call ~/plan_path; return the PlanPath response."""
         return self.call(self.plan_client, request, timeout)
 
-    def timed_plan(self, request, timeout=10.0):
+    def timed_plan(self, request: PlanPath.Request,
+                   timeout: float = 10.0) -> Tuple[PlanPath.Response, float]:
         """Call ~/plan_path; return (response, round-trip time in s)."""
         start = time.perf_counter()
         response = self.plan(request, timeout)
         return response, time.perf_counter() - start
 
-    def stop(self, timeout=10.0):
+    def stop(self, timeout: float = 10.0) -> Trigger.Response:
         """Call ~/stop; return the Trigger response."""
         return self.call(self.stop_client, Trigger.Request(), timeout)
 
@@ -385,42 +440,7 @@ class PlannerClient:
         """Send an ExecutePath goal; return its GoalRun once the node accepted or rejected it."""
         return GoalRun(self.action_client, goal, timeout)
 
-    def set_parameters(self, values, timeout=10.0):
-        """
-        Set parameters from a dict name -> value (each set on its own).
-
-        Python ints stay INTEGER, floats DOUBLE, lists *_ARRAY (as ros2 param
-        set sends them).  Returns a dict name -> SetParametersResult.
-        """
-        params = [Parameter(name, value=value) for name, value in values.items()]
-        response = _wait(self.parameters.set_parameters(params), timeout, 'set_parameters')
-        return dict(zip(values, response.results))
-
-    def get_parameters(self, names, timeout=10.0):
-        """Return a dict name -> Python value of the planner's parameters."""
-        response = _wait(self.parameters.get_parameters(list(names)), timeout, 'get_parameters')
-        return {name: Parameter.from_parameter_msg(_named(name, value)).value
-                for name, value in zip(names, response.values)}
-
-    def get_parameter_types(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, int]:
-        """Return a dict name -> rcl_interfaces ParameterType value of the planner's parameters."""
-        response = _wait(self.parameters.get_parameter_types(list(names)), timeout,
-                         'get_parameter_types')
-        return dict(zip(names, response.types))
-
-    def delete_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
-        """Ask the planner to delete (undeclare) parameters; return name -> SetParametersResult."""
-        response = _wait(self.parameters.delete_parameters(list(names)), timeout,
-                         'delete_parameters')
-        return dict(zip(names, response.results))
-
-    def describe_parameters(self, names, timeout=10.0):
-        """Return a dict name -> rcl_interfaces ParameterDescriptor of the planner's parameters."""
-        response = _wait(self.parameters.describe_parameters(list(names)), timeout,
-                         'describe_parameters')
-        return dict(zip(names, response.descriptors))
-
-    def record_setpoints(self, wait=True, timeout=10.0):
+    def record_setpoints(self, wait: bool = True, timeout: float = 10.0) -> 'SetpointRecorder':
         """Subscribe to ~/setpoints; return a SetpointRecorder (matched to the node if wait)."""
         recorder = SetpointRecorder(self.node, self.planner + '/setpoints')
         if wait and not recorder.wait_for_publisher(timeout):
@@ -454,7 +474,7 @@ class PlannerClient:
         finally:
             self.node.destroy_subscription(sub)
 
-    def close(self):
+    def close(self) -> None:
         """Stop spinning and release the node and the context."""
         self.executor.shutdown(timeout_sec=2.0)
         self._thread.join(timeout=2.0)
@@ -480,27 +500,37 @@ class PlannerSession:
     """
     A planner node process and a client talking to it; a context manager.
 
-    Starts NodeProcess(domain_id, ros_args), connects a PlannerClient and
-    waits for the services (TimeoutError if they do not come up; the process
-    is stopped then).  close() ends both, the node with SIGINT.
+    Starts NodeProcess(domain_id, ros_args), connects a PlannerClient (or
+    uses client, a running one: its discovery is done already, which saves
+    seconds per node) and waits for the services (TimeoutError if they do
+    not come up; the process is stopped then).  close() stops the node with
+    SIGINT and closes the client it made.
     """
 
-    def __init__(self, domain_id, ros_args=(), timeout=30.0, name='pickplace_client'):
+    def __init__(self, domain_id: int, ros_args: Sequence[str] = (), timeout: float = 30.0,
+                 name: str = 'pickplace_client', client: Optional['PlannerClient'] = None):
         self.process = NodeProcess(domain_id, ros_args).start()
-        self.client = None
+        self._own_client = client is None
+        self.client = client
         try:
-            self.client = PlannerClient(domain_id, name=name)
+            if self.client is None:
+                self.client = PlannerClient(domain_id, name=name)
             self.client.wait_for_planner(timeout)
         except BaseException:
             self.close()
             raise
 
-    def close(self, sig=signal.SIGINT, timeout=5.0):
-        """Close the client, stop the node; return the node's exit status."""
-        if self.client is not None:
-            self.client.close()
-            self.client = None
-        return self.process.stop(sig, timeout)
+    def close(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> Optional[int]:
+        """Stop the node, close the client if it made it; return the node's exit status."""
+        client, self.client = self.client, None
+        if client is not None and self._own_client:
+            client.close()
+        status = self.process.stop(sig, timeout)
+        if client is not None and not self._own_client:
+            # A borrowed client outlives the node: let it see the node's services go, so
+            # that the next node's are not mistaken for them.
+            client.wait_until_gone(timeout)
+        return status
 
     def __enter__(self):
         """Return self."""

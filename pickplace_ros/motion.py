@@ -101,6 +101,14 @@ def busy_message(stream, queued, now_ns):
             'streaming; plan-only requests (execute: false) are served meanwhile')
 
 
+def stopping_message(t_stop, end_ns, now_ns, count, dropped):
+    """Return the answer of a stop from t_stop s, at rest at end_ns, dropped goals aborted."""
+    return (f'stopping from t = {t_stop:.3f} s of the trajectory: at rest at '
+            f't = {end_ns * 1e-9:.3f} s on the node clock '
+            f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now), {count} setpoints in all'
+            + (f'; {dropped} queued goal(s) aborted' if dropped else ''))
+
+
 class GoalQueue:
     """
     The goals waiting behind the running motion, FIFO.
@@ -112,6 +120,8 @@ class GoalQueue:
 
     def __init__(self):
         self._goals = deque()
+        #: on_end(goal): a goal ended (lock held).
+        self.on_end = None
 
     def __len__(self):
         """Return how many goals wait."""
@@ -132,26 +142,35 @@ class GoalQueue:
             return True
         return False
 
-    def next_after(self, stream, finish):
+    def finish(self, goal, result, message):
+        """End goal with result (SUCCEEDED, ABORTED, CANCELED) and message, unless ended."""
+        if goal.outcome is None:
+            goal.outcome = result
+            goal.message = message if not goal.message else f'{message}; {goal.message}'
+        if self.on_end is not None:
+            self.on_end(goal)
+
+    def next_after(self, stream):
         """
         Pop and return the next goal that starts where stream came to rest, or None.
 
-        Goals that start elsewhere are popped and ended with finish(goal,
-        ABORTED, reason).
+        Goals that start elsewhere are popped and aborted, naming both poses.
         """
         while self._goals:
             goal = self._goals.popleft()
             reason = mismatch(stream, goal.plan)
             if not reason:
                 return goal
-            finish(goal, ABORTED, reason)
+            self.finish(goal, ABORTED, reason)
         return None
 
-    def drain(self):
-        """Pop and return every waiting goal."""
+    def abort_all(self, reason):
+        """Abort every waiting goal with reason; return how many there were."""
         goals = list(self._goals)
         self._goals.clear()
-        return goals
+        for goal in goals:
+            self.finish(goal, ABORTED, reason)
+        return len(goals)
 
 
 class Motion:
@@ -164,13 +183,12 @@ class Motion:
         self._streamer = SetpointStreamer(node, self._lock, timer_group, on_error)
         self._streamer.on_phase = self._on_phase
         self._streamer.on_end = self._ended
-        self._queue = GoalQueue()
+        self.queue = GoalQueue()
         self._stop_cost = STOP_COST_GUESS
         #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
-        #: on_start(goal) and on_end(goal): a goal began streaming / ended (lock held).
+        #: on_start(goal): a goal began streaming (lock held); queue.on_end: one ended.
         self.on_start = None
-        self.on_end = None
 
     def _running(self):
         return self._streamer.running()
@@ -182,7 +200,7 @@ class Motion:
 
     def _busy(self):
         stream = self._running()
-        return '' if stream is None else busy_message(stream, len(self._queue),
+        return '' if stream is None else busy_message(stream, len(self.queue),
                                                       self._streamer.now_ns())
 
     def execute(self, plan):
@@ -196,30 +214,28 @@ class Motion:
     def has_room(self, max_queued):
         """Return True if a goal may be accepted: the running one + max_queued waiting."""
         with self._lock:
-            return self._queue.has_room(self._running() is not None, max_queued)
+            return self.queue.has_room(self._running() is not None, max_queued)
 
     def submit(self, goal):
         """Start an accepted goal now if nothing streams, else queue it (FIFO)."""
         with self._lock:
             if goal.plan is None:
-                self._finish(goal, ABORTED, goal.error)
-            elif goal.cancel_requested:
-                self._finish(goal, CANCELED, 'canceled before it started')
-            elif self._running() is None and not len(self._queue):
+                self.queue.finish(goal, ABORTED, goal.error)
+            elif self._running() is None and not len(self.queue):
                 self._start(goal.plan, goal=goal)
             else:
-                self._queue.append(goal)
+                self.queue.append(goal)
 
     def cancel(self, goal):
         """Cancel a goal: drop it from the queue, or stop it along its path if it runs."""
         with self._lock:
             goal.cancel_requested = True
-            if self._queue.remove(goal):
-                self._finish(goal, CANCELED, 'canceled while queued: removed from the queue')
+            if self.queue.remove(goal):
+                self.queue.finish(goal, CANCELED, 'canceled while queued: removed from the queue')
                 return
             running = self._running()
             if running is None or running.owner is not goal:
-                return  # still being planned (submit() ends it) or already ending
+                return  # it has just ended: nothing to cancel
         success, message = self.stop(cancel=goal)
         if not success:
             goal.message = f'cancel: {message}'
@@ -231,13 +247,6 @@ class Motion:
             if stream is None or stream.next_index == 0 or goal.finished.is_set():
                 return None
             return stream, stream.next_index - 1
-
-    def _finish(self, goal, result, message):
-        if goal.outcome is None:
-            goal.outcome = result
-            goal.message = message if not goal.message else f'{message}; {goal.message}'
-        if self.on_end is not None:
-            self.on_end(goal)
 
     def _start(self, plan, t0_ns=None, goal=None):
         """Stream plan from t0_ns (None: a lead from now); return the Stream (lock held)."""
@@ -264,8 +273,8 @@ class Motion:
     def _ended(self, stream):
         """End the goal of a stream whose last sample is out; start the next goal (lock held)."""
         if stream.owner is not None:
-            self._finish(stream.owner, *outcome(stream))
-        following = self._queue.next_after(stream, self._finish)
+            self.queue.finish(stream.owner, *outcome(stream))
+        following = self.queue.next_after(stream)
         if following is None:
             self._streamer.idle()
         else:
@@ -306,28 +315,19 @@ class Motion:
                     continue  # slower than the margin: samples past t_stop are out
                 if reason:
                     return False, f'stop failed: {reason}; the stream continues'
-                dropped = self._drop_queue() if cancel is None else ''
+                dropped = self.queue.abort_all('dropped from the queue by ~/stop') if (
+                    cancel is None) else 0
                 self._publish_views(stream)
                 end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
-            return True, (f'stopping from t = {t_stop:.3f} s of the trajectory: at rest at '
-                          f't = {end_ns * 1e-9:.3f} s on the node clock '
-                          f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now), '
-                          f'{len(times)} setpoints in all{dropped}')
+            return True, stopping_message(t_stop, end_ns, now_ns, len(times), dropped)
         return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
                        'the stream continues')
-
-    def _drop_queue(self):
-        """Abort every queued goal (~/stop means stop); return a note for the message."""
-        goals = self._queue.drain()
-        for goal in goals:
-            self._finish(goal, ABORTED, 'dropped from the queue by ~/stop')
-        return f'; {len(goals)} queued goal(s) aborted' if goals else ''
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""
         with self._lock:
             self._streamer.idle()
+            self.queue.abort_all('the node is shutting down')
             stream = self._running()
-            goals = self._queue.drain() + ([stream.owner] if stream and stream.owner else [])
-            for goal in goals:
-                self._finish(goal, ABORTED, 'the node is shutting down')
+            if stream is not None and stream.owner is not None:
+                self.queue.finish(stream.owner, ABORTED, 'the node is shutting down')

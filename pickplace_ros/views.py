@@ -17,7 +17,8 @@ The latched views of the latest plan: ~/trajectory, ~/planned_path and ~/markers
 
 marker_array() builds the RViz markers of a plan (pure); Views publishes
 the three topics off the caller's path: publish() queues the latest plan
-and a guard condition's callback builds and sends the messages.
+and a guard condition's callback builds and sends the messages, to topics
+that have a subscriber.
 """
 
 import threading
@@ -28,6 +29,7 @@ from nav_msgs.msg import Path
 import numpy as np
 from pickplace_ros import messages
 from pickplace_ros.qos import LATCHED_QOS
+from rclpy.event_handler import PublisherEventCallbacks
 from std_msgs.msg import ColorRGBA
 from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -92,49 +94,63 @@ def marker_array(waypoints, blend_radii, path_positions, frame_id, stamp=None,
 
 
 class Views:
-    """The three latched topics of a node; publish() returns at once, the latest plan wins."""
+    """
+    The three latched topics of a node; publish() returns at once, the latest plan wins.
+
+    A topic's message is built and published only once it has a subscriber:
+    until then the latest plan's stays pending, and the subscriber's arrival
+    (the publisher's matched event) sends it.  Either the middleware holds
+    the latest plan (transient local) or this does; plan-only calls that
+    nobody watches cost no views (about as much CPU as the response).
+    """
 
     def __init__(self, node, callback_group, on_error):
         """Create the publishers on node; on_error(where) logs an exception being handled."""
         self._on_error = on_error
-        self._trajectory_pub = node.create_publisher(
-            MultiDOFJointTrajectory, '~/trajectory', LATCHED_QOS)
-        self._path_pub = node.create_publisher(Path, '~/planned_path', LATCHED_QOS)
-        self._marker_pub = node.create_publisher(MarkerArray, '~/markers', LATCHED_QOS)
         self._lock = threading.Lock()
-        self._pending = None
+        self._pending = {}
+        self._publishers = {
+            topic: node.create_publisher(
+                msg_type, f'~/{topic}', LATCHED_QOS, callback_group=callback_group,
+                event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
+            for topic, msg_type in (('trajectory', MultiDOFJointTrajectory),
+                                    ('planned_path', Path), ('markers', MarkerArray))}
         self._trigger = node.create_guard_condition(self._on_trigger,
                                                     callback_group=callback_group)
 
     def publish(self, plan, trajectory_msg, sample, stamp):
         """
-        Queue the views of a plan; the guard condition's callback publishes them soon after.
+        Queue the views of a plan; they go out soon after, to the topics with subscribers.
 
         plan: the requests.Plan (its poses, frame and effective blend radii);
         trajectory_msg: the whole MultiDOFJointTrajectory; sample: the
         PoseSample arrays streamed (K, ...); stamp: the start time, or None
-        for a plan-only call.  A newer plan queued before the callback runs
-        replaces this one.
+        for a plan-only call.  A newer plan replaces this one where it is
+        still pending.
         """
         frame_id = plan.job.frame_id
-
-        def send():
-            self._trajectory_pub.publish(trajectory_msg)
-            self._path_pub.publish(messages.arrays_to_path(
-                sample.position, sample.orientation, frame_id, stamp))
-            self._marker_pub.publish(marker_array(
+        builders = {
+            'trajectory': lambda: trajectory_msg,
+            'planned_path': lambda: messages.arrays_to_path(
+                sample.position, sample.orientation, frame_id, stamp),
+            'markers': lambda: marker_array(
                 plan.job.positions, plan.trajectory.effective_blend_radii, sample.position,
-                frame_id))
-
+                frame_id),
+        }
         with self._lock:
-            self._pending = send
+            self._pending.update(builders)
         self._trigger.trigger()
+
+    def _on_matched(self, info):
+        if info.current_count_change > 0:
+            self._trigger.trigger()
 
     def _on_trigger(self):
         try:
             with self._lock:
-                send, self._pending = self._pending, None
-            if send is not None:
-                send()
+                ready = [(topic, self._pending.pop(topic)) for topic in list(self._pending)
+                         if self._publishers[topic].get_subscription_count() > 0]
+            for topic, build in ready:
+                self._publishers[topic].publish(build())
         except Exception:  # noqa: B902 (nothing may escape a callback)
             self._on_error('latched topics')

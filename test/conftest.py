@@ -89,23 +89,35 @@ def ros_env(ros_domain_id):
     return env
 
 
-@pytest.fixture(scope='module')
-def session(request, ros_domain_id):
+@pytest.fixture(scope='session')
+def planner_client(ros_domain_id):
     """
-    Start one planner node for the test module; stop it (SIGINT, then kill) at the end.
+    Return one PlannerClient for the whole test run, spun in its own thread.
 
-    The node is named after the module. A module that needs other arguments defines its own.
+    Every module's node is found by this one client: its DDS participant
+    and discovery outlive the nodes, which saves seconds per node started.
     """
-    from pickplace_ros.client import PlannerSession  # rclpy only once os.environ is set
-    name = request.module.__name__.rpartition('.')[2]
-    with PlannerSession(ros_domain_id, name=name) as planner:
+    from pickplace_ros.client import PlannerClient  # rclpy only once os.environ is set
+    with PlannerClient(ros_domain_id, name='pickplace_tests') as planner:
         yield planner
 
 
 @pytest.fixture(scope='module')
-def client(session):
-    """Return the module's PlannerClient (the session's, spun in its own thread)."""
-    return session.client
+def session(ros_domain_id, planner_client):
+    """
+    Start one planner node for the test module; stop it (SIGINT, then kill) at the end.
+
+    A module that needs other arguments defines its own.
+    """
+    from pickplace_ros.client import PlannerSession
+    with PlannerSession(ros_domain_id, client=planner_client) as planner:
+        yield planner
+
+
+@pytest.fixture(scope='module')
+def client(session, planner_client):
+    """Return the client talking to the module's node (planner_client)."""
+    return planner_client
 
 
 @pytest.fixture(scope='module')

@@ -68,18 +68,18 @@ REJECTED_SETS = [
 
 
 @pytest.fixture(scope='module')
-def session(ros_domain_id):
+def session(ros_domain_id, planner_client):
     """Start one planner node for the module; stop it (SIGINT, then kill) at the end."""
     with PlannerSession(ros_domain_id, ros_args=['-p', 'update_rate:=100'],
-                        name='test_node_params') as planner:
+                        client=planner_client) as planner:
         yield planner
 
 
 @pytest.fixture
-def client(session):
+def client(session, planner_client):
     """Return the module's client; put every parameter back to its default afterwards."""
-    yield session.client
-    results = session.client.set_parameters(DEFAULTS)
+    yield planner_client
+    results = planner_client.set_parameters(DEFAULTS)
     assert all(r.successful for r in results.values())
 
 

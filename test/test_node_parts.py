@@ -294,8 +294,12 @@ def test_queue_hands_over_only_at_the_rest_pose():
     queue.append(follows)
     assert not queue.has_room(True, 2) and queue.has_room(True, 3)
     ended = []
-    assert queue.next_after(first, lambda g, o, m: ended.append((g, o, m))) is follows
-    assert ended == [(elsewhere, ABORTED, why)] and len(queue) == 0
+    queue.on_end = ended.append
+    assert queue.next_after(first) is follows
+    assert ended == [elsewhere] and len(queue) == 0
+    assert (elsewhere.outcome, elsewhere.message) == (ABORTED, why)
+    queue.append(follows)
+    assert queue.abort_all('stop') == 1 and follows.outcome == ABORTED
 
 
 def test_outcomes_and_busy_message():

@@ -235,16 +235,25 @@ def check_answer(response, path, rate):
     assert len(arr['t']) == math.floor(response.motion_time * rate - 1e-9) + 2
 
 
-def sequential(client, session, calls, warmup=20):
-    """Make calls plan-only calls of 20 waypoints; return (rss before kB, after kB, seconds)."""
-    for i in range(warmup):
-        check_answer(client.plan(make_request(path20(i))), path20(i), 100.0)
-    before = rss_kb(session.process.pid)
-    start = time.perf_counter()
-    for i in range(calls):
-        check_answer(client.plan(make_request(path20(10_000 + i))), path20(10_000 + i), 100.0)
-    elapsed = time.perf_counter() - start
-    return before, rss_kb(session.process.pid), elapsed
+def sequential(client, session, calls, rate, warmup=20):
+    """
+    Make calls plan-only calls of 20 waypoints at rate Hz; return (rss before, after kB, s).
+
+    The update_rate is put back to 100 Hz afterwards.
+    """
+    assert client.set_parameters({'update_rate': rate})['update_rate'].successful
+    try:
+        for i in range(warmup):
+            check_answer(client.plan(make_request(path20(i))), path20(i), rate)
+        before = rss_kb(session.process.pid)
+        start = time.perf_counter()
+        for i in range(calls):
+            seed = 10_000 + i
+            check_answer(client.plan(make_request(path20(seed))), path20(seed), rate)
+        elapsed = time.perf_counter() - start
+        return before, rss_kb(session.process.pid), elapsed
+    finally:
+        assert client.set_parameters({'update_rate': 100.0})['update_rate'].successful
 
 
 def concurrent(ros_domain_id, clients, calls, rate, while_running=None):
@@ -331,11 +340,11 @@ def check_whole_stream(recorder, response, rate):
     return count, float(np.max(late)), float(np.percentile(late, 99))
 
 
-def run_sequential(client, session, calls):
-    before, after, elapsed = sequential(client, session, calls)
+def run_sequential(client, session, calls, rate):
+    before, after, elapsed = sequential(client, session, calls, rate)
     growth = (after - before) / before
-    report(f'{calls} sequential plan-only calls of 20 waypoints: all correct, RSS '
-           f'{before} -> {after} kB ({100 * growth:+.2f} %), {elapsed:.1f} s')
+    report(f'{calls} sequential plan-only calls of 20 waypoints at {rate:g} Hz: all correct, '
+           f'RSS {before} -> {after} kB ({100 * growth:+.2f} %), {elapsed:.1f} s')
     assert growth < 0.10
 
 
@@ -382,8 +391,13 @@ def run_large_plan_with_stream(client, recorder, n, rate, seconds):
 
 
 def test_sequential_calls_keep_memory(client, session):
-    """100 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %."""
-    run_sequential(client, session, 100)
+    """
+    100 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %.
+
+    At 20 Hz (about 230 setpoints a response): the message conversions of 1,100
+    setpoints at 100 Hz took most of the suite's time; the soak test keeps 100 Hz.
+    """
+    run_sequential(client, session, 100, 20.0)
 
 
 def test_concurrent_clients_while_streaming(ros_domain_id, client, recorder, rate_250):
@@ -398,8 +412,8 @@ def test_large_plan_while_streaming(client, recorder, rate_250):
 
 @pytest.mark.soak
 def test_soak_sequential_calls_keep_memory(client, session):
-    """1,000 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %."""
-    run_sequential(client, session, 1000)
+    """1,000 plan-only calls of 20 waypoints at 100 Hz: each correct, RSS grows < 10 %."""
+    run_sequential(client, session, 1000, 100.0)
 
 
 @pytest.mark.soak

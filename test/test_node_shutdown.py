@@ -60,10 +60,10 @@ def enter(client, state, rng):
     time.sleep(rng.uniform(0.0, 0.4))
 
 
-def signal_run(ros_domain_id, state, seed):
-    """Run the node into state, signal it 2-5 times; return (status, stderr, signals sent)."""
+def signal_run(ros_domain_id, client, state, seed):
+    """Run the node into state, signal it 2-5 times; return (status, output, signals sent)."""
     rng = random.Random(seed)
-    session = PlannerSession(ros_domain_id, name=f'shutdown_{state}_{seed}')
+    session = PlannerSession(ros_domain_id, client=client)
     sent = []
     try:
         enter(session.client, state, rng)
@@ -84,8 +84,8 @@ def signal_run(ros_domain_id, state, seed):
     return status, out + err, sent
 
 
-def check_run(ros_domain_id, state, seed):
-    status, output, sent = signal_run(ros_domain_id, state, seed)
+def check_run(ros_domain_id, client, state, seed):
+    status, output, sent = signal_run(ros_domain_id, client, state, seed)
     assert status == 0, f'{state}, signals {sent}: exit status {status}\n{output[-3000:]}'
     assert 'Traceback' not in output, f'{state}, signals {sent}:\n{output[-3000:]}'
     assert 'cannot use Destroyable' not in output
@@ -93,14 +93,14 @@ def check_run(ros_domain_id, state, seed):
 
 @pytest.mark.parametrize('seed', range(2))
 @pytest.mark.parametrize('state', STATES)
-def test_signals_end_the_node_cleanly(ros_domain_id, state, seed):
+def test_signals_end_the_node_cleanly(ros_domain_id, planner_client, state, seed):
     """2-5 SIGINT/SIGTERM in one state of the node: exit 0, no traceback."""
-    check_run(ros_domain_id, state, seed)
+    check_run(ros_domain_id, planner_client, state, seed)
 
 
 @pytest.mark.soak
 @pytest.mark.parametrize('seed', range(100, 125))
 @pytest.mark.parametrize('state', STATES)
-def test_soak_signals_end_the_node_cleanly(ros_domain_id, state, seed):
+def test_soak_signals_end_the_node_cleanly(ros_domain_id, planner_client, state, seed):
     """As above, 100 runs more."""
-    check_run(ros_domain_id, state, seed)
+    check_run(ros_domain_id, planner_client, state, seed)

@@ -25,9 +25,13 @@ that divides them: in the response, on the latched ~/trajectory and, for a
 few, on the ~/setpoints stream.
 """
 
+import threading
+import time
+
 import numpy as np
 from pickplace_ros import messages
 from pickplace_ros.client import make_request
+from pickplace_ros.qos import LATCHED_QOS
 import pytest
 from streamcheck import check_increasing
 from streamcheck import receive_all
@@ -62,13 +66,39 @@ def test_the_sweep_is_whole_periods():
     assert {rate for _, rate in SWEEP} >= {1, 1000}
 
 
-def _ends_at(length):
-    def accept(msg):
-        return bool(msg.points) and msg.points[-1].transforms[0].translation.x == length
-    return accept
+@pytest.fixture
+def latched(client):
+    """Subscribe to ~/trajectory once; return a function waiting for a plan's message."""
+    got = []
+    arrived = threading.Condition()
+
+    def on_message(msg):
+        with arrived:
+            got.append(msg)
+            arrived.notify_all()
+
+    sub = client.node.create_subscription(MultiDOFJointTrajectory,
+                                          client.planner + '/trajectory', on_message,
+                                          LATCHED_QOS)
+
+    def ending_at(x, count, timeout=10.0):
+        """Return the message of count points ending at x m (each is returned once)."""
+        deadline = time.monotonic() + timeout
+        with arrived:
+            while True:
+                for msg in got:
+                    last = msg.points[-1].transforms[0].translation.x if msg.points else None
+                    if len(msg.points) == count and last == x:
+                        got.remove(msg)
+                        return msg
+                assert arrived.wait(max(0.0, deadline - time.monotonic())), \
+                    f'no trajectory ending at x = {x} m on ~/trajectory'
+
+    yield ending_at
+    client.node.destroy_subscription(sub)
 
 
-def test_response_and_latched_trajectory(client, at_rate):
+def test_response_and_latched_trajectory(client, at_rate, latched):
     for rate in RATES:
         at_rate(rate)
         for length in [length for length, r in SWEEP if r == rate]:
@@ -80,9 +110,7 @@ def test_response_and_latched_trajectory(client, at_rate):
             check_increasing(t, f'response, {where}')
             assert len(t) == round(LENGTHS[length] * rate) + 1, where
             assert t[-1] == pytest.approx(response.motion_time, abs=1e-9)
-            latched = client.latest('trajectory', MultiDOFJointTrajectory,
-                                    accept=_ends_at(length))
-            check_increasing(messages.trajectory_to_arrays(latched)['t'],
+            check_increasing(messages.trajectory_to_arrays(latched(length, len(t)))['t'],
                              f'~/trajectory, {where}')
 
 

@@ -290,11 +290,13 @@ class GoalRun:
     (s, time.monotonic).  accepted tells whether the node took the goal.
     """
 
-    def __init__(self, action_client, goal, timeout):
+    def __init__(self, client, goal, timeout):
         self._lock = threading.Lock()
+        self._client = client
         self.feedback: List = []
         self.arrival: List[float] = []
-        future = action_client.send_goal_async(goal, feedback_callback=self._on_feedback)
+        future = client.in_spin_thread(lambda: client.action_client.send_goal_async(
+            goal, feedback_callback=self._on_feedback))
         self.handle = _wait(future, timeout, 'execute_path goal')
         self.accepted = bool(self.handle.accepted)
 
@@ -310,12 +312,14 @@ class GoalRun:
 
     def result(self, timeout: float = 30.0):
         """Wait for the goal to end; return (GoalStatus status, ExecutePath.Result)."""
-        response = _wait(self.handle.get_result_async(), timeout, 'execute_path result')
+        future = self._client.in_spin_thread(self.handle.get_result_async)
+        response = _wait(future, timeout, 'execute_path result')
         return response.status, response.result
 
     def cancel(self, timeout: float = 10.0):
         """Ask to cancel the goal; return the CancelGoal response."""
-        return _wait(self.handle.cancel_goal_async(), timeout, 'execute_path cancel')
+        future = self._client.in_spin_thread(self.handle.cancel_goal_async)
+        return _wait(future, timeout, 'execute_path cancel')
 
 
 class ParameterCalls:
@@ -438,7 +442,35 @@ class PlannerClient(ParameterCalls):
 
     def send_goal(self, goal: ExecutePath.Goal, timeout: float = 10.0) -> GoalRun:
         """Send an ExecutePath goal; return its GoalRun once the node accepted or rejected it."""
-        return GoalRun(self.action_client, goal, timeout)
+        return GoalRun(self, goal, timeout)
+
+    def in_spin_thread(self, request, timeout: float = 10.0):
+        """
+        Call request() in the spinning thread; return what it returns (an rclpy Future).
+
+        rclpy 7.1's ActionClient records a request's sequence number only after
+        sending it, unlocked: a response handled by the spinning thread in
+        between is dropped ("Ignoring unexpected goal response") and the
+        caller waits forever.  Sending from the spinning thread itself leaves
+        no in between.
+        """
+        done = threading.Event()
+        out = {}
+
+        def task():
+            try:
+                out['value'] = request()
+            except Exception as exc:  # noqa: B902 (raised again in the caller's thread)
+                out['error'] = exc
+            finally:
+                done.set()
+
+        self.executor.create_task(task)
+        if not done.wait(timeout):
+            raise TimeoutError(f'the client did not spin within {timeout:g} s')
+        if 'error' in out:
+            raise out['error']
+        return out['value']
 
     def record_setpoints(self, wait: bool = True, timeout: float = 10.0) -> 'SetpointRecorder':
         """Subscribe to ~/setpoints; return a SetpointRecorder (matched to the node if wait)."""

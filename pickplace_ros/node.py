@@ -27,7 +27,8 @@ interface and the parts:
 - parameters: the parameters, their checks and the Config snapshot;
 - requests: request to plan (ROS checks, the planner call, its errors);
 - streaming: a stream's samples, when each is due, replacing its tail;
-- motion: the running stream, the goal queue, the timer and the stop;
+- setpoints: the ~/setpoints publisher and its timer;
+- motion: the running stream, the goal queue and the stop;
 - actions: the ~/execute_path action server over motion;
 - views: the latched topics; spinning: executor and signal handling.
 

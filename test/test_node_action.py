@@ -43,8 +43,9 @@ LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 RADII = [0.0, 0.1, 0.0]
 #: LONG backwards: starts where LONG ends.
 BACK = LONG[::-1].copy()
-#: About 2.2 s, at cruise from 0.3 s to about 1 s: where a cancel can brake at once.
-CRUISE = np.array([[0.0, 0.0, 0.0], [1.3, 0.0, 0.0], [1.3, 0.6, 0.0]])
+#: About 4 s, at cruise from 0.3 s to about 2.8 s: a cancel brakes at once, even when the
+#: stop's computation is slow (on a loaded machine its margin grows to a second or two).
+CRUISE = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 0.6, 0.0]])
 RATE = 100.0
 PERIOD_NS = 10_000_000
 

@@ -27,7 +27,7 @@ import time
 
 from pickplace_interfaces.action import ExecutePath
 from pickplace_ros import messages
-from pickplace_ros.motion import CANCELED, Goal, SUCCEEDED
+from pickplace_ros.motion import ABORTED, CANCELED, Goal, SUCCEEDED
 from pickplace_ros.requests import make_plan
 from pickplace_ros.requests import parse_request
 from pickplace_ros.requests import RequestError
@@ -122,7 +122,11 @@ class GoalServer:
         goal = Goal(handle, plan, error)
         with self._lock:
             self._goals[bytes(handle.goal_id.uuid)] = goal
-        self._motion.submit(goal)
+        try:
+            self._motion.submit(goal)
+        except Exception as exc:  # noqa: B902 (nothing may escape a callback)
+            self._on_error('execute_path start')
+            self._on_end(goal, f'internal error: {type(exc).__name__}: {exc}')
 
     def _on_cancel(self, handle):
         try:
@@ -138,17 +142,28 @@ class GoalServer:
     # Called by Motion with its lock held: quick, and never back into Motion.
 
     def _on_start(self, goal):
-        goal.executing = True
-        goal.handle.execute()
-
-    def _on_end(self, goal):
-        goal.finished.set()
-        if not goal.executing:
+        try:
             goal.executing = True
-            goal.handle.execute()  # its execute callback reports the outcome at once
+            goal.handle.execute()
+        except Exception:  # noqa: B902 (the motion goes on; this goal cannot be told)
+            self._on_error('execute_path execute')
+
+    def _on_end(self, goal, error=''):
+        try:
+            if error and goal.outcome is None:
+                goal.outcome, goal.message = ABORTED, error
+            goal.finished.set()
+            if not goal.executing:
+                goal.executing = True
+                goal.handle.execute()  # its execute callback reports the outcome at once
+        except Exception:  # noqa: B902 (the motion goes on; this goal cannot be told)
+            self._on_error('execute_path end')
 
     def _on_feedback(self, goal, stream, index):
-        goal.handle.publish_feedback(feedback_message(stream, index))
+        try:
+            goal.handle.publish_feedback(feedback_message(stream, index))
+        except Exception:  # noqa: B902 (a lost feedback message is no reason to stop)
+            self._on_error('execute_path feedback')
 
     def _execute(self, handle):
         goal = self._goal(handle)

@@ -20,7 +20,7 @@ import os
 import numpy as np
 from pickplace_ros.cli import load_problem
 from pickplace_ros.planner import Limits, MODES, plan, PlanningError
-from pickplace_ros.planner.trajectory import END_GAP_S, uniform_times
+from pickplace_ros.planner.sampling import END_GAP_S, uniform_times
 import pytest
 import ruckig
 import trajcheck

@@ -75,7 +75,7 @@ def test_half_turn_tie_break():
     # Exact and rounded half turns: +pi about the axis whose first clear component is > 0.
     for axis in ([0, 0, 1], [0, 0, -1], [0, -1, 1], [-1, 2, 0.5], [1e-13, -1, 0]):
         axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-        lead = axis[np.argmax(np.abs(axis) > rotation.HALF_TURN_TOLERANCE)]
+        lead = axis[np.argmax(np.abs(axis) > rotation.HALF_TURN_PRECISION)]
         want = math.pi * axis * math.copysign(1.0, lead)
         for w in (0.0, -0.0, 1e-13, -1e-13):
             q = np.append(axis * math.sqrt(1 - w * w), w)

@@ -33,11 +33,16 @@ Full poses (positions and x, y, z, w quaternions, orientation blended too)::
 """
 
 from . import rotation
+from .api import plan
+from .blend_laws import BlendLaw, MODES
 from .errors import PlanningError
+from .interface import MotionTrajectory
 from .limits import Limits
-from .planner import MODES, plan
 from .poses import plan_poses, PoseSample, PoseTrajectory
+from .stopping import StopTrajectory
+from .tolerances import MIN_QUATERNION_NORM
 from .trajectory import Trajectory
 
-__all__ = ['Limits', 'MODES', 'PlanningError', 'PoseSample', 'PoseTrajectory', 'Trajectory',
+__all__ = ['BlendLaw', 'Limits', 'MIN_QUATERNION_NORM', 'MODES', 'MotionTrajectory',
+           'PlanningError', 'PoseSample', 'PoseTrajectory', 'StopTrajectory', 'Trajectory',
            'plan', 'plan_poses', 'rotation']

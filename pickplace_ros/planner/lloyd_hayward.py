@@ -96,17 +96,15 @@ import math
 
 import numpy as np
 
+from .tolerances import ROOT_IMAG_PRECISION, UNIT_PRECISION
+
 # (c_halt, c_start) per variant, in units of the blend radius eps: how far
 # before p the blend leaves the incoming segment and after p it joins the outgoing one.
 _COMPONENTS = {'normal': (1.0, 1.0), 'special': (1.0, 0.0)}
 
-# Tolerance on |e| = 1 for the direction arguments.
-_UNIT_TOL = 1e-9
-
-# Roots whose imaginary part is below this are treated as real candidates;
+# Roots whose imaginary part is below ROOT_IMAG_PRECISION are treated as real candidates;
 # a spurious candidate inside the interval only evaluates the polynomial at
 # one more admissible point, so being generous here cannot overstate a peak.
-_IMAG_TOL = 1e-6
 
 _ALPHA = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 
@@ -127,7 +125,7 @@ def _unit(e, name):
         raise ValueError(f'{name} must be a non-empty vector, got shape {e.shape}')
     if not np.all(np.isfinite(e)):
         raise ValueError(f'{name} must be finite, got {e}')
-    if abs(np.linalg.norm(e) - 1.0) > _UNIT_TOL:
+    if abs(np.linalg.norm(e) - 1.0) > UNIT_PRECISION:
         raise ValueError(f'{name} must be a unit vector, got norm {np.linalg.norm(e)!r}')
     return e
 
@@ -217,7 +215,7 @@ def _peak_abs(c, width):
     d = np.polynomial.polynomial.polyder(c)
     if np.any(d != 0.0):
         roots = np.roots(d[::-1])
-        real = roots.real[np.abs(roots.imag) <= _IMAG_TOL * (1.0 + np.abs(roots.real))]
+        real = roots.real[np.abs(roots.imag) <= ROOT_IMAG_PRECISION * (1.0 + np.abs(roots.real))]
         candidates.extend(np.clip(real, 0.0, width))
     return float(np.max(np.abs(np.polynomial.polynomial.polyval(np.array(candidates), c))))
 

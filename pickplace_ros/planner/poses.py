@@ -22,7 +22,7 @@ shortest-arc step ``w_k = log(q_{k+1} * q_k^-1)``; since ``exp(w_k)`` and
 ``exp(lam w_k)`` commute it is a straight line through 0 in the tangent
 coordinates of either end.  So the poses become "virtual" 6-D waypoints
 ``X_0 = (p_0, 0)``, ``X_{k+1} = X_k + (p_{k+1} - p_k, w_k)``, planned by
-:func:`~pickplace_ros.planner.planner.plan_geometry` with the six per-axis
+:mod:`~pickplace_ros.planner.blend_laws` with the six per-axis
 limits, and each sample r (6,) maps back as ``q = exp(r[3:] - R_m) * q_m``
 with ``R_m = X_m[3:]``: m the segment's start waypoint on a segment, the
 corner on a blend.  On a segment rho moves along a fixed axis, where
@@ -61,7 +61,7 @@ True angular rates inside a blend.  There ``omega = J_l(rho) rho'`` is not
 rho' (see :mod:`~pickplace_ros.planner.rotation`): per-axis limits on the
 planned rates do not bound the true ones.  Each blend at a corner whose two
 rotation axes differ is therefore planned with reduced rotational limits
-(``Geometry.corner_limits``), chosen from a closed bound; the straight
+(``Path.corner_limits``), chosen from a closed bound; the straight
 segments keep the full limits.  The bound, per rotation axis i, with
 ``theta`` >= |rho| over the blend (its zone in force), V, Ac, Jc bounds on the
 Euclidean norms of rho', rho'', rho''' and v', a', j' the reduced per-axis
@@ -102,10 +102,11 @@ margin on corners that would have been within the limits anyway.  Corners
 whose rotation directions are parallel (or with rotation on one side only)
 keep the full limits: rho and its derivatives are then parallel and
 ``omega = rho'`` exactly (the test tolerance covers directions parallel to
-1e-9).
+PARALLEL_PRECISION).
 
-Modes: ``stop`` stops at every pose; ``fast``, ``normal``, ``special`` blend in
-6-D as :func:`~pickplace_ros.planner.planner.plan` does.
+Modes: every law of :mod:`~pickplace_ros.planner.blend_laws`, in 6-D as
+:func:`~pickplace_ros.planner.api.plan` uses them; a blending law supplies
+the bound on the rotation inside its blends (``BlendLaw.rate_bounds``).
 """
 
 from collections import namedtuple
@@ -114,41 +115,23 @@ import math
 import numpy as np
 
 from . import rotation
+from .blend_laws import law_for
 from .errors import PlanningError
+from .interface import MotionTrajectory
 from .limits import Limits
-from .planner import Geometry, MODES, plan_geometry
-from .profile import track_limits_many
-from .trajectory import peak_ratios, uniform_times
-from .waypoints import as_waypoints, clamp_radii, group_max, per_input, reduce_waypoints
+from .path import as_budgets, as_waypoints, clamp_radii, group_max, Path, per_input
+from .path import reduce_waypoints
+from .sampling import DENSE_PER_PIECE
+from .stopping import stop_trajectory
+from .tolerances import PARALLEL_PRECISION
 
 #: The largest orientation zone used (rad); larger requests are clamped to it.
 MAX_BLEND_ANGLE = 0.5 * math.pi
-#: Rotation directions whose unit vectors differ by less than this sine are parallel.
-PARALLEL_SINE = 1e-9
 
 #: One sample of a :class:`PoseTrajectory`; each field (K, 3) or (3,), orientation (K, 4).
 PoseSample = namedtuple('PoseSample', (
     'position', 'orientation', 'linear_velocity', 'linear_acceleration',
     'angular_velocity', 'angular_acceleration', 'linear_jerk', 'angular_jerk'))
-
-
-def _as_angles(blend_angles, n):
-    """Validate blend angles: (n,) finite, >= 0 rad; return floats (n,)."""
-    try:
-        angles = np.array(blend_angles, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise PlanningError(f'blend angles are not numeric: {exc}') from None
-    if angles.size != n:
-        raise PlanningError(f'{angles.size} blend angles for {n} waypoints: need one per '
-                            'waypoint', value=angles.size)
-    for i, x in enumerate(angles):
-        if not math.isfinite(x):
-            raise PlanningError(f'waypoint {i}: blend angle {float(x)!r} is not finite',
-                                index=i, value=float(x))
-        if x < 0.0:
-            raise PlanningError(f'waypoint {i}: blend angle {float(x)!r} is negative',
-                                index=i, value=float(x))
-    return angles
 
 
 def chain_orientations(quaternions):
@@ -192,24 +175,24 @@ def plane_normals(e1, e2):
     with np.errstate(divide='ignore', invalid='ignore'):
         cross = np.cross(e1 / np.where(n1 > 0.0, n1, 1.0), e2 / np.where(n2 > 0.0, n2, 1.0))
         size = np.linalg.norm(cross, axis=-1, keepdims=True)
-        planar = (n1[:, 0] > 0.0) & (n2[:, 0] > 0.0) & (size[:, 0] > PARALLEL_SINE)
+        planar = (n1[:, 0] > 0.0) & (n2[:, 0] > 0.0) & (size[:, 0] > PARALLEL_PRECISION)
         normal = np.where(planar[:, None], cross / np.where(size > 0.0, size, 1.0), 0.0)
     return normal, planar
 
 
-def rate_scales(theta, normal, vmax, amax, jmax, v0, w):
+def rate_scales(theta, normal, v_max, a_max, j_max, v0, w):
     """
     Return (lam_v, lam_a, lam_j) (C,) each: the rotational limit scales of C blends.
 
     theta: (C,) bounds on |rho| in the blends (rad, in (0, pi / 2]); normal:
-    (C, 3) unit normals of the rotation planes; vmax, amax, jmax: full
+    (C, 3) unit normals of the rotation planes; v_max, a_max, j_max: full
     rotational limits (3,); v0, w: (C,) bounds on |rho'| in the blends,
     V <= min(v0, lam_v w).  With the rotational limits scaled by the
     returned factors the true angular velocity, acceleration and jerk stay
     within the full limits on every axis (see the module docstring for the
     bound).
     """
-    v, a, j = (np.asarray(x, dtype=float) for x in (vmax, amax, jmax))
+    v, a, j = (np.asarray(x, dtype=float) for x in (v_max, a_max, j_max))
     theta = np.asarray(theta, dtype=float)[:, None]
     v0 = np.asarray(v0, dtype=float)
     w = np.asarray(w, dtype=float)
@@ -243,7 +226,8 @@ def rate_scales(theta, normal, vmax, amax, jmax, v0, w):
     return lam_v, np.minimum(1.0, lam_a), np.minimum(1.0, lam_j)
 
 
-def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='fast'):
+def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits,
+               mode: str = 'fast') -> 'PoseTrajectory':
     """
     Plan a jerk-limited 6-DOF motion through poses.
 
@@ -255,9 +239,7 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='
     of :data:`MODES`.  Returns a :class:`PoseTrajectory`; raises
     :class:`PlanningError` on bad input, naming the waypoint.
     """
-    if mode not in MODES:
-        raise PlanningError(f'unknown blend mode {mode!r}; expected one of {", ".join(MODES)}',
-                            value=mode)
+    law = law_for(mode)
     if not isinstance(limits, Limits):
         raise PlanningError(f'limits must be a Limits instance, got {type(limits).__name__}')
     if limits.dimension != 6:
@@ -271,17 +253,17 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='
     if len(quats) != n:
         raise PlanningError(f'{len(quats)} quaternions for {n} positions: need one per '
                             'waypoint', value=len(quats))
-    angles = _as_angles(blend_angles, n)
+    angles = as_budgets(blend_angles, n, 'blend angle', 'blend angles')
     signed, steps = chain_orientations(quats)
     virtual = np.zeros((n, 6))
     virtual[:, :3] = pos
     virtual[1:, 3:] = np.cumsum(steps, axis=0)
-    members = reduce_waypoints(virtual, merge_colinear=mode != 'stop')
+    members = reduce_waypoints(virtual, merge_colinear=law.merge_colinear)
     kept = np.array([g[0] for g in members])
     points = virtual[kept]
+    path = Path(points, limits)
     delta = np.diff(points, axis=0)
-    lengths = np.linalg.norm(delta, axis=1)
-    dirs = delta / lengths[:, None]
+    dirs = path.directions
     e_pos = np.linalg.norm(dirs[:, :3], axis=1)
     e_rot = np.linalg.norm(dirs[:, 3:], axis=1)
     eps_p = _clamp(group_max(radii, members), np.linalg.norm(delta[:, :3], axis=1))
@@ -294,59 +276,43 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits, mode='
     eps_out[1:-1] = np.minimum(_ratio(eps_p[1:-1], e_pos[1:]), _ratio(eps_a[1:-1], e_rot[1:]))
     radius = np.zeros(m_count)
     zone = np.zeros(m_count)
-    if mode != 'stop':
+    if law.blends:
         radius[1:-1] = np.maximum(eps_in[1:-1] * e_pos[:-1], eps_out[1:-1] * e_pos[1:])
         zone[1:-1] = np.maximum(eps_in[1:-1] * e_rot[:-1], eps_out[1:-1] * e_rot[1:])
-    corner_limits, scales = _corner_limits(dirs, eps_in, eps_out, limits, mode)
-    geometry = Geometry(points, eps_in, eps_out, per_input(radius, members, n),
-                        corner_limits=corner_limits)
-    path = plan_geometry(geometry, limits, mode)
+    path = path.with_budgets(eps_in, eps_out, per_input(radius, members, n))
+    corner_limits, scales = _corner_limits(path, law)
+    plan6 = law.plan(path.with_budgets(eps_in, eps_out, path.input_radii, corner_limits))
     # Where the speed planning chose to stop rather than blend there is no deviation.
     blended = np.zeros(m_count, dtype=bool)
-    blended[[iv[1] for iv in path.intervals if iv[0] == 'blend']] = True
+    blended[[iv[1] for iv in plan6.intervals if iv[0] == 'blend']] = True
     radius[~blended] = 0.0
     zone[~blended] = 0.0
-    return PoseTrajectory(path, signed[kept], kept, per_input(radius, members, n),
+    return PoseTrajectory(plan6, signed[kept], kept, per_input(radius, members, n),
                           per_input(zone, members, n), scales)
 
 
-def _corner_limits(dirs, eps_in, eps_out, limits, mode):
-    """Return (corner_limits list (M) of None or (vmax, amax, jmax) (6,), scales (M, 3))."""
-    m_count = len(eps_in)
+def _corner_limits(path, law):
+    """Return (corner_limits list (M) of None or (v_max, a_max, j_max) (6,), scales (M, 3))."""
+    m_count = len(path.points)
     out = [None] * m_count
     scales = np.ones((m_count, 3))
-    if mode == 'stop':
+    if not law.blends:
         return out, scales
-    vmax, amax, jmax = (np.asarray(x, dtype=float)
-                        for x in (limits.velocity, limits.acceleration, limits.jerk))
-    vt = track_limits_many(dirs, vmax, amax, jmax)[0]
-    rot_v = vmax[3:]
+    limits = path.limits
     # Corners 1 .. M - 2 (rows), vectorised: this runs on every plan of up to 10,000 poses.
-    e1, e2 = dirs[:-1, 3:], dirs[1:, 3:]
-    normal, planar = plane_normals(e1, e2)
-    n1, n2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
-    inner_in, inner_out = eps_in[1:-1], eps_out[1:-1]
-    if mode == 'fast':
-        theta = np.maximum(inner_in * n1, inner_out * n2)
-        v0 = np.maximum(vt[:-1] * n1, vt[1:] * n2)
-        rot = dirs[:, 3:]
-        with np.errstate(divide='ignore', invalid='ignore'):
-            # The largest rotation speed along each segment's direction (rotation axes only).
-            along = np.min(rot_v / np.abs(rot), axis=1) * np.linalg.norm(rot, axis=1)
-        along = np.where(np.isfinite(along), along, 0.0)
-        w = np.maximum(along[:-1], along[1:])
-    else:
-        theta = np.minimum(inner_in, inner_out) * np.maximum(n1, n2)
-        v0 = w = np.full(len(theta), float(np.linalg.norm(rot_v)))
+    normal, planar = plane_normals(path.directions[:-1, 3:], path.directions[1:, 3:])
+    theta, v0, w = law.rate_bounds(path)
     rows = np.flatnonzero(planar & (theta > 0.0))
     if rows.size == 0:
         return out, scales
-    lam = np.stack(rate_scales(theta[rows], normal[rows], rot_v, amax[3:], jmax[3:], v0[rows],
-                               w[rows]), axis=1)
+    lam = np.stack(rate_scales(theta[rows], normal[rows], limits.velocity[3:],
+                               limits.acceleration[3:], limits.jerk[3:], v0[rows], w[rows]),
+                   axis=1)
     scales[rows + 1] = lam
     for row, (lv, la, lj) in zip(rows.tolist(), lam.tolist()):
         limited = []
-        for full, factor in zip((vmax, amax, jmax), (lv, la, lj)):
+        for full, factor in zip((limits.velocity, limits.acceleration, limits.jerk),
+                                (lv, la, lj)):
             arr = full.copy()
             arr[3:] *= factor
             limited.append(arr)
@@ -354,7 +320,7 @@ def _corner_limits(dirs, eps_in, eps_out, limits, mode):
     return out, scales
 
 
-class PoseTrajectory:
+class PoseTrajectory(MotionTrajectory):
     """
     A planned 6-DOF motion, sampled on demand.
 
@@ -376,6 +342,8 @@ class PoseTrajectory:
       where none was needed).
     - limits, mode, intervals (see Trajectory).
     """
+
+    flat_uniform = False
 
     def __init__(self, path, orientations, input_index, radii, angles, corner_scales):
         self.path = path
@@ -432,29 +400,23 @@ class PoseTrajectory:
                                                               j[:, 3:])
         return quat, x, v, a, j
 
-    def sample_uniform(self, rate):
-        """
-        Sample at times k / rate (k = 0, 1, ...) before the end, plus exactly the end.
+    def dense_times(self, per_piece=DENSE_PER_PIECE):
+        """Return the dense check times (K,) s: those of the 6-D plan."""
+        return self.path.dense_times(per_piece)
 
-        rate in Hz.  Returns (t (K,), :data:`PoseSample`).
-        """
-        t = uniform_times(self.duration, rate)
-        return t, self.sample(t)
+    def split_rates(self, sample):
+        """Return (v, a, j) (K, 6) of a PoseSample: linear rates, then the true angular ones."""
+        return (np.hstack([sample.linear_velocity, sample.angular_velocity]),
+                np.hstack([sample.linear_acceleration, sample.angular_acceleration]),
+                np.hstack([sample.linear_jerk, sample.angular_jerk]))
+
+    def join_rates(self, sample, rates):
+        """Return the PoseSample with its rates replaced by rates (v, a, j) (K, 6)."""
+        v, a, j = rates
+        return sample._replace(linear_velocity=v[:, :3], angular_velocity=v[:, 3:],
+                               linear_acceleration=a[:, :3], angular_acceleration=a[:, 3:],
+                               linear_jerk=j[:, :3], angular_jerk=j[:, 3:])
 
     def stop_trajectory(self, t_stop):
         """Return the jerk-limited stop along this path from t_stop in s (see stopping.py)."""
-        from .stopping import stop_trajectory
         return stop_trajectory(self, t_stop)
-
-    def limit_report(self, per_piece=24):
-        """
-        Peak |v|, |a|, |j| per axis over the limits, from dense sampling.
-
-        Returns a dict with keys 'velocity', 'acceleration', 'jerk', each an
-        array (6,) of peak / limit (<= 1 within the limits): x, y, z from the
-        linear rates, rx, ry, rz from the true angular ones.
-        """
-        s = self.sample(self.path.dense_times(per_piece))
-        return peak_ratios(np.hstack([s.linear_velocity, s.angular_velocity]),
-                           np.hstack([s.linear_acceleration, s.angular_acceleration]),
-                           np.hstack([s.linear_jerk, s.angular_jerk]), self.limits)

@@ -17,17 +17,19 @@ Time-optimal jerk-limited 1-D profiles along a straight segment.
 
 The track coordinate s runs from 0 to the segment length L (m). The speed
 v (m/s) starts at v0 and ends at v1, the acceleration (m/s^2) is zero at
-both ends, and |v| <= vmax, |a| <= a, |jerk| <= j along the track. The
+both ends, and the track limits hold: |v| <= v_max, |acceleration| <= a_max,
+|jerk| <= j_max (limits are ``*_max``; v0, v1, vp are states).  The
 time-optimal profile (seed 000 app. A/B) has seven constant-jerk phases:
 
-    1..3  speed ramp v0 -> vp    jerk +j, 0, -j
+    1..3  speed ramp v0 -> vp    jerk +j_max, 0, -j_max
     4     cruise at vp           jerk 0
-    5..7  speed ramp vp -> v1    jerk -j, 0, +j
+    5..7  speed ramp vp -> v1    jerk -j_max, 0, +j_max
 
 with vp >= max(v0, v1). A ramp of size dv (zero acceleration at both ends)
-reaches the acceleration limit iff dv >= a^2/j; it then takes
-dv/a + a/j, else 2*sqrt(dv/j). The ramp is point-symmetric about its
-midpoint, so it covers (v_start + v_end)/2 times its duration.
+reaches a_max iff dv >= a_max^2/j_max; it then takes dv/a_max + a_max/j_max,
+else 2*sqrt(dv/j_max) (:mod:`~pickplace_ros.planner.kernel`). The ramp is
+point-symmetric about its midpoint, so it covers (v_start + v_end)/2 times
+its duration.
 
 All scalar solvers are closed forms (quadratic, Cardano, trigonometric
 cubic) except the peak speed of a segment whose two ramps are not both
@@ -40,26 +42,25 @@ import math
 
 import numpy as np
 
-# Relative slack on length < ramp_distance(v0, v1) before a segment counts as infeasible.
-FEASIBILITY_RTOL = 1e-9
-# Relative slack on boundary speeds outside [0, vmax] that is treated as rounding.
-_SPEED_RTOL = 1e-12
-_NEWTON_MAX_STEPS = 60
+from .kernel import phase_states, ramp_phases, ramp_time
+from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, PEAK_NEWTON_MAX_STEPS,
+                         PEAK_NEWTON_PRECISION, SPEED_SLACK)
 
 
-def _check_limits(a, j):
-    if not (a > 0.0 and j > 0.0 and math.isfinite(a) and math.isfinite(j)):
-        raise ValueError(f'acceleration and jerk limits must be finite and > 0, got {a}, {j}')
+def _check_limits(a_max, j_max):
+    if not (a_max > 0.0 and j_max > 0.0 and math.isfinite(a_max) and math.isfinite(j_max)):
+        raise ValueError('acceleration and jerk limits must be finite and > 0, '
+                         f'got {a_max}, {j_max}')
 
 
-def _check_speed(v, vmax, name):
+def _check_speed(v, v_max, name):
     """Return v clipped to [0, vmax]; raise ValueError if it is outside by more than rounding."""
-    if not (vmax > 0.0 and math.isfinite(vmax)):
-        raise ValueError(f'vmax must be finite and > 0, got {vmax}')
-    slack = _SPEED_RTOL * vmax
-    if not (-slack <= v <= vmax + slack):
-        raise ValueError(f'{name} = {v} outside [0, vmax = {vmax}]')
-    return min(max(v, 0.0), vmax)
+    if not (v_max > 0.0 and math.isfinite(v_max)):
+        raise ValueError(f'vmax must be finite and > 0, got {v_max}')
+    slack = SPEED_SLACK * v_max
+    if not (-slack <= v <= v_max + slack):
+        raise ValueError(f'{name} = {v} outside [0, vmax = {v_max}]')
+    return min(max(v, 0.0), v_max)
 
 
 def _check_length(length):
@@ -67,28 +68,7 @@ def _check_length(length):
         raise ValueError(f'length must be finite and >= 0, got {length}')
 
 
-def _ramp_phases(dv, a, j):
-    """Return (t_jerk, t_const_accel) in s of a time-optimal ramp of size dv >= 0 (m/s)."""
-    if dv * j >= a * a:
-        return a / j, dv / a - a / j
-    return math.sqrt(dv / j), 0.0
-
-
-def ramp_time(dv, a, j):
-    """
-    Return the shortest time (s) for a speed change of |dv| (m/s) between zero accelerations.
-
-    The acceleration limit a (m/s^2) is reached iff |dv| >= a^2/j; then the
-    ramp takes |dv|/a + a/j, else 2*sqrt(|dv|/j). j is the jerk limit (m/s^3).
-    """
-    _check_limits(a, j)
-    dv = abs(dv)
-    if dv * j >= a * a:
-        return dv / a + a / j
-    return 2.0 * math.sqrt(dv / j)
-
-
-def ramp_distance(v_from, v_to, a, j):
+def ramp_distance(v_from, v_to, a_max, j_max):
     """
     Return the distance (m) covered by the time-optimal ramp v_from -> v_to (m/s).
 
@@ -97,7 +77,8 @@ def ramp_distance(v_from, v_to, a, j):
     For fixed v_from the distance increases with v_to >= v_from, but for
     fixed v_to it is not monotone in v_from < v_to (see min_start_speed).
     """
-    return 0.5 * (v_from + v_to) * ramp_time(v_to - v_from, a, j)
+    _check_limits(a_max, j_max)
+    return 0.5 * (v_from + v_to) * ramp_time(v_to - v_from, a_max, j_max)
 
 
 def _cubic_root(p, q):
@@ -111,7 +92,7 @@ def _cubic_root(p, q):
     return q / (big * big + big * small + small * small)
 
 
-def max_reachable_speed(v_from, length, vmax, a, j):
+def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     """
     Return the largest speed (m/s) reachable from v_from (m/s) within length (m).
 
@@ -123,27 +104,27 @@ def max_reachable_speed(v_from, length, vmax, a, j):
     from which the speed can drop to v_from within length.
     Raises ValueError if v_from > vmax by more than rounding, or length < 0.
     """
-    _check_limits(a, j)
+    _check_limits(a_max, j_max)
     _check_length(length)
-    u = _check_speed(v_from, vmax, 'v_from')
-    if ramp_distance(u, vmax, a, j) <= length:
-        return vmax
-    c = a * a / j
-    if length >= (2.0 * u + c) * a / j:
+    u = _check_speed(v_from, v_max, 'v_from')
+    if ramp_distance(u, v_max, a_max, j_max) <= length:
+        return v_max
+    c = a_max * a_max / j_max
+    if length >= (2.0 * u + c) * a_max / j_max:
         # Acceleration-limited: w^2 + c*w + (u*c - u^2 - 2*a*L) = 0; w >= c so no cancellation.
-        w = 0.5 * (math.sqrt((c - 2.0 * u) ** 2 + 8.0 * a * length) - c)
+        w = 0.5 * (math.sqrt((c - 2.0 * u) ** 2 + 8.0 * a_max * length) - c)
     else:
-        x = _cubic_root(2.0 * u, length * math.sqrt(j))
+        x = _cubic_root(2.0 * u, length * math.sqrt(j_max))
         w = u + x * x
-    return min(max(w, u), vmax)
+    return min(max(w, u), v_max)
 
 
-def _start_gap_distance(dv, w, a, j):
+def _start_gap_distance(dv, w, a_max, j_max):
     """Return ramp_distance(w - dv, w) in m for 0 <= dv <= w (m/s)."""
-    return 0.5 * (2.0 * w - dv) * ramp_time(dv, a, j)
+    return 0.5 * (2.0 * w - dv) * ramp_time(dv, a_max, j_max)
 
 
-def min_start_speed(v_end, length, vmax, a, j):
+def min_start_speed(v_end, length, v_max, a_max, j_max):
     """
     Return the smallest v0 (m/s) such that every start speed in [v0, v_end] reaches v_end.
 
@@ -158,19 +139,19 @@ def min_start_speed(v_end, length, vmax, a, j):
     length (the smaller dv-root: trigonometric cubic or quadratic).
     Raises ValueError if v_end is outside [0, vmax] or length < 0.
     """
-    _check_limits(a, j)
+    _check_limits(a_max, j_max)
     _check_length(length)
-    w = _check_speed(v_end, vmax, 'v_end')
-    c = a * a / j
+    w = _check_speed(v_end, v_max, 'v_end')
+    c = a_max * a_max / j_max
     dv_peak = 2.0 * w / 3.0 if 2.0 * w < 3.0 * c else w - 0.5 * c
-    if _start_gap_distance(dv_peak, w, a, j) <= length:
+    if _start_gap_distance(dv_peak, w, a_max, j_max) <= length:
         return 0.0
-    if dv_peak <= c or length <= _start_gap_distance(c, w, a, j):
+    if dv_peak <= c or length <= _start_gap_distance(c, w, a_max, j_max):
         # Jerk-limited: (2w - x^2)*x = L*sqrt(j), x = sqrt(dv): x^3 - 2w*x + L*sqrt(j) = 0.
         # Three real roots (the peak exceeds L): the two outer ones come from the trigonometric
         # form without cancellation; the smallest positive one then follows from Vieta.
         m = math.sqrt(2.0 * w / 3.0)
-        q = length * math.sqrt(j)
+        q = length * math.sqrt(j_max)
         cos_arg = max(-1.0, min(1.0, -q / (2.0 * m * m * m)))
         theta = math.acos(cos_arg)
         r_big = 2.0 * m * math.cos(theta / 3.0)
@@ -185,8 +166,8 @@ def min_start_speed(v_end, length, vmax, a, j):
     else:
         # Acceleration-limited: (2w - dv)(dv + c) = 2aL; smaller root via the product of the
         # roots (their sum 2w - c is > 0 here), which avoids cancellation for dv << w.
-        s = math.sqrt((2.0 * w + c) ** 2 - 8.0 * a * length)
-        dv = 2.0 * (2.0 * a * length - 2.0 * w * c) / ((2.0 * w - c) + s)
+        s = math.sqrt((2.0 * w + c) ** 2 - 8.0 * a_max * length)
+        dv = 2.0 * (2.0 * a_max * length - 2.0 * w * c) / ((2.0 * w - c) + s)
         dv = min(max(dv, c), dv_peak)
     return max(w - dv, 0.0)
 
@@ -202,7 +183,7 @@ class _PeakSolution:
         self.dv_down = dv_down
 
 
-def _two_ramp_distance(y, vh, vl, delta, a, j, c, sj):
+def _two_ramp_distance(y, vh, vl, delta, a_max, j_max, c, sj):
     """
     Return F(y), dF/dy: distance (m) of the ramps between vh, vl and vp = vh + y^2 (m/s).
 
@@ -214,9 +195,9 @@ def _two_ramp_distance(y, vh, vl, delta, a, j, c, sj):
         f = (2.0 * vh + dv) * y / sj
         df = (2.0 * vh + 3.0 * dv) / sj
     else:
-        t = dv / a + a / j
+        t = dv / a_max + a_max / j_max
         f = 0.5 * (2.0 * vh + dv) * t
-        df = y * t + (2.0 * vh + dv) * y / a
+        df = y * t + (2.0 * vh + dv) * y / a_max
     w = vh + dv
     dv = delta + dv
     if dv < c:
@@ -224,34 +205,34 @@ def _two_ramp_distance(y, vh, vl, delta, a, j, c, sj):
         f += (vl + w) * r / sj
         df += (2.0 * y * r + (vl + w) * y / r) / sj if r > 0.0 else (vl + w) / sj
     else:
-        t = dv / a + a / j
+        t = dv / a_max + a_max / j_max
         f += 0.5 * (vl + w) * t
-        df += y * t + (vl + w) * y / a
+        df += y * t + (vl + w) * y / a_max
     return f, df
 
 
-def _solve_peak(length, v0, v1, vmax, a, j):
+def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     """Return the _PeakSolution of the time-optimal profile (inputs already validated)."""
     vh, vl = (v0, v1) if v0 >= v1 else (v1, v0)
     delta = vh - vl
-    direct = ramp_distance(vl, vh, a, j)
-    if length < direct * (1.0 - FEASIBILITY_RTOL):
+    direct = ramp_distance(vl, vh, a_max, j_max)
+    if length < direct * (1.0 - LENGTH_SLACK):
         raise ValueError(
             f'segment too short: length {length} m < {direct} m needed to ramp '
             f'{v0} -> {v1} m/s; change a boundary speed')
     if length <= direct:
         return _PeakSolution(vh, vh - v0, vh - v1)
-    if ramp_distance(v0, vmax, a, j) + ramp_distance(vmax, v1, a, j) <= length:
-        return _PeakSolution(vmax, vmax - v0, vmax - v1)
-    c = a * a / j
-    sj = math.sqrt(j)
-    y_hi = math.sqrt(vmax - vh)
+    if ramp_distance(v0, v_max, a_max, j_max) + ramp_distance(v_max, v1, a_max, j_max) <= length:
+        return _PeakSolution(v_max, v_max - v0, v_max - v1)
+    c = a_max * a_max / j_max
+    sj = math.sqrt(j_max)
+    y_hi = math.sqrt(v_max - vh)
     yb = math.sqrt(c)
-    if yb < y_hi and _two_ramp_distance(yb, vh, vl, delta, a, j, c, sj)[0] <= length:
+    if yb < y_hi and _two_ramp_distance(yb, vh, vl, delta, a_max, j_max, c, sj)[0] <= length:
         # Both ramps acceleration-limited: vp^2 + c*vp + k = 0 with vp >= vh + c >= c.
-        k = 0.5 * (vh + vl) * c - 0.5 * (vh * vh + vl * vl) - a * length
+        k = 0.5 * (vh + vl) * c - 0.5 * (vh * vh + vl * vl) - a_max * length
         vp = 0.5 * (math.sqrt(c * c - 4.0 * k) - c)
-        vp = min(max(vp, vh), vmax)
+        vp = min(max(vp, vh), v_max)
         return _PeakSolution(vp, vp - v0, vp - v1)
     y_hi = min(y_hi, yb)
     # Upper bounds of the root from the jerk-limited ramp time 2*sqrt(dv/j), which never exceeds
@@ -261,23 +242,23 @@ def _solve_peak(length, v0, v1, vmax, a, j):
             _cubic_root(0.5 * (3.0 * vh + vl), 0.5 * length * sj),
             _cubic_root(2.0 * vh, (length - direct) * sj))
     # Newton from the right of the root on a convex increasing function: monotone descent.
-    for _ in range(_NEWTON_MAX_STEPS):
-        f, df = _two_ramp_distance(y, vh, vl, delta, a, j, c, sj)
+    for _ in range(PEAK_NEWTON_MAX_STEPS):
+        f, df = _two_ramp_distance(y, vh, vl, delta, a_max, j_max, c, sj)
         r = f - length
         if r <= 0.0 or df <= 0.0:
             break
         step = r / df
-        if step <= 4e-16 * y:
+        if step <= PEAK_NEWTON_PRECISION * y:
             break
         y -= step
     dv = y * y
-    vp = min(vh + dv, vmax)
+    vp = min(vh + dv, v_max)
     if v0 >= v1:
         return _PeakSolution(vp, dv, delta + dv)
     return _PeakSolution(vp, delta + dv, dv)
 
 
-def peak_speed(length, v0, v1, vmax, a, j):
+def peak_speed(length, v0, v1, v_max, a_max, j_max):
     """
     Return the peak speed vp (m/s) of the time-optimal profile of a segment.
 
@@ -286,11 +267,11 @@ def peak_speed(length, v0, v1, vmax, a, j):
     Speeds in m/s, a in m/s^2, j in m/s^3. Raises ValueError like
     segment_profile when length < ramp_distance(v0, v1).
     """
-    _check_limits(a, j)
+    _check_limits(a_max, j_max)
     _check_length(length)
-    v0 = _check_speed(v0, vmax, 'v0')
-    v1 = _check_speed(v1, vmax, 'v1')
-    return _solve_peak(length, v0, v1, vmax, a, j).vpeak
+    v0 = _check_speed(v0, v_max, 'v0')
+    v1 = _check_speed(v1, v_max, 'v1')
+    return _solve_peak(length, v0, v1, v_max, a_max, j_max).vpeak
 
 
 class SegmentProfile:
@@ -300,7 +281,7 @@ class SegmentProfile:
     Attributes: length (m) of the segment; v0, v1 the start and end speeds
     (m/s); vpeak the speed of the cruise phase (m/s); durations, ndarray
     (7,) of phase durations (s), zeros allowed; jerks, ndarray (7,) of the
-    phase jerks along the track (m/s^3): +j, 0, -j, 0, -j, 0, +j.
+    phase jerks along the track (m/s^3): +j_max, 0, -j_max, 0, -j_max, 0, +j_max.
     """
 
     __slots__ = ('length', 'v0', 'v1', 'vpeak', 'durations', 'jerks', '_bounds')
@@ -322,25 +303,10 @@ class SegmentProfile:
 
     def _boundaries(self):
         if self._bounds is None:
-            n = len(self.durations)
-            t = np.zeros(n + 1)
-            s = np.zeros(n + 1)
-            v = np.zeros(n + 1)
-            acc = np.zeros(n + 1)
-            v[0] = self.v0
-            for k in range(n):
-                dt = float(self.durations[k])
-                jk = float(self.jerks[k])
-                t[k + 1] = t[k] + dt
-                s[k + 1] = s[k] + dt * (v[k] + dt * (0.5 * acc[k] + dt * jk / 6.0))
-                v[k + 1] = v[k] + dt * (acc[k] + 0.5 * dt * jk)
-                acc[k + 1] = acc[k] + dt * jk
+            t = np.concatenate(([0.0], np.cumsum(self.durations)))
+            s, v, acc = (np.array(x) for x in phase_states(self.durations, self.jerks, self.v0))
             self._bounds = (t, s, v, acc)
         return self._bounds
-
-    def boundary_times(self):
-        """Return the phase boundary times, ndarray (8,) in s (copy)."""
-        return self._boundaries()[0].copy()
 
     def boundary_states(self):
         """Return (s, v, a) at the 8 phase boundaries: ndarrays (8,) in m, m/s, m/s^2 (copies)."""
@@ -375,28 +341,28 @@ class SegmentProfile:
                 f'vpeak={self.vpeak!r}, duration={self.duration!r})')
 
 
-def _phase_durations(length, v0, v1, vmax, a, j):
+def _phase_durations(length, v0, v1, v_max, a_max, j_max):
     """Return (vp, the 7 phase durations in s) of the time-optimal profile."""
-    _check_limits(a, j)
+    _check_limits(a_max, j_max)
     _check_length(length)
-    v0 = _check_speed(v0, vmax, 'v0')
-    v1 = _check_speed(v1, vmax, 'v1')
-    sol = _solve_peak(length, v0, v1, vmax, a, j)
+    v0 = _check_speed(v0, v_max, 'v0')
+    v1 = _check_speed(v1, v_max, 'v1')
+    sol = _solve_peak(length, v0, v1, v_max, a_max, j_max)
     vp = sol.vpeak
-    tj_up, ta_up = _ramp_phases(sol.dv_up, a, j)
-    tj_dn, ta_dn = _ramp_phases(sol.dv_down, a, j)
+    tj_up, ta_up = ramp_phases(sol.dv_up / a_max, sol.dv_up / j_max)
+    tj_dn, ta_dn = ramp_phases(sol.dv_down / a_max, sol.dv_down / j_max)
     ramps = (0.5 * (v0 + vp) * (2.0 * tj_up + ta_up)
              + 0.5 * (vp + v1) * (2.0 * tj_dn + ta_dn))
     cruise = (length - ramps) / vp if vp > 0.0 and length > ramps else 0.0
     return v0, v1, vp, (tj_up, ta_up, tj_up, cruise, tj_dn, ta_dn, tj_dn)
 
 
-def segment_duration(length, v0, v1, vmax, a, j):
+def segment_duration(length, v0, v1, v_max, a_max, j_max):
     """Return the duration in s of :func:`segment_profile` without building it (same args)."""
-    return math.fsum(_phase_durations(length, v0, v1, vmax, a, j)[3])
+    return math.fsum(_phase_durations(length, v0, v1, v_max, a_max, j_max)[3])
 
 
-def segment_profile(length, v0, v1, vmax, a, j):
+def segment_profile(length, v0, v1, v_max, a_max, j_max):
     """
     Return the time-optimal SegmentProfile of a straight segment.
 
@@ -408,17 +374,19 @@ def segment_profile(length, v0, v1, vmax, a, j):
     length up to that rounding. Otherwise the profile ends at s = length to
     rounding (the cruise absorbs the residual of the peak-speed solve).
     """
-    v0, v1, vp, durations = _phase_durations(length, v0, v1, vmax, a, j)
-    return SegmentProfile(length, v0, v1, vp, durations, (j, 0.0, -j, 0.0, -j, 0.0, j))
+    v0, v1, vp, durations = _phase_durations(length, v0, v1, v_max, a_max, j_max)
+    jerks = (j_max, 0.0, -j_max, 0.0, -j_max, 0.0, j_max)
+    return SegmentProfile(length, v0, v1, vp, durations, jerks)
 
 
-def track_limits(direction, vmax, amax, jmax):
+def track_limits(direction, v_max, a_max, j_max):
     """
     Return the (v, a, j) limits along a direction from per-axis limits.
 
     direction: ndarray (D,), normalised here; vmax, amax, jmax: per-axis
     limits, ndarrays (D,) or scalars (m/s, m/s^2, m/s^3, or rad for angular
-    axes). Each limit is min_i limit_i/|e_i| over the axes with |e_i| > 1e-12.
+    axes). Each limit is min_i limit_i/|e_i| over the axes with |e_i| >
+    AXIS_COMPONENT_PRECISION.
     Raises ValueError for a zero or non-finite direction.
     """
     e = np.asarray(direction, dtype=float).reshape(-1)
@@ -426,15 +394,15 @@ def track_limits(direction, vmax, amax, jmax):
     if not (norm > 0.0 and math.isfinite(norm)):
         raise ValueError(f'direction must be finite and non-zero, got {direction!r}')
     e = np.abs(e / norm)
-    used = e > 1e-12
+    used = e > AXIS_COMPONENT_PRECISION
     out = []
-    for lim in (vmax, amax, jmax):
+    for lim in (v_max, a_max, j_max):
         lim = np.broadcast_to(np.asarray(lim, dtype=float), e.shape)
         out.append(float(np.min(lim[used] / e[used])))
     return tuple(out)
 
 
-def track_limits_many(directions, vmax, amax, jmax):
+def track_limits_many(directions, v_max, a_max, j_max):
     """
     Vectorised :func:`track_limits` for many directions.
 
@@ -443,10 +411,10 @@ def track_limits_many(directions, vmax, amax, jmax):
     limits of each direction.
     """
     e = np.abs(np.asarray(directions, dtype=float))
-    used = e > 1e-12
+    used = e > AXIS_COMPONENT_PRECISION
     safe = np.where(used, e, 1.0)
     out = []
-    for lim in (vmax, amax, jmax):
+    for lim in (v_max, a_max, j_max):
         ratio = np.where(used, np.asarray(lim, dtype=float)[None, :] / safe, np.inf)
         out.append(ratio.min(axis=1))
     return tuple(out)

@@ -23,13 +23,13 @@ frame: the orientation near a reference q_m is ``q = exp(r) * q_m``.
 Shortest arc: :func:`log` returns the angle in [0, pi].  q and -q are the same
 orientation; log uses the sign with w > 0.  For a half turn both signs are
 equally short (a rotation by +pi about an axis is one by -pi about it); the
-choice, made whenever ``|w| <=`` :data:`HALF_TURN_TOLERANCE` (within about
+choice, made whenever ``|w| <=`` :data:`HALF_TURN_PRECISION` (within about
 2e-12 rad of 180 degrees, so that rounding in the input cannot flip it), is
 the sign that makes the first of (x, y, z) whose magnitude exceeds that
 tolerance positive (:func:`canonical`): the turn is by +pi about the axis
 whose first clear component is positive, e.g. +pi about +z for the
 quaternions (0, 0, +-1, 0).  Near a half turn the angle may exceed pi by at
-most 2 * HALF_TURN_TOLERANCE.  q and -q always give the same rotation
+most 2 * HALF_TURN_PRECISION.  q and -q always give the same rotation
 vector, bit for bit.
 
 Angular rates.  With ``rho(t)`` a rotation vector and ``q = exp(rho) * q_m``
@@ -49,11 +49,7 @@ import math
 import numpy as np
 
 from .errors import PlanningError
-
-#: Quaternions with a norm below this are rejected: they encode no rotation.
-MIN_QUATERNION_NORM = 1e-9
-#: Unit quaternions with |w| up to this count as half turns for the sign tie-break.
-HALF_TURN_TOLERANCE = 1e-12
+from .tolerances import HALF_TURN_PRECISION, MIN_QUATERNION_NORM
 #: Rotation angles (rad) up to which the Jacobian coefficients use their power series.
 SERIES_ANGLE = 4.0
 _SERIES_TERMS = 30
@@ -120,18 +116,18 @@ def hemisphere_sign(q):
     """
     Return +1.0 or -1.0 (...,): the sign that makes q canonical.
 
-    Canonical: w > HALF_TURN_TOLERANCE, or |w| <= HALF_TURN_TOLERANCE (a
+    Canonical: w > HALF_TURN_PRECISION, or |w| <= HALF_TURN_PRECISION (a
     half turn) and the first of (x, y, z) with a magnitude above it positive
     (see the module docstring).  Symmetric: the sign of -q is minus that of q.
     """
     q = np.asarray(q, dtype=float)
     w = q[..., 3]
     vec = q[..., :3]
-    clear = np.abs(vec) > HALF_TURN_TOLERANCE
+    clear = np.abs(vec) > HALF_TURN_PRECISION
     first = np.argmax(clear, axis=-1)
     lead = np.take_along_axis(vec, first[..., None], axis=-1)[..., 0]
     sign = np.where(w > 0.0, 1.0, -1.0)
-    half = np.abs(w) <= HALF_TURN_TOLERANCE
+    half = np.abs(w) <= HALF_TURN_PRECISION
     return np.where(half, np.where(lead >= 0.0, 1.0, -1.0), sign)
 
 

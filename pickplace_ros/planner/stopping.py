@@ -53,7 +53,7 @@ whether a stop came within MAX_BRAKING s of t_stop.
 The dense check evaluates y', y'', y''' analytically (from the plan's own
 derivatives) at CHECK_RATE samples per second of braking, at the S-curve's
 phase changes (both sides) and where sigma crosses a piece boundary of the
-plan (both sides), and accepts a peak of at most (1 + LIMIT_TOLERANCE) times
+plan (both sides), and accepts a peak of at most (1 + LIMIT_SLACK) times
 each limit (the plan's own values at its limits carry rounding of that
 order).
 
@@ -74,14 +74,15 @@ import math
 
 import numpy as np
 
-from .trajectory import peak_ratios, uniform_times
+from .interface import first_of, MotionTrajectory
+from .kernel import phase_cubics, ramp_phases, ramp_time
+from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_PRECISION,
+                         STOP_SCALE_PRECISION, STOP_SPEED_PRECISION)
 
 #: Samples per second of braking in the dense limit check of the result (Hz).
 CHECK_RATE = 5000.0
 #: Samples per second in the checks while searching (Hz); the result is checked at CHECK_RATE.
 SEARCH_RATE = 1000.0
-#: Relative excess over a limit the dense check accepts (rounding only).
-LIMIT_TOLERANCE = 1e-9
 #: The largest scale tried, lambda (A0, J0): a plan that is slowing down by
 #: itself allows braking harder than its current speed suggests.
 MAX_SCALE = 8.0
@@ -91,16 +92,14 @@ MAX_SCALE = 8.0
 MAX_STARTS = 32
 #: Longest braking considered (s); a stop that needs longer is none (see StopTrajectory.found).
 MAX_BRAKING = 3.0
-#: The search stops refining lambda when it is known to this ratio.
-SCALE_RATIO = 1.002
-#: Speed (relative to the velocity limit) and acceleration (relative to
-#: its limit) below which the plan counts as at rest.
-REST_TOLERANCE = 1e-12
+#: Points of the S-curve's sigma(tau) table that locate where sigma crosses a plan boundary
+#: (linear interpolation; 2^11 + 1 points: crossing times to ~1e-7 of the braking time).
+CROSSING_GRID = 2049
 
 
 def _left(t):
     """Return times just before t (s): the left-hand piece at a piece boundary."""
-    return t - 1e-12 * np.maximum(1.0, np.abs(t))
+    return t - LEFT_SIDE_PRECISION * np.maximum(1.0, np.abs(t))
 
 
 class SCurve:
@@ -114,22 +113,10 @@ class SCurve:
     """
 
     def __init__(self, a_s, j_s):
-        if a_s * a_s <= j_s:
-            t1 = a_s / j_s
-            t2 = 1.0 / a_s - t1
-        else:
-            t1 = 1.0 / math.sqrt(j_s)
-            t2 = 0.0
+        # s falls by 1 along a ramp with limits a_s, j_s: the kernel's ramp of size 1.
+        t_jerk, t_const = ramp_phases(1.0 / a_s, 1.0 / j_s)
         # Per kept phase the cubic sigma - sigma(0) = r0 + r1 u + r2 u^2 + r3 u^3.
-        durations, rows = [], []
-        sig, s, ds = 0.0, 1.0, 0.0
-        for d, j in ((t1, -j_s), (t2, 0.0), (t1, j_s)):
-            if d > 0.0:
-                durations.append(d)
-                rows.append((sig, s, 0.5 * ds, j / 6.0))
-                sig += d * (s + d * (0.5 * ds + d * j / 6.0))
-                s += d * (ds + 0.5 * d * j)
-                ds += d * j
+        durations, rows = phase_cubics((t_jerk, t_const, t_jerk), (-j_s, 0.0, j_s), 1.0)
         self.durations = np.array(durations)
         self._rows = np.array(rows)
         self.starts = np.concatenate(([0.0], np.cumsum(self.durations)[:-1]))
@@ -139,9 +126,7 @@ class SCurve:
     @staticmethod
     def duration_of(a_s, j_s):
         """Return T in s for (a_s, j_s) without building the curve."""
-        if a_s * a_s <= j_s:
-            return 1.0 / a_s + a_s / j_s
-        return 2.0 / math.sqrt(j_s)
+        return ramp_time(1.0, a_s, j_s)
 
     def state(self, tau, side='right'):
         """
@@ -172,36 +157,6 @@ def _compose(rates, s, ds, dds):
             xj * s * s * s + 3.0 * xa * s * ds + xv * dds)
 
 
-#: Rate fields of a pose sample (pickplace_ros.planner.poses.PoseSample), per group.
-_POSE_RATES = (('linear_velocity', 'linear_acceleration', 'linear_jerk'),
-               ('angular_velocity', 'angular_acceleration', 'angular_jerk'))
-
-
-def _rate_groups(x):
-    """
-    Return the index triples (velocity, acceleration, jerk) of a plan sample's rate fields.
-
-    A Trajectory sample (p, v, a, j) has one group, (1, 2, 3); a pose
-    sample (named fields) one per group of _POSE_RATES, linear then
-    angular: the order of the 6 axes of its limits.  The other fields
-    (position, orientation) are configurations, read at sigma as they are.
-    Every group of true time derivatives composes by the chain rule of the
-    module docstring: an angular velocity J_l(rho) rho' is linear in rho'
-    too, so omega_y(t) = omega_x(sigma) s and so on.
-    """
-    fields = getattr(type(x), '_fields', ())
-    if 'angular_velocity' in fields:
-        return tuple(tuple(fields.index(name) for name in group) for group in _POSE_RATES)
-    return ((1, 2, 3),)
-
-
-def _limited_rates(x):
-    """Return (v, a, j) of a plan sample, its groups side by side: (K, D) or (D,)."""
-    groups = _rate_groups(x)
-    return tuple(np.concatenate([np.asarray(x[g[k]], dtype=float) for g in groups], axis=-1)
-                 for k in range(3))
-
-
 class _Problem:
     """A plan, its limits and the check settings, for the braking search."""
 
@@ -214,8 +169,8 @@ class _Problem:
         self.bounds = np.asarray(traj.piece_boundaries, dtype=float)
 
     def within(self, derivs):
-        """Return True if (y', y'', y''') (K, D) keep every limit up to LIMIT_TOLERANCE."""
-        top = 1.0 + LIMIT_TOLERANCE
+        """Return True if (y', y'', y''') (K, D) keep every limit up to LIMIT_SLACK."""
+        top = 1.0 + LIMIT_SLACK
         for y, lim in zip(derivs, (self.vmax, self.amax, self.jmax)):
             if (np.abs(y) > lim * top).any():
                 return False
@@ -246,7 +201,7 @@ class _Problem:
             tau_c = np.interp(crossed, sigma_grid, tau)
             sig, s, _, _ = curve.state(tau_c)
             # One Newton step on sigma(tau) = boundary (s > 0 before the end).
-            tau_c = tau_c - (t_b + sig - crossed) / np.maximum(s, 1e-300)
+            tau_c = tau_c - (t_b + sig - crossed) / np.maximum(s, DIVISOR_FLOOR)
             _, s, ds, dds = curve.state(tau_c)
             points.append((crossed, s, ds, dds))
             left = (_left(crossed), s, ds, dds)
@@ -259,11 +214,11 @@ class _Problem:
             points.append(left)
         sigma = np.concatenate([p[0] for p in points])
         s, ds, dds = (np.concatenate([p[k] for p in points]) for k in (1, 2, 3))
-        return self.within(_compose(_limited_rates(self.traj.sample(sigma)), s, ds, dds))
+        return self.within(_compose(self.traj.rates(sigma), s, ds, dds))
 
     def scale_base(self, xv):
         """Return (A0, J0) in 1/s, 1/s^2: the straight-line stop at velocity xv (D,)."""
-        speed = np.maximum(np.abs(xv), 1e-9 * self.vmax)
+        speed = np.maximum(np.abs(xv), STOP_SPEED_PRECISION * self.vmax)
         return float(np.min(self.amax / speed)), float(np.min(self.jmax / speed))
 
     def jerk_cap(self, rates):
@@ -276,14 +231,14 @@ class _Problem:
         """
         xv, xa, xj = rates
         cap = math.inf
-        top = self.jmax * (1.0 + LIMIT_TOLERANCE)
+        top = self.jmax * (1.0 + LIMIT_SLACK)
         for i in range(xv.size):
             if xv[i] == 0.0:
                 continue
             # |xj - xv J_s| <= top  <=>  J_s within [(xj - top) / xv, (xj + top) / xv].
             hi = max((xj[i] - top[i]) / xv[i], (xj[i] + top[i]) / xv[i])
             cap = min(cap, hi)
-            if abs(xa[i]) >= self.amax[i] * (1.0 - LIMIT_TOLERANCE):
+            if abs(xa[i]) >= self.amax[i] * (1.0 - LIMIT_SLACK):
                 # y'' moves at rate xj - xv J_s: it must not push |y''| outward.
                 sign = math.copysign(1.0, xa[i])
                 if sign * xv[i] < 0.0:   # braking already: J_s adds to it
@@ -297,7 +252,7 @@ class _Problem:
         budget: braking must be shorter than this (s); a longer one is of
         no use (the caller has an earlier rest already).
         """
-        rates = _limited_rates(self.traj.sample(t_b))
+        rates = tuple(x[0] for x in self.traj.rates([t_b]))
         a0, j0 = self.scale_base(rates[0])
         lam_hi = min(MAX_SCALE, self.jerk_cap(rates) / j0)
 
@@ -317,7 +272,7 @@ class _Problem:
                 break
             above, lam = lam, 0.5 * lam
         # ... then close in on the largest feasible lambda between lam and above ...
-        while above is not None and above > lam * SCALE_RATIO:
+        while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)
             if self.feasible(t_b, SCurve(mid * a0, mid * j0), search):
                 lam = mid
@@ -331,15 +286,15 @@ class _Problem:
                 return None
             if self.feasible(t_b, curve, self.rate):
                 return curve
-            lam /= SCALE_RATIO
+            lam /= STOP_SCALE_PRECISION
 
     def first_rest(self, times, chunk=1024):
         """Return the first of times (ascending, s) where the plan is at rest, else its end."""
         for k in range(0, len(times), chunk):
             t = np.asarray(times[k:k + chunk], dtype=float)
-            xv, xa, _ = _limited_rates(self.traj.sample(t))
-            rest = (np.all(np.abs(xv) <= REST_TOLERANCE * self.vmax, axis=1)
-                    & np.all(np.abs(xa) <= REST_TOLERANCE * self.amax, axis=1))
+            xv, xa, _ = self.traj.rates(t)
+            rest = (np.all(np.abs(xv) <= REST_PRECISION * self.vmax, axis=1)
+                    & np.all(np.abs(xa) <= REST_PRECISION * self.amax, axis=1))
             if rest.any():
                 return float(t[np.argmax(rest)])
         return float(self.traj.duration)
@@ -375,7 +330,7 @@ def stop_trajectory(traj, t_stop, limits=None, rate=CHECK_RATE):
     return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
 
 
-class StopTrajectory:
+class StopTrajectory(MotionTrajectory):
     """
     A plan followed until braking starts, then time-scaled to rest along its path.
 
@@ -395,7 +350,7 @@ class StopTrajectory:
       for a pose plan, whose end_orientation (4,) is the rest orientation);
       waypoints: (2, D) the pick and end_position.
     - original: the plan; limits, mode, effective_blend_radii,
-      effective_blend_angles (pose plans), input_index: the plan's.
+      effective_blend_angles and input_index (pose plans): the plan's.
     """
 
     def __init__(self, original, t_stop, brake_start, curve, limits=None):
@@ -404,18 +359,20 @@ class StopTrajectory:
         self.brake_start = float(brake_start)
         self.curve = curve
         self.limits = original.limits if limits is None else limits
-        for name in ('mode', 'effective_blend_radii', 'effective_blend_angles', 'input_index'):
-            setattr(self, name, getattr(original, name, None))
+        self.mode = original.mode
+        self.effective_blend_radii = original.effective_blend_radii
+        self.effective_blend_angles = getattr(original, 'effective_blend_angles', None)
+        self.input_index = getattr(original, 'input_index', None)
+        self.flat_uniform = original.flat_uniform
         braking = 0.0 if curve is None else curve.duration
         self.duration = self.brake_start + braking
         self.sigma_end = self.brake_start + (0.0 if curve is None else curve.distance)
         self.found = curve is not None or self.duration - self.t_stop <= MAX_BRAKING
         end = original.sample(self.sigma_end)
-        self._groups = _rate_groups(end)
-        self._pose = hasattr(end, '_fields')
         self.end_position = np.array(end[0], dtype=float)
-        if self._pose:
-            self.end_orientation = np.array(end.orientation, dtype=float)
+        orientation = getattr(end, 'orientation', None)
+        if orientation is not None:
+            self.end_orientation = np.array(orientation, dtype=float)
         self.waypoints = np.vstack([original.sample(0.0)[0], self.end_position])
 
     @property
@@ -437,7 +394,7 @@ class StopTrajectory:
             out.append(self.brake_start + self.curve.starts[1:])
             crossed = own[(own > self.brake_start) & (own < self.sigma_end)]
             if crossed.size:
-                tau = np.linspace(0.0, self.curve.duration, 2049)
+                tau = np.linspace(0.0, self.curve.duration, CROSSING_GRID)
                 sigma = self.brake_start + self.curve.state(tau)[0]
                 out.append(self.brake_start + np.interp(crossed, sigma, tau))
         out.append([self.duration])
@@ -465,42 +422,27 @@ class StopTrajectory:
                 t[braking] - self.brake_start)
             where[braking] = self.brake_start + sig
         x = self.original.sample(where)
-        out = [np.array(field, dtype=float) for field in x]
-        for group in self._groups:
-            rates = tuple(out[k][braking] for k in group)
-            for k, value in zip(group, _compose(rates, s[braking], ds[braking], dds[braking])):
-                out[k][braking] = value
-                out[k][rest] = 0.0
-        if scalar:
-            out = [arr[0] for arr in out]
-        return type(x)._make(out) if self._pose else tuple(out)
+        rates = [np.array(r, dtype=float) for r in self.original.split_rates(x)]
+        composed = _compose(tuple(r[braking] for r in rates), s[braking], ds[braking],
+                            dds[braking])
+        for r, value in zip(rates, composed):
+            r[braking] = value
+            r[rest] = 0.0
+        out = self.original.join_rates(x, rates)
+        return first_of(out) if scalar else out
 
-    def sample_uniform(self, rate):
-        """
-        Sample at times k / rate (k = 0, 1, ...) before the end, plus exactly the end.
+    def split_rates(self, sample):
+        """Return (v, a, j) (K, D) of a sample: the plan's limited rates."""
+        return self.original.split_rates(sample)
 
-        rate in Hz.  Returns what the plan's sample_uniform does: (t (K,),
-        position, velocity, acceleration, jerk), each (K, D), or (t,
-        PoseSample); the plan's own samples up to the braking start.
-        """
-        t = uniform_times(self.duration, rate)
-        if self._pose:
-            return t, self.sample(t)
-        return (t,) + self.sample(t)
+    def join_rates(self, sample, rates):
+        """Return the sample with its limited rates replaced (the plan's sample type)."""
+        return self.original.join_rates(sample, rates)
 
     def dense_times(self, rate=CHECK_RATE):
         """Return times every 1 / rate s over [0, duration] plus every piece boundary, (K,)."""
         count = max(2, int(math.ceil(self.duration * rate)) + 1)
         return np.union1d(np.linspace(0.0, self.duration, count), self.piece_boundaries)
-
-    def limit_report(self, rate=CHECK_RATE):
-        """
-        Peak |v|, |a|, |j| per axis over the limits, from dense sampling.
-
-        Returns a dict with keys 'velocity', 'acceleration', 'jerk', each an
-        array (D,) of peak / limit (<= 1 within the limits).
-        """
-        return peak_ratios(*_limited_rates(self.sample(self.dense_times(rate))), self.limits)
 
     def stop_trajectory(self, t_stop):
         """Return a stop from t_stop: self once braking has started, else a new stop."""

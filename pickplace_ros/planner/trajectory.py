@@ -23,35 +23,15 @@ over any number of times.
 
 import numpy as np
 
+from .interface import MotionTrajectory
+from .sampling import DENSE_PER_PIECE, piece_times
+from .stopping import stop_trajectory
+
 #: Polynomial coefficients stored per piece (degree 6 and lower).
 N_COEFFS = 7
 
 # Factors turning position coefficients into those of the derivatives.
-_DERIV = [np.arange(1, N_COEFFS - d, dtype=float) for d in range(N_COEFFS)]
-
-
-def track_coeffs(durations, jerks, v0):
-    """
-    Integrate a 1-D constant-jerk motion from s = 0, speed v0, acceleration 0.
-
-    durations, jerks: sequences (P,) in s and units/s^3; zero-length phases
-    are dropped.  Returns (durations, rows): lists over the kept phases, each
-    row (s0, v0, a0 / 2, j / 6), the cubic in the phase's local time.
-    Scalar arithmetic: this runs once per segment and blend.
-    """
-    s, v, a = 0.0, float(v0), 0.0
-    kept, rows = [], []
-    for d, j in zip(durations, jerks):
-        d = float(d)
-        j = float(j)
-        if d <= 0.0:
-            continue
-        kept.append(d)
-        rows.append((s, v, 0.5 * a, j / 6.0))
-        s += d * (v + d * (0.5 * a + d * j / 6.0))
-        v += d * (a + 0.5 * d * j)
-        a += d * j
-    return kept, rows
+_DERIV = np.arange(1, N_COEFFS, dtype=float)
 
 
 class PieceBuilder:
@@ -73,7 +53,7 @@ class PieceBuilder:
         self._zero4 = (0.0, 0.0, 0.0, 0.0)
 
     def add_track(self, kind, index, x0, durations, e_a, rows_a, e_b=None, rows_b=None):
-        """Add pieces x0 + e_a s_a + e_b s_b; rows from :func:`track_coeffs` (same phases)."""
+        """Add pieces x0 + e_a s_a + e_b s_b; rows from :func:`~pickplace_ros.planner.kernel.phase_cubics` (same phases)."""
         for q, d in enumerate(durations):
             self._rows.append(len(self._dur))
             self._dur.append(d)
@@ -113,7 +93,7 @@ class PieceBuilder:
 def derivative_coeffs(coeffs):
     """Return the coefficients of the first derivative, same shape (P, 7, D)."""
     out = np.zeros_like(coeffs)
-    out[:, :-1] = coeffs[:, 1:] * _DERIV[0][None, :, None]
+    out[:, :-1] = coeffs[:, 1:] * _DERIV[None, :, None]
     return out
 
 
@@ -126,43 +106,7 @@ def _horner(coeffs, tau):
     return out
 
 
-# The least interval between the last grid time and the end, s: far above the nanosecond
-# resolution of builtin_interfaces/Duration, far below any period (update_rate <= 1 kHz).
-END_GAP_S = 1e-6
-
-
-def uniform_times(duration, rate):
-    """
-    Return the times k / rate (k = 0, 1, ...) before duration, plus exactly duration, (K,) s.
-
-    duration in s (>= 0), rate in Hz (> 0): the sampling of every sample_uniform. The times
-    are strictly increasing by at least END_GAP_S: a grid time closer than that to the end
-    (1.19, 1.2, 1.2000000000000002 at 100 Hz) is replaced by the end itself, since messages
-    carry whole nanoseconds and a controller interpolating between two equal times divides
-    by zero.
-    """
-    if not rate > 0:
-        raise ValueError(f'rate must be > 0, got {rate!r}')
-    count = int(np.floor(duration * rate))
-    t = np.arange(count + 1, dtype=float) / rate
-    t = t[t <= duration - END_GAP_S]
-    return np.append(t, float(duration)) if len(t) else np.array([float(duration)])
-
-
-def peak_ratios(velocity, acceleration, jerk, limits):
-    """
-    Return peak |v|, |a|, |j| per axis over the limits: what every limit_report gives.
-
-    velocity, acceleration, jerk: (K, D) samples; limits: Limits with D axes.
-    A dict with keys 'velocity', 'acceleration', 'jerk', each (D,) of
-    peak / limit (<= 1 within the limits).
-    """
-    return {'velocity': np.abs(velocity).max(axis=0) / limits.velocity,
-            'acceleration': np.abs(acceleration).max(axis=0) / limits.acceleration,
-            'jerk': np.abs(jerk).max(axis=0) / limits.jerk}
-
-
-class Trajectory:
+class Trajectory(MotionTrajectory):
     """
     A planned motion through waypoints, sampled on demand.
 
@@ -180,7 +124,7 @@ class Trajectory:
     """
 
     def __init__(self, durations, coeffs, kinds, indices, waypoints, effective_blend_radii,
-                 limits, mode, input_index=None):
+                 limits, mode):
         self._dur = np.asarray(durations, dtype=float)
         self._c = [np.asarray(coeffs, dtype=float)]
         for _ in range(3):
@@ -191,7 +135,6 @@ class Trajectory:
         self.effective_blend_radii = np.asarray(effective_blend_radii, dtype=float)
         self.limits = limits
         self.mode = mode
-        self.input_index = input_index
         self._kinds = list(kinds)
         self._indices = list(indices)
         self.intervals = self._group_intervals()
@@ -246,41 +189,18 @@ class Trajectory:
             return tuple(arr[0] for arr in out)
         return out
 
-    def sample_uniform(self, rate):
-        """
-        Sample at times k / rate (k = 0, 1, ...) before the end, plus exactly the end.
+    def split_rates(self, sample):
+        """Return (v, a, j) (K, D) of a sample (position, velocity, acceleration, jerk)."""
+        return tuple(sample[1:])
 
-        rate in Hz.  Returns (t (K,), position, velocity, acceleration, jerk), each (K, D).
-        """
-        t = uniform_times(self.duration, rate)
-        return (t,) + self.sample(t)
+    def join_rates(self, sample, rates):
+        """Return (position, *rates): the sample with its rates replaced."""
+        return (sample[0],) + tuple(rates)
 
     def stop_trajectory(self, t_stop):
         """Return the jerk-limited stop along this path from t_stop in s (see stopping.py)."""
-        from .stopping import stop_trajectory
         return stop_trajectory(self, t_stop)
 
-    def dense_times(self, per_piece=24):
-        """Return sample times covering every piece densely, boundaries included, shape (K,)."""
-        if self._dur.size == 0:
-            return np.zeros(1)
-        u = np.linspace(0.0, 1.0, per_piece)
-        t = (self._t0[:, None] + self._dur[:, None] * u[None, :]).ravel()
-        return np.append(t, self.duration)
-
-    def limit_report(self, per_piece=24):
-        """
-        Peak |v|, |a|, |j| per axis over the limits, from dense sampling.
-
-        Returns a dict with keys 'velocity', 'acceleration', 'jerk', each an
-        array (D,) of peak / limit (<= 1 within the limits).  Jerk is sampled
-        inside the pieces only (it jumps between them).
-        """
-        if self._dur.size == 0:
-            zero = np.zeros(self.dimension)
-            return {'velocity': zero, 'acceleration': zero.copy(), 'jerk': zero.copy()}
-        u = np.linspace(0.0, 1.0, per_piece)
-        idx = np.repeat(np.arange(self._dur.size), per_piece)
-        tau = (self._dur[:, None] * u[None, :]).ravel()
-        _, v, a, j = (_horner(c[idx], tau) for c in self._c)
-        return peak_ratios(v, a, j, self.limits)
+    def dense_times(self, per_piece=DENSE_PER_PIECE):
+        """Return per_piece times across every piece, both ends included, plus the end (K,)."""
+        return piece_times(self._t0, self._dur, per_piece)

@@ -38,6 +38,11 @@ Because s is point-symmetric the blend starts at ``p - e1 * v_in * T / 2``,
 ends at ``p + e2 * v_out * T / 2`` and stays inside the triangle of those two
 points and p, hence inside the sphere of radius ``max(v_in, v_out) * T / 2``.
 
+The shape is a ramp of the normalised speed s from 0 to 1 with
+acceleration limit 1 / alpha and jerk limit 1 / beta: the constant-jerk
+kernel's ramp (:func:`~pickplace_ros.planner.kernel.ramp_phases` takes
+exactly these ratios).
+
 Choosing the speeds needs an admissibility test that only gets easier as a
 speed drops.  The exact T is not monotone in the speeds (on a shallow corner
 dv vanishes as v_in -> v_out), so speed selection uses the monotone bound
@@ -49,22 +54,9 @@ import math
 
 import numpy as np
 
-from .trajectory import track_coeffs
-
-
-def shape_time(alpha, beta):
-    """
-    Return (T, phi) for the normalised blend shape.
-
-    alpha = max_i dv_i / A_i in s, beta = max_i dv_i / J_i in s^2.
-    T in s is the shortest blend for which every axis holds its
-    acceleration and jerk limit; phi in (0, 1/2] the jerk-phase fraction.
-    """
-    if alpha <= 0.0:
-        return 0.0, 0.5
-    if beta <= alpha * alpha:
-        return alpha + beta / alpha, beta / (alpha * alpha + beta)
-    return 2.0 * math.sqrt(beta), 0.5
+from .kernel import phase_cubics, ramp_duration, ramp_phases
+from .tolerances import (BLEND_BACKOFF_SLACK, BLEND_SCALE_SLACK, BLEND_SPEED_MAX_STEPS,
+                         BLEND_SPEED_PRECISION)
 
 
 class Corner:
@@ -87,14 +79,18 @@ class Corner:
         self._axes = [(float(x1), float(x2), abs(float(x1)), abs(float(x2)), 1.0 / float(a),
                        1.0 / float(j)) for x1, x2, a, j in zip(self.e1, self.e2, amax, jmax)]
 
-    def exact_time(self, v_in, v_out):
-        """Return (T, phi) of the blend from v_in to v_out (speeds in units/s)."""
+    def ratios(self, v_in, v_out):
+        """Return (alpha, beta) = (max_i dv_i / A_i in s, max_i dv_i / J_i in s^2)."""
         alpha = beta = 0.0
         for x1, x2, _, _, ia, ij in self._axes:
             dv = abs(v_out * x2 - v_in * x1)
             alpha = max(alpha, dv * ia)
             beta = max(beta, dv * ij)
-        return shape_time(alpha, beta)
+        return alpha, beta
+
+    def exact_time(self, v_in, v_out):
+        """Return the duration T in s of the blend from v_in to v_out (speeds in units/s)."""
+        return ramp_duration(*self.ratios(v_in, v_out))
 
     def bound_time(self, v_in, v_out):
         """
@@ -120,11 +116,7 @@ class Corner:
                 alpha = dv * ia
             if dv * ij > beta:
                 beta = dv * ij
-        if alpha <= 0.0:
-            return 0.0
-        if beta <= alpha * alpha:
-            return alpha + beta / alpha
-        return 2.0 * math.sqrt(beta)
+        return ramp_duration(alpha, beta)
 
     def reach(self, v_in, v_out):
         """Reserved distances (d_in, d_out) along e1 and e2 under the bound time."""
@@ -169,13 +161,13 @@ class Corner:
             lam = (-q + math.sqrt(q * q + 8.0 * a0 * m)) / (2.0 * a0 * m)
         else:
             lam = (1.0 / (m * math.sqrt(b0))) ** (2.0 / 3.0)
-        lam = min(1.0, lam * (1.0 - 1e-12))
+        lam = min(1.0, lam * (1.0 - BLEND_SCALE_SLACK))
         # Guard the closed form against rounding: the result must fit.
         while lam > 0.0 and self._excess(lam * cap_in, lam * cap_out) > 0.0:
-            lam *= 1.0 - 1e-9
+            lam *= 1.0 - BLEND_BACKOFF_SLACK
         return lam
 
-    def max_speed(self, fixed, cap, side, rtol=1e-4):
+    def max_speed(self, fixed, cap, side):
         """
         Largest free speed in [0, cap] that fits with the other speed fixed.
 
@@ -183,7 +175,8 @@ class Corner:
         v_in.  Returns None when even 0 does not fit (the fixed speed alone
         is too fast for the sphere).  The admissible set is an interval
         [0, v*] (the bound is monotone); regula falsi with the Illinois
-        correction brackets v* and returns the admissible end, to rtol.
+        correction brackets v* and returns the admissible end, to
+        BLEND_SPEED_PRECISION relative to cap.
         """
         if side == 'out':
             def excess(free):
@@ -200,8 +193,8 @@ class Corner:
         lo, hi = 0.0, cap
         side_kept = 0
         width = hi - lo
-        for _ in range(200):
-            if hi - lo <= rtol * cap:
+        for _ in range(BLEND_SPEED_MAX_STEPS):
+            if hi - lo <= BLEND_SPEED_PRECISION * cap:
                 break
             x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
             # Where the excess is flat (the fixed speed dominates), false
@@ -230,16 +223,17 @@ def add_blend(builder, index, p, corner, v_in, v_out):
     builder: a :class:`~pickplace_ros.planner.trajectory.PieceBuilder`.
     The position is ``start + e1 v_in t + dv sigma(t)``, sigma the integral
     of the scalar shape s (a 1-D constant-jerk motion), from the blend start
-    ``p - e1 d_in`` to its end ``p + e2 d_out``.  Returns (d_in, d_out).
+    ``p - e1 d_in`` to its end ``p + e2 d_out``.
     """
-    t, phi = corner.exact_time(v_in, v_out)
-    if t <= 0.0:
-        return 0.0, 0.0
-    d_in, d_out = 0.5 * v_in * t, 0.5 * v_out * t
+    t_jerk, t_const = ramp_phases(*corner.ratios(v_in, v_out))
+    if t_jerk <= 0.0:
+        return
+    t = 2.0 * t_jerk + t_const
     dv = v_out * corner.e2 - v_in * corner.e1
-    jerk = 1.0 / (phi * (1.0 - phi) * t * t)
-    durations = (phi * t, (1.0 - 2.0 * phi) * t, phi * t)
-    dur, shape = track_coeffs(durations, (jerk, 0.0, -jerk), 0.0)
-    _, cruise = track_coeffs(durations, (0.0, 0.0, 0.0), v_in)
-    builder.add_track('blend', index, p - corner.e1 * d_in, dur, corner.e1, cruise, dv, shape)
-    return d_in, d_out
+    # The shape's jerk: s rises by 1 over the ramp, 1 = jerk t_jerk (t_jerk + t_const).
+    jerk = 1.0 / (t_jerk * (t_jerk + t_const))
+    durations = (t_jerk, t_const, t_jerk)
+    dur, shape = phase_cubics(durations, (jerk, 0.0, -jerk), 0.0)
+    _, cruise = phase_cubics(durations, (0.0, 0.0, 0.0), v_in)
+    builder.add_track('blend', index, p - corner.e1 * (0.5 * v_in * t), dur, corner.e1, cruise,
+                      dv, shape)

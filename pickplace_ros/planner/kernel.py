@@ -1,0 +1,114 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The constant-jerk kernel: the one place where jerk phases are integrated.
+
+Every motion of the planner is built from phases of constant jerk: the
+seven phases of a segment (profile), the three of a fast blend's shape
+(fast_blend) and of the stop's speed factor (stopping).  Two facts about
+them live here:
+
+- integrating a phase table (durations, jerks) from a start state gives the
+  states at the phase boundaries and each phase's cubic;
+- a time-optimal ramp of size dv between zero accelerations, with
+  acceleration limit a_max and jerk limit j_max, reaches a_max iff
+  dv >= a_max^2 / j_max; it then has jerk phases of a_max / j_max and a
+  constant phase of dv / a_max - a_max / j_max, else two jerk phases of
+  sqrt(dv / j_max) and no constant phase.
+
+Units are those of the caller's track (m, rad, or dimensionless for the
+normalised shapes); times in s.  Scalar arithmetic: these run inside the
+planner's sequential sweeps, where numpy on tiny arrays costs more.
+"""
+
+import math
+
+
+def ramp_shape(alpha, beta):
+    """
+    Return (t_jerk, t_edge) in s of a time-optimal ramp: THE ramp law of the planner.
+
+    alpha = dv / a_max (s) and beta = dv / j_max (s^2) for a ramp of size
+    dv >= 0 (a shape shared by several axes passes the largest ratios over
+    its axes).  The ramp is jerk +j_max for t_jerk, 0 until t_edge, then
+    -j_max for t_jerk (or mirrored): it reaches a_max iff beta <= alpha^2,
+    and then t_jerk = a_max / j_max, t_edge = dv / a_max; else both are
+    sqrt(dv / j_max).  Its duration is t_jerk + t_edge.
+    """
+    if alpha <= 0.0:
+        return 0.0, 0.0
+    if beta <= alpha * alpha:
+        return beta / alpha, alpha
+    t_jerk = math.sqrt(beta)
+    return t_jerk, t_jerk
+
+
+def ramp_phases(alpha, beta):
+    """Return (t_jerk, t_const) in s: the jerk phases' and the constant phase's durations."""
+    t_jerk, t_edge = ramp_shape(alpha, beta)
+    return t_jerk, t_edge - t_jerk
+
+
+def ramp_duration(alpha, beta):
+    """Return the duration in s of the ramp of ramp_shape(alpha, beta)."""
+    t_jerk, t_edge = ramp_shape(alpha, beta)
+    return t_jerk + t_edge
+
+
+def ramp_time(dv, a_max, j_max):
+    """
+    Return the shortest time (s) for a speed change of |dv| between zero accelerations.
+
+    dv in units/s, a_max in units/s^2, j_max in units/s^3 (see ramp_phases):
+    |dv| / a_max + a_max / j_max when a_max is reached, else 2 sqrt(|dv| / j_max).
+    """
+    dv = abs(dv)
+    return ramp_duration(dv / a_max, dv / j_max)
+
+
+def phase_states(durations, jerks, v0, s0=0.0, a0=0.0):
+    """
+    Integrate constant-jerk phases; return lists (s, v, a) of length P + 1.
+
+    durations (P,) in s (zeros allowed), jerks (P,) in units/s^3, from the
+    start state (s0, v0, a0).  Entry k is the state at the start of phase k,
+    entry P the end state.
+    """
+    s, v, a = [float(s0)], [float(v0)], [float(a0)]
+    for d, j in zip(durations, jerks):
+        # Rounding can leave a phase a hair below zero: it is no phase.
+        d = max(float(d), 0.0)
+        j = float(j)
+        sk, vk, ak = s[-1], v[-1], a[-1]
+        s.append(sk + d * (vk + d * (0.5 * ak + d * j / 6.0)))
+        v.append(vk + d * (ak + 0.5 * d * j))
+        a.append(ak + d * j)
+    return s, v, a
+
+
+def phase_cubics(durations, jerks, v0):
+    """
+    Return (durations, rows) of the phases of non-zero length, from s = 0, speed v0, a = 0.
+
+    Each row (s0, v0, a0 / 2, j / 6) holds the cubic of one phase in its
+    local time: the form the piecewise-polynomial trajectories store.
+    """
+    s, v, a = phase_states(durations, jerks, v0)
+    kept, rows = [], []
+    for k, (d, j) in enumerate(zip(durations, jerks)):
+        if d > 0.0:
+            kept.append(float(d))
+            rows.append((s[k], v[k], 0.5 * a[k], float(j) / 6.0))
+    return kept, rows

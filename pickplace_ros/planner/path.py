@@ -1,0 +1,253 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The path: input checks, clean-up (seed 000, 4.2.1) and the one path object.
+
+What industrial controllers do with a waypoint list, made explicit:
+validate, drop adjacent duplicates, pass colinear waypoints straight, and
+shrink blend radii so that blend spheres neither overlap nor swallow more
+than half of a segment.  The result is a :class:`Path`, which the speed
+planning (sequencing), the blend laws and the pose planner all read.
+"""
+
+import math
+
+import numpy as np
+
+from .errors import PlanningError
+from .limits import Limits, MAX_AXES
+from .profile import track_limits_many
+from .tolerances import COLINEAR_PRECISION, DUPLICATE_PRECISION
+
+#: Largest accepted coordinate magnitude: beyond it double precision cannot
+#: resolve micrometres, so such input is a unit error rather than a path.
+MAX_COORDINATE = 1e6
+
+
+class Path:
+    """
+    A cleaned path with its blend budgets and track limits.
+
+    - points: (M, D) waypoints (duplicates and straight-through points
+      removed); lengths: list (M - 1) of segment lengths; directions:
+      (M - 1, D) unit vectors; all in the axes' units.
+    - eps_in, eps_out: lists (M) of how far the blend at each waypoint may
+      reach back along the incoming segment and forward along the outgoing
+      one (0 at the ends, at most half of each adjacent segment).
+    - input_radii: (N,) the effective radius reported per input waypoint.
+    - limits: the :class:`Limits` (D axes); v_track, a_track, j_track:
+      lists (M - 1) of each segment's limits along its direction.
+    - corner_limits: None, or a list (M) of None or (v_max, a_max, j_max)
+      arrays (D,) that replace the limits inside the blend at that
+      waypoint (the orientation blends use it to keep the true angular
+      rates within the limits).
+
+    Lists rather than arrays for the per-segment values: the speed sweeps
+    read them one at a time, where numpy scalars cost more.
+    """
+
+    def __init__(self, points, limits: Limits, eps_in=None, eps_out=None, input_radii=None,
+                 corner_limits=None):
+        self.points = np.asarray(points, dtype=float)
+        self.limits = limits
+        delta = np.diff(self.points, axis=0)
+        lengths = np.linalg.norm(delta, axis=1)
+        self.lengths = lengths.tolist()
+        self.directions = delta / lengths[:, None]
+        track = track_limits_many(self.directions, limits.velocity, limits.acceleration,
+                                  limits.jerk)
+        self.v_track, self.a_track, self.j_track = (x.tolist() for x in track)
+        self._set_budgets(eps_in, eps_out, input_radii, corner_limits)
+
+    def _set_budgets(self, eps_in, eps_out, input_radii, corner_limits):
+        zeros = np.zeros(len(self.points))
+        self.eps_in = np.asarray(zeros if eps_in is None else eps_in, dtype=float).tolist()
+        self.eps_out = np.asarray(zeros if eps_out is None else eps_out, dtype=float).tolist()
+        self.input_radii = np.asarray(zeros if input_radii is None else input_radii,
+                                      dtype=float)
+        self.corner_limits = corner_limits
+
+    def with_budgets(self, eps_in, eps_out, input_radii, corner_limits=None):
+        """Return this path with other blend budgets (same arguments as the constructor)."""
+        out = object.__new__(Path)
+        out.__dict__.update(self.__dict__)
+        out._set_budgets(eps_in, eps_out, input_radii, corner_limits)
+        return out
+
+    @property
+    def segment_count(self):
+        """Return the number of segments M - 1."""
+        return len(self.lengths)
+
+    def corner_limit_arrays(self, m):
+        """Return (v_max, a_max, j_max) (D,) in force inside the blend at waypoint m."""
+        special = self.corner_limits
+        if special is not None and special[m] is not None:
+            return special[m]
+        return self.limits.velocity, self.limits.acceleration, self.limits.jerk
+
+    def corner_caps(self, m):
+        """Return the largest blend speeds (in, out) at waypoint m from its velocity limits."""
+        special = self.corner_limits
+        if special is None or special[m] is None:
+            return self.v_track[m - 1], self.v_track[m]
+        v_max = special[m][0]
+        caps = track_limits_many(self.directions[m - 1:m + 1], v_max, v_max, v_max)[0]
+        return min(self.v_track[m - 1], caps[0]), min(self.v_track[m], caps[1])
+
+
+def as_waypoints(waypoints, blend_radii):
+    """
+    Validate shapes and values; return float arrays (N, D) and (N,).
+
+    Raises PlanningError naming the waypoint index and the value.
+    """
+    try:
+        pts = np.array(waypoints, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlanningError(f'waypoints are not a numeric (N, D) array: {exc}') from None
+    if pts.ndim == 1:
+        pts = pts[:, None]
+    if pts.ndim != 2:
+        raise PlanningError(f'waypoints must have shape (N, D), got {pts.shape}')
+    n, dim = pts.shape
+    if n < 2:
+        raise PlanningError(f'need at least 2 waypoints (pick and place), got {n}', value=n)
+    if not 1 <= dim <= MAX_AXES:
+        raise PlanningError(f'waypoints have {dim} axes; 1 to {MAX_AXES} are supported',
+                            value=dim)
+    bad = ~np.isfinite(pts)
+    if bad.any():
+        i, k = np.argwhere(bad)[0]
+        raise PlanningError(f'waypoint {i}: coordinate {k} is {float(pts[i, k])!r}, not finite',
+                            index=int(i), value=float(pts[i, k]))
+    big = np.abs(pts) > MAX_COORDINATE
+    if big.any():
+        i, k = np.argwhere(big)[0]
+        raise PlanningError(f'waypoint {i}: coordinate {k} = {pts[i, k]:g} exceeds '
+                            f'{MAX_COORDINATE:g} in magnitude', index=int(i),
+                            value=float(pts[i, k]))
+    return pts, as_budgets(blend_radii, n, 'blend radius', 'blend radii')
+
+
+def as_budgets(values, n, name, plural):
+    """
+    Validate per-waypoint budgets (blend radii, blend angles): (n,) finite, >= 0.
+
+    name, plural: what to call one value and several in messages.  Returns
+    floats (n,); raises PlanningError naming the waypoint and the value.
+    """
+    try:
+        out = np.array(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise PlanningError(f'{plural} are not numeric: {exc}') from None
+    if out.size != n:
+        raise PlanningError(f'{out.size} {plural} for {n} waypoints: need one per waypoint',
+                            value=out.size)
+    bad = np.flatnonzero(~(np.isfinite(out) & (out >= 0.0)))
+    if bad.size:
+        i = int(bad[0])
+        x = float(out[i])
+        what = 'is not finite' if not math.isfinite(x) else 'is negative'
+        raise PlanningError(f'waypoint {i}: {name} {x!r} {what}', index=i, value=x)
+    return out
+
+
+def reduce_waypoints(points, merge_colinear=True):
+    """
+    Collapse adjacent duplicates and drop straight-through waypoints.
+
+    points: (N, D) validated waypoints.  Returns a list with, per kept
+    waypoint, the input indices it stands for (a run of duplicates; its
+    first entry is the representative, the place keeps the last).  Dropped
+    straight-through waypoints belong to no entry.  Raises PlanningError
+    when all points coincide.
+    """
+    n = len(points)
+    # Vectorised: this runs on every plan, 10,000 waypoints included.
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    starts = np.flatnonzero(np.concatenate(([True], step > DUPLICATE_PRECISION)))
+    if len(starts) < 2:
+        raise PlanningError(f'all {n} waypoints are the same point {points[0].tolist()}: '
+                            'pick and place coincide, nothing to move', index=0)
+    groups = np.split(np.arange(n), starts[1:])
+    reps = points[starts]
+    delta = np.diff(reps, axis=0)
+    unit = delta / np.linalg.norm(delta, axis=1)[:, None]
+    # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
+    turn = np.linalg.norm(unit[1:] - unit[:-1], axis=1)
+    keep = np.ones(len(groups), dtype=bool)
+    if merge_colinear:
+        keep[1:-1] = turn >= COLINEAR_PRECISION
+    members = [g.tolist() for g, k in zip(groups, keep) if k]
+    members[-1].reverse()
+    return members
+
+
+def clamp_radii(radii, lengths):
+    """
+    Shrink blend radii so that spheres neither overlap nor cover half a segment.
+
+    radii: (M,) per kept waypoint (the ends are set to 0); lengths: (M - 1,)
+    segment lengths in the same units.  Overlapping pairs shrink in
+    proportion until tangent, then no radius exceeds half of either adjacent
+    segment.  Returns the effective radii (M,).
+    """
+    r = np.array(radii, dtype=float)
+    r[0] = r[-1] = 0.0
+    pair = r[:-1] + r[1:]
+    factor = np.where(pair > lengths, lengths / np.where(pair > 0, pair, 1.0), 1.0)
+    r[1:-1] *= np.minimum(factor[:-1], factor[1:])
+    r[1:-1] = np.minimum(r[1:-1], 0.5 * np.minimum(lengths[:-1], lengths[1:]))
+    return r
+
+
+def group_max(values, members):
+    """Return (M,) the largest of values (N,) over each kept waypoint's members."""
+    vals = np.asarray(values, dtype=float).tolist()
+    return np.array([max(vals[min(g[0], g[-1]):max(g[0], g[-1]) + 1]) for g in members])
+
+
+def per_input(values, members, n):
+    """Spread per-kept-waypoint values (M,) back to the n inputs (0 for dropped ones)."""
+    out = np.zeros(n)
+    for value, g in zip(np.asarray(values, dtype=float).tolist(), members):
+        out[min(g[0], g[-1]):max(g[0], g[-1]) + 1] = value
+    out[0] = out[-1] = 0.0
+    return out
+
+
+def clean_path(waypoints, blend_radii, limits: Limits, merge_colinear=True) -> Path:
+    """
+    Validate and clean up a waypoint list.
+
+    waypoints: (N, D); blend_radii: (N,) in the axes' units (the entries of
+    the first and last waypoint are ignored: pick and place are exact);
+    limits: :class:`Limits` with D axes.  merge_colinear: drop waypoints the
+    path passes straight through (False when the motion must stop at every
+    waypoint).  Returns a :class:`Path` whose budgets are the effective
+    blend radii.
+    """
+    if not isinstance(limits, Limits):
+        raise PlanningError(f'limits must be a Limits instance, got {type(limits).__name__}')
+    pts, radii = as_waypoints(waypoints, blend_radii)
+    if limits.dimension != pts.shape[1]:
+        raise PlanningError(f'limits have {limits.dimension} axes but the waypoints '
+                            f'{pts.shape[1]}', value=limits.dimension)
+    members = reduce_waypoints(pts, merge_colinear)
+    points = pts[[g[0] for g in members]]
+    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    r = clamp_radii(group_max(radii, members), lengths)
+    return Path(points, limits, r, r, per_input(r, members, len(pts)))

@@ -36,7 +36,7 @@ def _all_modes(pts, radii, limits):
     out = {}
     for mode in MODES:
         traj = plan(pts, radii, limits, mode=mode)
-        trajcheck.check_all(traj, pts, limits)
+        trajcheck.check_all(traj, pts, radii, limits)
         out[mode] = traj
     return out
 
@@ -96,7 +96,8 @@ def test_stop_mode_is_sum_of_ruckig_segments(seed):
     n = int(rng.integers(2, 12))
     pts = rng.uniform(-1, 1, size=(n, dim))
     limits = Limits(rng.uniform(0.1, 2, dim), rng.uniform(0.5, 20, dim), rng.uniform(5, 200, dim))
-    traj = plan(pts, rng.uniform(0, 0.3, n), limits, mode='stop')
+    radii = rng.uniform(0, 0.3, n)
+    traj = plan(pts, radii, limits, mode='stop')
     total = 0.0
     for q0, q1 in zip(pts[:-1], pts[1:]):
         d = q1 - q0
@@ -106,7 +107,7 @@ def test_stop_mode_is_sum_of_ruckig_segments(seed):
         total += _ruckig_rest_to_rest(length, *(float(np.min(lim[nz] / e[nz])) for lim in (
             limits.velocity, limits.acceleration, limits.jerk)))
     assert traj.duration == pytest.approx(total, rel=1e-9)
-    trajcheck.check_all(traj, pts, limits)
+    trajcheck.check_all(traj, pts, radii, limits)
 
 
 def test_colinear_waypoints_pass_straight():

@@ -12,14 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The core planner imports numpy and the standard library only."""
+"""
+The core planner imports numpy and the standard library only; no module imports in a circle.
+
+Both read the sources (ast), so an import hidden inside a function counts as
+much as one at the top of a module.
+"""
 
 import ast
 import os
 import subprocess
 import sys
 
-PLANNER = os.path.join(os.path.dirname(__file__), '..', 'pickplace_ros', 'planner')
+PACKAGE = os.path.join(os.path.dirname(__file__), '..', 'pickplace_ros')
+PLANNER = os.path.join(PACKAGE, 'planner')
 
 
 def _imported_modules(path):
@@ -34,7 +40,7 @@ def _imported_modules(path):
 
 def test_planner_sources_import_numpy_and_stdlib_only():
     files = [f for f in os.listdir(PLANNER) if f.endswith('.py')]
-    assert 'planner.py' in files
+    assert 'sequencing.py' in files and 'kernel.py' in files
     for name in files:
         for module in _imported_modules(os.path.join(PLANNER, name)):
             assert module == 'numpy' or module in sys.stdlib_module_names, (name, module)
@@ -50,3 +56,82 @@ def test_planner_import_pulls_in_no_ros():
     out = subprocess.run([sys.executable, '-c', code], cwd=root, capture_output=True,
                          text=True, timeout=60)
     assert out.returncode == 0, out.stderr
+
+
+def _package_modules():
+    """Return {dotted module name: source path} of every module in pickplace_ros/."""
+    root = os.path.dirname(os.path.abspath(PACKAGE))
+    out = {}
+    for folder, _, names in os.walk(os.path.abspath(PACKAGE)):
+        for name in names:
+            if name.endswith('.py'):
+                rel = os.path.relpath(os.path.join(folder, name), root)[:-3].split(os.sep)
+                if rel[-1] == '__init__':
+                    rel = rel[:-1]
+                out['.'.join(rel)] = os.path.join(folder, name)
+    return out
+
+
+def _internal_imports(module, path, modules):
+    """Yield the modules of pickplace_ros that module (source at path) imports, anywhere."""
+    package = module if path.endswith('__init__.py') else module.rpartition('.')[0]
+    for node in ast.walk(ast.parse(open(path, encoding='utf-8').read(), path)):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                parts = package.split('.')
+                parts = parts[:len(parts) - node.level + 1]
+                base = '.'.join(parts + ([base] if base else []))
+            # "from pkg import name" imports the submodule pkg.name when there is one.
+            targets = [f'{base}.{alias.name}' if f'{base}.{alias.name}' in modules else base
+                       for alias in node.names]
+        else:
+            continue
+        for target in targets:
+            if target in modules and target != module:
+                yield target
+
+
+def find_cycle(graph):
+    """Return one import cycle of graph {module: set of modules} as a list, or None."""
+    state = {}
+    stack = []
+
+    def visit(node):
+        state[node] = 'open'
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 'open':
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state:
+                found = visit(nxt)
+                if found:
+                    return found
+        stack.pop()
+        state[node] = 'done'
+        return None
+
+    for node in sorted(graph):
+        if node not in state:
+            found = visit(node)
+            if found:
+                return found
+    return None
+
+
+def test_cycle_finder_finds_a_cycle():
+    assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}}) == ['a', 'b', 'c', 'a']
+    assert find_cycle({'a': {'b', 'c'}, 'b': {'c'}, 'c': set()}) is None
+
+
+def test_no_module_of_the_package_imports_in_a_circle():
+    modules = _package_modules()
+    assert 'pickplace_ros.planner.stopping' in modules and 'pickplace_ros.node' in modules
+    graph = {name: set(_internal_imports(name, path, modules))
+             for name, path in modules.items()}
+    # The parse sees the imports (else the test could not fail): stopping reads the kernel.
+    assert 'pickplace_ros.planner.kernel' in graph['pickplace_ros.planner.stopping']
+    cycle = find_cycle(graph)
+    assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)

@@ -51,7 +51,7 @@ def _check_modes(pts, radii, limits):
     durations = {}
     for mode in MODES:
         traj = plan(pts, radii, limits, mode=mode)
-        trajcheck.check_all(traj, pts, limits)
+        trajcheck.check_all(traj, pts, radii, limits)
         durations[mode] = traj.duration
     assert durations['fast'] <= durations['stop'] * (1 + 1e-9) + 1e-12, durations
 

@@ -24,15 +24,10 @@ samples, and a closed-form stop on a straight line.
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, MODES, plan
+from pickplace_ros.planner import Limits, MODES, plan, plan_poses
 from pickplace_ros.planner.stopping import stop_trajectory, StopTrajectory
 import pytest
 import trajcheck
-
-try:  # orientation planning (pickplace_ros.planner.poses) may not be there yet
-    from pickplace_ros.planner import plan_poses
-except ImportError:
-    plan_poses = None
 
 RATE = 5000.0
 LIMITS = Limits([1.0, 1.0, 1.0], [5.0, 5.0, 5.0], [50.0, 50.0, 50.0])
@@ -281,7 +276,6 @@ def test_stop_rates_are_derivatives(case):
 
 # ------------------------------------------------------------------ pose plans
 
-needs_poses = pytest.mark.skipif(plan_poses is None, reason='no pickplace_ros.planner.poses')
 #: x, y, z then rx, ry, rz (true world-frame angular rates).
 LIMITS6 = Limits([1.0, 1.0, 1.0, 2.0, 2.0, 2.0], [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
                  [50.0, 50.0, 50.0, 80.0, 80.0, 80.0])
@@ -381,7 +375,6 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
     return stop
 
 
-@needs_poses
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pose_stops())
 def test_pose_stop_properties(case):
@@ -390,7 +383,6 @@ def test_pose_stop_properties(case):
     check_pose_stop(traj, positions, t_stop)
 
 
-@needs_poses
 @pytest.mark.parametrize('mode', MODES)
 def test_pose_stop_through_a_turning_corner(mode):
     """A stop in each fifth of a plan that turns 0.8 rad about z, then 1 rad about x."""

@@ -16,8 +16,10 @@
 Independent checks of sampled trajectories (no planner bookkeeping used).
 
 The checks take plain arrays: times (K,), positions, velocities,
-accelerations, jerks (K, D); the input waypoints (N, D) and the effective
-blend radii (N,) the planner reported; and the per-axis limit vectors (D,).
+accelerations, jerks (K, D); the input waypoints (N, D) and blend radii
+(N,) of the request (the geometry is bounded by what was asked for, not by
+what the planner reports, and the reported effective radii must not exceed
+the request's); and the per-axis limit vectors (D,).
 They are shared by the planner tests and the node tests (which feed them the
 streamed setpoints).  The pose checks (check_pose_*) take sampled positions
 and quaternions, the request's poses and the effective blend radii and
@@ -89,21 +91,54 @@ def distance_to_polyline(p, waypoints):
     return best
 
 
+#: Adjacent waypoints at most this far apart are one waypoint (a duplicate), in the axes' units.
+DUPLICATE_DISTANCE = 1e-9
+
+
+def run_max(values, waypoints):
+    """Return (N,) the largest of values (N,) over each waypoint's run of adjacent duplicates."""
+    values = np.asarray(values, dtype=float)
+    step = np.linalg.norm(np.diff(np.asarray(waypoints, dtype=float), axis=0), axis=1)
+    run = np.concatenate(([0], np.cumsum(step > DUPLICATE_DISTANCE)))
+    top = np.full(run[-1] + 1, -np.inf)
+    np.maximum.at(top, run, values)
+    return top[run]
+
+
+def check_effective_radii(effective, waypoints, radii, rel=1e-12):
+    """Assert the planner's effective radii (N,) are within the requested ones (N,)."""
+    bound = run_max(radii, waypoints)
+    effective = np.asarray(effective, dtype=float)
+    bad = effective > bound * (1.0 + rel)
+    assert not bad.any(), (f'effective blend radius {effective[np.argmax(bad)]} at waypoint '
+                           f'{np.argmax(bad)} exceeds the requested {bound[np.argmax(bad)]}')
+
+
 def check_geometry(p, waypoints, radii, tol=1e-9):
-    """Assert each sample lies on the polyline or inside a waypoint's effective sphere."""
+    """
+    Assert each sample lies on the polyline or inside a requested blend sphere.
+
+    radii: (N,) the request's blend radii (pick and place ignored: they are
+    reached exactly), each waypoint's sphere the largest of its duplicates'.
+    """
     waypoints = np.asarray(waypoints, dtype=float)
     scale = 1.0 + np.abs(waypoints).max()
     on_line = distance_to_polyline(p, waypoints) <= tol * scale
     inside = np.zeros(len(p), dtype=bool)
-    for q, r in zip(waypoints, radii):
+    bound = run_max(radii, waypoints)
+    for q, r in zip(waypoints[1:-1], bound[1:-1]):
         if r > 0:
             inside |= np.linalg.norm(p - q, axis=1) <= r * (1 + 1e-9) + tol * scale
     bad = ~(on_line | inside)
     assert not bad.any(), f'{bad.sum()} samples off the path, first at {p[np.argmax(bad)]}'
 
 
-def check_all(traj, waypoints, limits, rate=1000.0):
-    """Run every check on a planner Trajectory sampled at rate and at its piece boundaries."""
+def check_all(traj, waypoints, radii, limits, rate=1000.0):
+    """
+    Run every check on a planner Trajectory sampled at rate and at its piece boundaries.
+
+    waypoints (N, D), radii (N,): the request; limits: its Limits.
+    """
     t, p, v, a, j = traj.sample_uniform(rate)
     tb = traj.piece_boundaries
     pb, vb, ab, jb = traj.sample(tb)
@@ -113,7 +148,8 @@ def check_all(traj, waypoints, limits, rate=1000.0):
     check_continuity(traj.sample, tb[1:-1], vmax, amax, jmax)
     if len(t) > 3:
         check_derivatives(t[:-1], p[:-1], v[:-1], a[:-1], jmax, amax)
-    check_geometry(np.vstack([p, pb]), waypoints, traj.effective_blend_radii)
+    check_effective_radii(traj.effective_blend_radii, waypoints, radii)
+    check_geometry(np.vstack([p, pb]), waypoints, radii)
 
 
 # --------------------------------------------------------------------------- orientation

@@ -12,7 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The planner's own exception type."""
+"""The planner's own exception type, and the numeric conversion that raises it."""
+
+import numpy as np
 
 
 class PlanningError(ValueError):
@@ -28,3 +30,16 @@ class PlanningError(ValueError):
         super().__init__(message)
         self.index = index
         self.value = value
+
+
+def as_float_array(values, what, shape):
+    """
+    Return values as a float ndarray; raise PlanningError if they are not numbers.
+
+    what: how to call the values in the message ('waypoints'); shape: the
+    expected shape as text ('(N, D)').
+    """
+    try:
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlanningError(f'{what} are not a numeric {shape} array: {exc}') from None

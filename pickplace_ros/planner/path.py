@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .errors import PlanningError
+from .errors import as_float_array, PlanningError
 from .limits import Limits, MAX_AXES
 from .profile import track_limits_many
 from .tolerances import COLINEAR_PRECISION, DUPLICATE_PRECISION
@@ -114,10 +114,7 @@ def as_waypoints(waypoints, blend_radii):
 
     Raises PlanningError naming the waypoint index and the value.
     """
-    try:
-        pts = np.array(waypoints, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise PlanningError(f'waypoints are not a numeric (N, D) array: {exc}') from None
+    pts = as_float_array(waypoints, 'waypoints', '(N, D)')
     if pts.ndim == 1:
         pts = pts[:, None]
     if pts.ndim != 2:
@@ -149,10 +146,7 @@ def as_budgets(values, n, name, plural):
     name, plural: what to call one value and several in messages.  Returns
     floats (n,); raises PlanningError naming the waypoint and the value.
     """
-    try:
-        out = np.array(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise PlanningError(f'{plural} are not numeric: {exc}') from None
+    out = as_float_array(values, plural, '(N,)').reshape(-1)
     if out.size != n:
         raise PlanningError(f'{out.size} {plural} for {n} waypoints: need one per waypoint',
                             value=out.size)

@@ -267,11 +267,7 @@ def peak_speed(length, v0, v1, v_max, a_max, j_max):
     Speeds in m/s, a in m/s^2, j in m/s^3. Raises ValueError like
     segment_profile when length < ramp_distance(v0, v1).
     """
-    _check_limits(a_max, j_max)
-    _check_length(length)
-    v0 = _check_speed(v0, v_max, 'v0')
-    v1 = _check_speed(v1, v_max, 'v1')
-    return _solve_peak(length, v0, v1, v_max, a_max, j_max).vpeak
+    return _phase_durations(length, v0, v1, v_max, a_max, j_max)[2]
 
 
 class SegmentProfile:

@@ -48,7 +48,7 @@ import math
 
 import numpy as np
 
-from .errors import PlanningError
+from .errors import as_float_array, PlanningError
 from .tolerances import HALF_TURN_PRECISION, MIN_QUATERNION_NORM
 #: Rotation angles (rad) up to which the Jacobian coefficients use their power series.
 SERIES_ANGLE = 4.0
@@ -74,10 +74,7 @@ def normalize(quaternions, what='waypoint'):
     (``what`` and its index) when one is not finite or has a norm below
     :data:`MIN_QUATERNION_NORM`.
     """
-    try:
-        q = np.array(quaternions, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise PlanningError(f'quaternions are not a numeric (N, 4) array: {exc}') from None
+    q = as_float_array(quaternions, 'quaternions', '(N, 4)')
     if q.ndim == 1:
         q = q[None]
     if q.ndim != 2 or q.shape[1] != 4:

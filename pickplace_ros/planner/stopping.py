@@ -262,15 +262,22 @@ class _Problem:
         if not lam_hi > 0.0 or duration(lam_hi) >= budget:
             return None
         search = min(SEARCH_RATE, self.rate)
+
+        def descend(lam, rate, divisor):
+            """Return (curve, lam): the first scale from lam down (/ divisor) feasible at rate."""
+            while True:
+                curve = SCurve(lam * a0, lam * j0)
+                if curve.duration >= budget:
+                    return None, lam
+                if self.feasible(t_b, curve, rate):
+                    return curve, lam
+                lam /= divisor
+
         # Halve lambda until the limits hold (or braking gets too long) ...
-        lam, above = lam_hi, None
-        while True:
-            curve = SCurve(lam * a0, lam * j0)
-            if curve.duration >= budget:
-                return None
-            if self.feasible(t_b, curve, search):
-                break
-            above, lam = lam, 0.5 * lam
+        curve, lam = descend(lam_hi, search, 2.0)
+        if curve is None:
+            return None
+        above = None if lam == lam_hi else 2.0 * lam
         # ... then close in on the largest feasible lambda between lam and above ...
         while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)
@@ -280,13 +287,7 @@ class _Problem:
                 above = mid
         # ... and confirm it on the full-rate check, backing off if a peak fell between
         # the search's samples.
-        while True:
-            curve = SCurve(lam * a0, lam * j0)
-            if curve.duration >= budget:
-                return None
-            if self.feasible(t_b, curve, self.rate):
-                return curve
-            lam /= STOP_SCALE_PRECISION
+        return descend(lam, self.rate, STOP_SCALE_PRECISION)[0]
 
     def first_rest(self, times, chunk=1024):
         """Return the first of times (ascending, s) where the plan is at rest, else its end."""

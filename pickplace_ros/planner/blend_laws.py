@@ -51,7 +51,7 @@ from . import lloyd_hayward
 from .errors import PlanningError
 from .fast_blend import add_blend, Corner
 from .path import Path
-from .sequencing import (assemble, Blend, speeds_equal, speeds_fast, stop_everywhere_time)
+from .sequencing import assemble, Blend, speeds_equal, speeds_fast, stop_everywhere_time
 from .trajectory import Trajectory
 
 
@@ -193,7 +193,7 @@ class StopLaw(BlendLaw):
     blends = False
 
     def plan(self, path):
-        """Return the rest-to-rest plan (budgets and reported radii set to 0)."""
+        """Return the motion from rest to rest at every waypoint (budgets, radii 0)."""
         zeros = np.zeros(len(path.points))
         path = path.with_budgets(zeros, zeros, np.zeros_like(path.input_radii))
         n = path.segment_count
@@ -201,8 +201,8 @@ class StopLaw(BlendLaw):
 
 
 # The registry, in the order MODES lists the laws.
-_LAWS = {law.name: law for law in (FastLaw(), LloydHaywardLaw('normal'),
-                                    LloydHaywardLaw('special'), StopLaw())}
+_LAWS = {law.name: law for law in (
+    FastLaw(), LloydHaywardLaw('normal'), LloydHaywardLaw('special'), StopLaw())}
 
 #: The blend modes: seed 000's time-optimal blend, the Lloyd-Hayward blend
 #: (two variants) and stopping at every waypoint.

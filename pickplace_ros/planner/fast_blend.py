@@ -54,7 +54,7 @@ import math
 
 import numpy as np
 
-from .kernel import phase_cubics, ramp_duration, ramp_phases
+from .kernel import phase_cubics, ramp_duration, ramp_phases, ramp_shape
 from .tolerances import (BLEND_BACKOFF_SLACK, BLEND_SCALE_SLACK, BLEND_SPEED_MAX_STEPS,
                          BLEND_SPEED_PRECISION)
 
@@ -116,7 +116,8 @@ class Corner:
                 alpha = dv * ia
             if dv * ij > beta:
                 beta = dv * ij
-        return ramp_duration(alpha, beta)
+        t_jerk, t_edge = ramp_shape(alpha, beta)
+        return t_jerk + t_edge
 
     def reach(self, v_in, v_out):
         """Reserved distances (d_in, d_out) along e1 and e2 under the bound time."""

@@ -58,7 +58,7 @@ class MotionTrajectory(abc.ABC):
 
     @abc.abstractmethod
     def sample(self, t):
-        """Return the sample at time(s) t in s: per field (K, ...) for arrays, (...) for scalars."""
+        """Return the sample at time(s) t in s: fields (K, ...) for arrays, (...) for scalars."""
 
     @property
     @abc.abstractmethod

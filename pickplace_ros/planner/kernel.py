@@ -75,7 +75,9 @@ def ramp_time(dv, a_max, j_max):
     |dv| / a_max + a_max / j_max when a_max is reached, else 2 sqrt(|dv| / j_max).
     """
     dv = abs(dv)
-    return ramp_duration(dv / a_max, dv / j_max)
+    # ramp_shape directly rather than ramp_duration: this is the planner's hottest call.
+    t_jerk, t_edge = ramp_shape(dv / a_max, dv / j_max)
+    return t_jerk + t_edge
 
 
 def phase_states(durations, jerks, v0, s0=0.0, a0=0.0):

@@ -42,10 +42,10 @@ planners use):
    leaves every segment feasible.  Cost O(n).
 """
 
+from .kernel import phase_cubics
 from .profile import max_reachable_speed, ramp_distance, segment_duration, segment_profile
 from .tolerances import FIT_SLACK, FIT_SLACK_ABS
 from .trajectory import PieceBuilder, Trajectory
-from .kernel import phase_cubics
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
 STOP_SWITCH_PASSES = 4
@@ -54,10 +54,6 @@ STOP_SWITCH_PASSES = 4
 def fits(v0, v1, length, a_max, j_max):
     """Return whether the ramp v0 -> v1 (m/s) fits in length (m), up to FIT_SLACK."""
     return ramp_distance(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK) + FIT_SLACK_ABS
-
-
-def _fits_segment(path, k, v0, v1, length):
-    return fits(v0, v1, length, path.a_track[k], path.j_track[k])
 
 
 def _reach(path, k, v_from, length):
@@ -103,7 +99,8 @@ def speeds_fast(path, corners):
             v_in = corner.max_speed(0.0, v_in, 'in')
         v_out = corner.max_speed(v_in, cap_out, 'out')
         d_in, d_out = corner.reach(v_in, v_out)
-        if v_in > start[k] and not _fits_segment(path, k, start[k], v_in, avail - d_in):
+        if v_in > start[k] and not fits(start[k], v_in, avail - d_in, path.a_track[k],
+                                        path.j_track[k]):
             # The reserved length shrinks with v_in: solving with the current
             # one keeps the result on the safe side.
             v_in = _reach(path, k, start[k], avail - d_in)
@@ -111,7 +108,7 @@ def speeds_fast(path, corners):
         end[k], start[m], tail[k], head[m] = v_in, v_out, d_in, d_out
     for k in range(n - 1, -1, -1):
         avail = path.lengths[k] - head[k] - tail[k]
-        if _fits_segment(path, k, start[k], end[k], avail):
+        if fits(start[k], end[k], avail, path.a_track[k], path.j_track[k]):
             continue
         if end[k] > start[k]:
             end[k] = _reach(path, k, start[k], avail)
@@ -149,8 +146,8 @@ def _stop_where_faster(path, corners, start, end, head, tail, todo):
         k0, k1 = m - 1, m
         len0 = path.lengths[k0] - head[k0]
         len1 = path.lengths[k1] - tail[k1]
-        if not (_fits_segment(path, k0, start[k0], 0.0, len0)
-                and _fits_segment(path, k1, 0.0, end[k1], len1)):
+        if not (fits(start[k0], 0.0, len0, path.a_track[k0], path.j_track[k0])
+                and fits(0.0, end[k1], len1, path.a_track[k1], path.j_track[k1])):
             continue
         t_blend = corners[m].exact_time(a, b)
         d_in, d_out = 0.5 * a * t_blend, 0.5 * b * t_blend
@@ -180,7 +177,8 @@ def speeds_equal(path, caps, head, tail):
         v[m] = min(caps[m], _reach(path, k, v[k], path.lengths[k] - head[k] - tail[k]))
     for k in range(n - 1, 0, -1):
         avail = path.lengths[k] - head[k] - tail[k]
-        if v[k] > v[k + 1] and not _fits_segment(path, k, v[k], v[k + 1], avail):
+        if v[k] > v[k + 1] and not fits(v[k], v[k + 1], avail, path.a_track[k],
+                                        path.j_track[k]):
             v[k] = _reach(path, k, v[k + 1], avail)
     return v
 

@@ -53,7 +53,7 @@ class PieceBuilder:
         self._zero4 = (0.0, 0.0, 0.0, 0.0)
 
     def add_track(self, kind, index, x0, durations, e_a, rows_a, e_b=None, rows_b=None):
-        """Add pieces x0 + e_a s_a + e_b s_b; rows from :func:`~pickplace_ros.planner.kernel.phase_cubics` (same phases)."""
+        """Add pieces x0 + e_a s_a + e_b s_b; rows from kernel.phase_cubics (same phases)."""
         for q, d in enumerate(durations):
             self._rows.append(len(self._dur))
             self._dur.append(d)

@@ -129,8 +129,13 @@ class Corner:
         """Whether no blend fits at all (the motion stops at the corner)."""
         return self.eps_in <= 0.0 and self.eps_out <= 0.0
 
-    def _excess(self, v_in, v_out):
-        """Largest reserved distance over its budget: <= 0 when the pair is admissible."""
+    def _excess(self, fixed, free, out=True):
+        """
+        Largest reserved distance over its budget: <= 0 when the pair is admissible.
+
+        The pair is (v_in, v_out) = (fixed, free) when out, else (free, fixed).
+        """
+        v_in, v_out = (fixed, free) if out else (free, fixed)
         half = 0.5 * self.bound_time(v_in, v_out)
         return max(v_in * half - self.eps_in, v_out * half - self.eps_out)
 
@@ -179,16 +184,11 @@ class Corner:
         correction brackets v* and returns the admissible end, to
         BLEND_SPEED_PRECISION relative to cap.
         """
-        if side == 'out':
-            def excess(free):
-                return self._excess(fixed, free)
-        else:
-            def excess(free):
-                return self._excess(free, fixed)
-        f_hi = excess(cap)
+        out = side == 'out'
+        f_hi = self._excess(fixed, cap, out)
         if f_hi <= 0.0:
             return cap
-        f_lo = excess(0.0)
+        f_lo = self._excess(fixed, 0.0, out)
         if f_lo > 0.0:
             return None
         lo, hi = 0.0, cap
@@ -203,7 +203,7 @@ class Corner:
             if not lo < x < hi or hi - lo > 0.5 * width:
                 x = 0.5 * (lo + hi)
             width = hi - lo
-            fx = excess(x)
+            fx = self._excess(fixed, x, out)
             if fx <= 0.0:
                 lo, f_lo = x, fx
                 if side_kept == -1:
@@ -234,7 +234,7 @@ def add_blend(builder, index, p, corner, v_in, v_out):
     # The shape's jerk: s rises by 1 over the ramp, 1 = jerk t_jerk (t_jerk + t_const).
     jerk = 1.0 / (t_jerk * (t_jerk + t_const))
     durations = (t_jerk, t_const, t_jerk)
-    dur, shape = phase_cubics(durations, (jerk, 0.0, -jerk), 0.0)
-    _, cruise = phase_cubics(durations, (0.0, 0.0, 0.0), v_in)
+    dur, shape, _ = phase_cubics(durations, (jerk, 0.0, -jerk), 0.0)
+    _, cruise, _ = phase_cubics(durations, (0.0, 0.0, 0.0), v_in)
     builder.add_track('blend', index, p - corner.e1 * (0.5 * v_in * t), dur, corner.e1, cruise,
                       dv, shape)

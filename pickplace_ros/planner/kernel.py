@@ -20,8 +20,8 @@ seven phases of a segment (profile), the three of a fast blend's shape
 (fast_blend) and of the stop's speed factor (stopping).  Two facts about
 them live here:
 
-- integrating a phase table (durations, jerks) from a start state gives the
-  states at the phase boundaries and each phase's cubic;
+- integrating a phase table (durations, jerks) from a start state gives
+  each phase's cubic and the end state (:func:`phase_cubics`);
 - a time-optimal ramp of size dv between zero accelerations, with
   acceleration limit a_max and jerk limit j_max, reaches a_max iff
   dv >= a_max^2 / j_max; it then has jerk phases of a_max / j_max and a
@@ -80,37 +80,42 @@ def ramp_time(dv, a_max, j_max):
     return t_jerk + t_edge
 
 
-def phase_states(durations, jerks, v0, s0=0.0, a0=0.0):
+def ramp_distance(v_from, v_to, a_max, j_max):
     """
-    Integrate constant-jerk phases; return lists (s, v, a) of length P + 1.
+    Return the distance (units) covered by the time-optimal ramp v_from -> v_to (units/s).
 
-    durations (P,) in s (zeros allowed), jerks (P,) in units/s^3, from the
-    start state (s0, v0, a0).  Entry k is the state at the start of phase k,
-    entry P the end state.
+    Point-symmetric in (t, v) about its midpoint, the ramp covers
+    (v_from + v_to) / 2 times its duration.  Limits are not checked here
+    (profile.ramp_distance checks them): this runs in the speed sweeps.
     """
-    s, v, a = [float(s0)], [float(v0)], [float(a0)]
-    for d, j in zip(durations, jerks):
-        # Rounding can leave a phase a hair below zero: it is no phase.
-        d = max(float(d), 0.0)
-        j = float(j)
-        sk, vk, ak = s[-1], v[-1], a[-1]
-        s.append(sk + d * (vk + d * (0.5 * ak + d * j / 6.0)))
-        v.append(vk + d * (ak + 0.5 * d * j))
-        a.append(ak + d * j)
-    return s, v, a
+    return 0.5 * (v_from + v_to) * ramp_time(v_to - v_from, a_max, j_max)
 
 
-def phase_cubics(durations, jerks, v0):
+def phase_cubics(durations, jerks, v0, keep_empty=False):
     """
-    Return (durations, rows) of the phases of non-zero length, from s = 0, speed v0, a = 0.
+    Integrate constant-jerk phases from s = 0, speed v0, acceleration 0.
 
-    Each row (s0, v0, a0 / 2, j / 6) holds the cubic of one phase in its
-    local time: the form the piecewise-polynomial trajectories store.
+    durations (P,) in s, jerks (P,) in units/s^3.  Returns (durations,
+    rows, end): over the phases of non-zero length (every phase with
+    keep_empty), each row (s0, v0, a0 / 2, j / 6) the cubic of the phase in
+    its local time (the form the piecewise-polynomial trajectories store);
+    end the state (s, v, a) after the last phase.  Scalar arithmetic: this
+    runs once per segment and blend.
     """
-    s, v, a = phase_states(durations, jerks, v0)
+    s, v, a = 0.0, float(v0), 0.0
     kept, rows = [], []
-    for k, (d, j) in enumerate(zip(durations, jerks)):
-        if d > 0.0:
-            kept.append(float(d))
-            rows.append((s[k], v[k], 0.5 * a[k], float(j) / 6.0))
-    return kept, rows
+    for d, j in zip(durations, jerks):
+        d = float(d)
+        j = float(j)
+        if d <= 0.0:
+            # Rounding can leave a phase a hair below zero: it is no phase.
+            if keep_empty:
+                kept.append(0.0)
+                rows.append((s, v, 0.5 * a, j / 6.0))
+            continue
+        kept.append(d)
+        rows.append((s, v, 0.5 * a, j / 6.0))
+        s += d * (v + d * (0.5 * a + d * j / 6.0))
+        v += d * (a + 0.5 * d * j)
+        a += d * j
+    return kept, rows, (s, v, a)

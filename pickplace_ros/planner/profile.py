@@ -42,7 +42,8 @@ import math
 
 import numpy as np
 
-from .kernel import phase_states, ramp_phases, ramp_time
+from .kernel import phase_cubics, ramp_phases, ramp_time
+from .kernel import ramp_distance as _ramp_distance
 from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, PEAK_NEWTON_MAX_STEPS,
                          PEAK_NEWTON_PRECISION, SPEED_SLACK)
 
@@ -78,7 +79,7 @@ def ramp_distance(v_from, v_to, a_max, j_max):
     fixed v_to it is not monotone in v_from < v_to (see min_start_speed).
     """
     _check_limits(a_max, j_max)
-    return 0.5 * (v_from + v_to) * ramp_time(v_to - v_from, a_max, j_max)
+    return _ramp_distance(v_from, v_to, a_max, j_max)
 
 
 def _cubic_root(p, q):
@@ -107,7 +108,7 @@ def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     _check_limits(a_max, j_max)
     _check_length(length)
     u = _check_speed(v_from, v_max, 'v_from')
-    if ramp_distance(u, v_max, a_max, j_max) <= length:
+    if _ramp_distance(u, v_max, a_max, j_max) <= length:
         return v_max
     c = a_max * a_max / j_max
     if length >= (2.0 * u + c) * a_max / j_max:
@@ -215,14 +216,15 @@ def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     """Return the _PeakSolution of the time-optimal profile (inputs already validated)."""
     vh, vl = (v0, v1) if v0 >= v1 else (v1, v0)
     delta = vh - vl
-    direct = ramp_distance(vl, vh, a_max, j_max)
+    direct = _ramp_distance(vl, vh, a_max, j_max)
     if length < direct * (1.0 - LENGTH_SLACK):
         raise ValueError(
             f'segment too short: length {length} m < {direct} m needed to ramp '
             f'{v0} -> {v1} m/s; change a boundary speed')
     if length <= direct:
         return _PeakSolution(vh, vh - v0, vh - v1)
-    if ramp_distance(v0, v_max, a_max, j_max) + ramp_distance(v_max, v1, a_max, j_max) <= length:
+    if (_ramp_distance(v0, v_max, a_max, j_max)
+            + _ramp_distance(v_max, v1, a_max, j_max) <= length):
         return _PeakSolution(v_max, v_max - v0, v_max - v1)
     c = a_max * a_max / j_max
     sj = math.sqrt(j_max)
@@ -300,8 +302,10 @@ class SegmentProfile:
     def _boundaries(self):
         if self._bounds is None:
             t = np.concatenate(([0.0], np.cumsum(self.durations)))
-            s, v, acc = (np.array(x) for x in phase_states(self.durations, self.jerks, self.v0))
-            self._bounds = (t, s, v, acc)
+            _, rows, end = phase_cubics(self.durations, self.jerks, self.v0, keep_empty=True)
+            s, v, half_acc, _ = (np.array(x) for x in zip(*rows))
+            self._bounds = (t, np.append(s, end[0]), np.append(v, end[1]),
+                            np.append(2.0 * half_acc, end[2]))
         return self._bounds
 
     def boundary_states(self):
@@ -338,7 +342,7 @@ class SegmentProfile:
 
 
 def _phase_durations(length, v0, v1, v_max, a_max, j_max):
-    """Return (vp, the 7 phase durations in s) of the time-optimal profile."""
+    """Return (v0, v1, vp, the 7 phase durations in s) of the time-optimal profile."""
     _check_limits(a_max, j_max)
     _check_length(length)
     v0 = _check_speed(v0, v_max, 'v0')

@@ -42,8 +42,8 @@ planners use):
    leaves every segment feasible.  Cost O(n).
 """
 
-from .kernel import phase_cubics
-from .profile import max_reachable_speed, ramp_distance, segment_duration, segment_profile
+from .kernel import phase_cubics, ramp_distance
+from .profile import max_reachable_speed, segment_duration, segment_profile
 from .tolerances import FIT_SLACK, FIT_SLACK_ABS
 from .trajectory import PieceBuilder, Trajectory
 
@@ -221,7 +221,7 @@ def assemble(path, mode, start, end, blends):
                                    path.a_track[k], path.j_track[k])
         except ValueError as exc:  # a planner defect, not bad input: say where
             raise RuntimeError(f'segment {k}: {exc}') from exc
-        dur, rows = phase_cubics(prof.durations, prof.jerks, start[k])
+        dur, rows, _ = phase_cubics(prof.durations, prof.jerks, start[k])
         builder.add_track('segment', k, path.points[k] + e * head, dur, e, rows)
         if blend is not None:
             blend.add(builder)

@@ -116,7 +116,7 @@ class SCurve:
         # s falls by 1 along a ramp with limits a_s, j_s: the kernel's ramp of size 1.
         t_jerk, t_const = ramp_phases(1.0 / a_s, 1.0 / j_s)
         # Per kept phase the cubic sigma - sigma(0) = r0 + r1 u + r2 u^2 + r3 u^3.
-        durations, rows = phase_cubics((t_jerk, t_const, t_jerk), (-j_s, 0.0, j_s), 1.0)
+        durations, rows, _ = phase_cubics((t_jerk, t_const, t_jerk), (-j_s, 0.0, j_s), 1.0)
         self.durations = np.array(durations)
         self._rows = np.array(rows)
         self.starts = np.concatenate(([0.0], np.cumsum(self.durations)[:-1]))

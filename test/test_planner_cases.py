@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 from pickplace_ros.cli import load_problem
-from pickplace_ros.planner import Limits, MODES, plan, PlanningError
+from pickplace_ros.planner import blend_laws, BlendLaw, Limits, MODES, plan, PlanningError
 from pickplace_ros.planner.sampling import END_GAP_S, uniform_times
 import pytest
 import ruckig
@@ -32,18 +32,9 @@ def _example(name):
     return load_problem(os.path.join(EXAMPLES, name))
 
 
-def _all_modes(pts, radii, limits):
-    out = {}
-    for mode in MODES:
-        traj = plan(pts, radii, limits, mode=mode)
-        trajcheck.check_all(traj, pts, radii, limits)
-        out[mode] = traj
-    return out
-
-
 def test_five_points_2d_duplicate_and_overlapping_radii():
     pts, radii, limits = _example('five_points_2d.yaml')
-    trajs = _all_modes(pts, radii, limits)
+    trajs = trajcheck.plan_every_mode(pts, radii, limits)
     fast = trajs['fast']
     # The duplicate (input 2 repeats input 1) is dropped, keeping the larger radius 0.35;
     # segment 1 (length 0.5) holds radii 0.35 + 0.3: both shrink by 0.5 / 0.65, then
@@ -56,7 +47,7 @@ def test_five_points_2d_duplicate_and_overlapping_radii():
 
 def test_seven_points_3d_short_segment():
     pts, radii, limits = _example('seven_points_3d.yaml')
-    trajs = _all_modes(pts, radii, limits)
+    trajs = trajcheck.plan_every_mode(pts, radii, limits)
     fast = trajs['fast']
     # The 2.2 cm segment (waypoints 3 -> 4) cannot be crossed at full speed: the
     # speed there stays far below the track limit, and the blends before it are
@@ -70,7 +61,7 @@ def test_seven_points_3d_short_segment():
 
 def test_zigzag_fast_beats_normal():
     pts, radii, limits = _example('zigzag.yaml')
-    trajs = _all_modes(pts, radii, limits)
+    trajs = trajcheck.plan_every_mode(pts, radii, limits)
     ratio = trajs['fast'].duration / trajs['normal'].duration
     # Measured 1.748 s against 3.162 s (ratio 0.553): short segments, large blends.
     assert ratio < 0.6, ratio
@@ -127,7 +118,7 @@ def test_colinear_waypoints_pass_straight():
 def test_reversal_and_one_axis():
     limits = Limits([1.0], [5.0], [50.0])
     pts = np.array([[0.0], [1.0], [0.2], [0.9]])
-    for mode, traj in _all_modes(pts, [0, 0.3, 0.3, 0], limits).items():
+    for mode, traj in trajcheck.plan_every_mode(pts, [0, 0.3, 0.3, 0], limits).items():
         assert traj.duration > 0, mode
 
 
@@ -164,6 +155,18 @@ def test_invalid_limits_and_mode():
         plan([[0, 0], [1, 1]], [0, 0], lim, mode='fastest')
     with pytest.raises(PlanningError, match='limits have 2 axes but the waypoints 3'):
         plan([[0, 0, 0], [1, 1, 1]], [0, 0], lim)
+
+
+def test_modes_are_the_registered_blend_laws():
+    """MODES comes from the law registry; a law is found by its name, an unknown one named."""
+    assert MODES == ('fast', 'normal', 'special', 'stop')
+    for mode in MODES:
+        law = blend_laws.law_for(mode)
+        assert isinstance(law, BlendLaw) and law.name == mode
+    assert [blend_laws.law_for(m).merge_colinear for m in MODES] == [True, True, True, False]
+    with pytest.raises(PlanningError, match="unknown blend mode 'x'; expected one of fast, "
+                                            'normal, special, stop'):
+        blend_laws.law_for('x')
 
 
 def test_sampling_api_shapes_and_times():

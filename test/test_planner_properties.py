@@ -16,7 +16,7 @@
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, MODES, plan
+from pickplace_ros.planner import Limits
 import pytest
 import trajcheck
 
@@ -41,18 +41,13 @@ def problems(draw):
     radii = rng.uniform(0.0, 1.0, size=n) * draw(st.sampled_from([0.0, 0.05, 0.3, 2.0]))
     base = draw(st.floats(0.2, 2.0))
     spread = draw(st.sampled_from([1.0, 3.0, 10.0]))
-    limits = Limits(base * rng.uniform(1.0, spread, dim),
-                    5 * base * rng.uniform(1.0, spread, dim),
-                    50 * base * rng.uniform(1.0, spread, dim))
+    limits = trajcheck.random_limits(rng, dim, base, spread)
     return pts, radii, limits
 
 
 def _check_modes(pts, radii, limits):
-    durations = {}
-    for mode in MODES:
-        traj = plan(pts, radii, limits, mode=mode)
-        trajcheck.check_all(traj, pts, radii, limits)
-        durations[mode] = traj.duration
+    durations = {mode: traj.duration
+                 for mode, traj in trajcheck.plan_every_mode(pts, radii, limits).items()}
     assert durations['fast'] <= durations['stop'] * (1 + 1e-9) + 1e-12, durations
 
 

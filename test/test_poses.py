@@ -18,7 +18,8 @@ import math
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, MODES, plan_poses, PlanningError, rotation
+from pickplace_ros.planner import Limits, MIN_QUATERNION_NORM, MODES, plan_poses, PlanningError
+from pickplace_ros.planner import rotation
 from pickplace_ros.planner.poses import MAX_BLEND_ANGLE
 import pytest
 import trajcheck
@@ -73,8 +74,7 @@ def pose_problems(draw):
     angles = rng.uniform(0.0, 1.0, size=n) * draw(st.sampled_from([0.0, 0.1, 0.5, 3.0]))
     base = draw(st.floats(0.3, 2.0))
     spread = draw(st.sampled_from([1.0, 3.0]))
-    limits = Limits(base * rng.uniform(1.0, spread, 6), 5 * base * rng.uniform(1.0, spread, 6),
-                    50 * base * rng.uniform(1.0, spread, 6))
+    limits = trajcheck.random_limits(rng, 6, base, spread)
     return pos, quats, radii, angles, limits
 
 
@@ -95,13 +95,8 @@ def _check_modes(pos, quats, radii, angles, limits, rate=500.0):
 def _run_max(values, pos, quats):
     """Return per pose the largest of values over its run of repeated poses (one waypoint)."""
     quats = trajcheck.unit_quaternions(quats)
-    same = ((np.linalg.norm(np.diff(pos, axis=0), axis=1) <= 1e-9)
-            & (rotation.angle_between(quats[1:], quats[:-1]) <= 1e-9))
-    out = np.array(values, dtype=float)
-    for _ in range(len(out)):
-        out[:-1][same] = np.maximum(out[:-1], out[1:])[same]
-        out[1:][same] = np.maximum(out[:-1], out[1:])[same]
-    return out
+    same = trajcheck.repeats(pos) & (rotation.angle_between(quats[1:], quats[:-1]) <= 1e-9)
+    return trajcheck.run_max(values, same)
 
 
 def _check_rotation_moving(traj, pos, quats, rate):
@@ -279,6 +274,8 @@ def test_stop_keeps_path_and_limits(fraction):
     ((0.0, 0.0, 0.0, 0.0), 'waypoint 2: quaternion .* has norm 0'),
     ((float('nan'), 0.0, 0.0, 1.0), 'waypoint 2: quaternion .* is not finite'),
     ((0.0, float('inf'), 0.0, 1.0), 'waypoint 2: quaternion .* is not finite'),
+    # One threshold, the node's too: just below MIN_QUATERNION_NORM (1e-6) is no rotation.
+    ((0.0, 0.0, 0.0, 0.9 * MIN_QUATERNION_NORM), 'waypoint 2: quaternion .* has norm 9e-07'),
 ])
 def test_bad_quaternion_names_the_waypoint(bad, match):
     quats = [IDENTITY] * 4
@@ -304,6 +301,12 @@ def test_bad_input(kwargs, match):
     args.update(kwargs)
     with pytest.raises(PlanningError, match=match):
         plan_poses(**args)
+
+
+def test_quaternion_at_the_threshold_is_accepted():
+    quats = [IDENTITY] * 4
+    quats[2] = (0.0, 0.0, 0.0, MIN_QUATERNION_NORM)
+    plan_poses(np.eye(4, 3), quats, np.zeros(4), np.zeros(4), LIMITS)
 
 
 def test_same_pose_everywhere_is_an_error():

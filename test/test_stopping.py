@@ -52,8 +52,7 @@ def stops(draw):
     radii = rng.uniform(0.0, 1.0, size=n) * draw(st.sampled_from([0.0, 0.05, 0.3]))
     spread = draw(st.sampled_from([1.0, 3.0, 10.0]))
     base = draw(st.floats(0.2, 2.0))
-    limits = Limits(base * rng.uniform(1.0, spread, dim), 5 * base * rng.uniform(1.0, spread, dim),
-                    50 * base * rng.uniform(1.0, spread, dim))
+    limits = trajcheck.random_limits(rng, dim, base, spread)
     mode = draw(st.sampled_from(MODES))
     traj = plan(pts, radii, limits, mode=mode)
     where = draw(st.one_of(st.floats(0.0, 1.0), st.sampled_from([0.0, 1.0])))

@@ -27,7 +27,7 @@ angles; angular rates are checked against the quaternions' own differences.
 """
 
 import numpy as np
-from pickplace_ros.planner import rotation
+from pickplace_ros.planner import Limits, MODES, plan, rotation
 
 REL = 1e-6
 
@@ -95,11 +95,21 @@ def distance_to_polyline(p, waypoints):
 DUPLICATE_DISTANCE = 1e-9
 
 
-def run_max(values, waypoints):
-    """Return (N,) the largest of values (N,) over each waypoint's run of adjacent duplicates."""
-    values = np.asarray(values, dtype=float)
+def repeats(waypoints):
+    """Return (N - 1,) bool: waypoint k + 1 repeats waypoint k (within DUPLICATE_DISTANCE)."""
     step = np.linalg.norm(np.diff(np.asarray(waypoints, dtype=float), axis=0), axis=1)
-    run = np.concatenate(([0], np.cumsum(step > DUPLICATE_DISTANCE)))
+    return step <= DUPLICATE_DISTANCE
+
+
+def run_max(values, same):
+    """
+    Return (N,) the largest of values (N,) over each waypoint's run of repeats.
+
+    same: (N - 1,) bool, waypoint k + 1 is the same waypoint as k (repeats()
+    for points; the pose tests add the orientation).
+    """
+    values = np.asarray(values, dtype=float)
+    run = np.concatenate(([0], np.cumsum(~np.asarray(same, dtype=bool))))
     top = np.full(run[-1] + 1, -np.inf)
     np.maximum.at(top, run, values)
     return top[run]
@@ -107,7 +117,7 @@ def run_max(values, waypoints):
 
 def check_effective_radii(effective, waypoints, radii, rel=1e-12):
     """Assert the planner's effective radii (N,) are within the requested ones (N,)."""
-    bound = run_max(radii, waypoints)
+    bound = run_max(radii, repeats(waypoints))
     effective = np.asarray(effective, dtype=float)
     bad = effective > bound * (1.0 + rel)
     assert not bad.any(), (f'effective blend radius {effective[np.argmax(bad)]} at waypoint '
@@ -125,12 +135,31 @@ def check_geometry(p, waypoints, radii, tol=1e-9):
     scale = 1.0 + np.abs(waypoints).max()
     on_line = distance_to_polyline(p, waypoints) <= tol * scale
     inside = np.zeros(len(p), dtype=bool)
-    bound = run_max(radii, waypoints)
+    bound = run_max(radii, repeats(waypoints))
     for q, r in zip(waypoints[1:-1], bound[1:-1]):
         if r > 0:
             inside |= np.linalg.norm(p - q, axis=1) <= r * (1 + 1e-9) + tol * scale
     bad = ~(on_line | inside)
     assert not bad.any(), f'{bad.sum()} samples off the path, first at {p[np.argmax(bad)]}'
+
+
+def random_limits(rng, dim, base, spread):
+    """
+    Return per-axis Limits (dim axes) of base, 5 base, 50 base (m/s, m/s^2, m/s^3).
+
+    Each entry is scaled by a factor in [1, spread] drawn from rng, so axes differ.
+    """
+    return Limits(base * rng.uniform(1.0, spread, dim), 5 * base * rng.uniform(1.0, spread, dim),
+                  50 * base * rng.uniform(1.0, spread, dim))
+
+
+def plan_every_mode(waypoints, radii, limits):
+    """Plan in every mode and run check_all on each; return {mode: Trajectory}."""
+    out = {}
+    for mode in MODES:
+        out[mode] = plan(waypoints, radii, limits, mode=mode)
+        check_all(out[mode], waypoints, radii, limits)
+    return out
 
 
 def check_all(traj, waypoints, radii, limits, rate=1000.0):

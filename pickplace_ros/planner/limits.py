@@ -17,6 +17,7 @@
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import PlanningError
 
@@ -33,7 +34,8 @@ class Limits:
     The three arrays have shape (D,), 1 <= D <= 6.
     """
 
-    def __init__(self, max_velocity, max_acceleration, max_jerk):
+    def __init__(self, max_velocity: ArrayLike, max_acceleration: ArrayLike,
+                 max_jerk: ArrayLike) -> None:
         arrays = []
         for name, values in (('max_velocity', max_velocity),
                              ('max_acceleration', max_acceleration),
@@ -56,11 +58,11 @@ class Limits:
             arr.setflags(write=False)
 
     @property
-    def dimension(self):
+    def dimension(self) -> int:
         """Return the number of axes D."""
         return self.velocity.size
 
-    def select(self, axes):
+    def select(self, axes) -> 'Limits':
         """Return the limits of the given axes (a slice or index array) as new Limits."""
         return Limits(self.velocity[axes], self.acceleration[axes], self.jerk[axes])
 

@@ -122,7 +122,7 @@ from .limits import Limits
 from .path import as_budgets, as_waypoints, clamp_radii, group_max, Path, per_input
 from .path import reduce_waypoints
 from .sampling import DENSE_PER_PIECE
-from .stopping import stop_trajectory
+from .stopping import stop_trajectory, StopTrajectory
 from .tolerances import PARALLEL_PRECISION
 
 #: The largest orientation zone used (rad); larger requests are clamped to it.
@@ -362,11 +362,11 @@ class PoseTrajectory(MotionTrajectory):
         self._refs = np.array([iv[1] for iv in self.intervals], dtype=int)
 
     @property
-    def piece_boundaries(self):
+    def piece_boundaries(self) -> np.ndarray:
         """Start times of all pieces plus the end time, shape (P + 1,), s."""
         return self.path.piece_boundaries
 
-    def sample(self, t):
+    def sample(self, t) -> PoseSample:
         """
         Sample at time(s) t in s, clipped to [0, duration].
 
@@ -400,7 +400,7 @@ class PoseTrajectory(MotionTrajectory):
                                                               j[:, 3:])
         return quat, x, v, a, j
 
-    def dense_times(self, per_piece=DENSE_PER_PIECE):
+    def dense_times(self, per_piece: int = DENSE_PER_PIECE) -> np.ndarray:
         """Return the dense check times (K,) s: those of the 6-D plan."""
         return self.path.dense_times(per_piece)
 
@@ -417,6 +417,6 @@ class PoseTrajectory(MotionTrajectory):
                                linear_acceleration=a[:, :3], angular_acceleration=a[:, 3:],
                                linear_jerk=j[:, :3], angular_jerk=j[:, 3:])
 
-    def stop_trajectory(self, t_stop):
+    def stop_trajectory(self, t_stop: float) -> StopTrajectory:
         """Return the jerk-limited stop along this path from t_stop in s (see stopping.py)."""
         return stop_trajectory(self, t_stop)

@@ -301,7 +301,8 @@ class _Problem:
         return float(self.traj.duration)
 
 
-def stop_trajectory(traj, t_stop, limits=None, rate=CHECK_RATE):
+def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
+                    rate: float = CHECK_RATE) -> 'StopTrajectory':
     """
     Return a StopTrajectory: traj followed until t_stop, then brought to rest along its path.
 
@@ -382,7 +383,7 @@ class StopTrajectory(MotionTrajectory):
         return len(self.limits.velocity)
 
     @property
-    def piece_boundaries(self):
+    def piece_boundaries(self) -> np.ndarray:
         """
         Return the times where a derivative may jump, the start and the rest, shape (P,), s.
 
@@ -440,12 +441,12 @@ class StopTrajectory(MotionTrajectory):
         """Return the sample with its limited rates replaced (the plan's sample type)."""
         return self.original.join_rates(sample, rates)
 
-    def dense_times(self, rate=CHECK_RATE):
+    def dense_times(self, rate: float = CHECK_RATE) -> np.ndarray:
         """Return times every 1 / rate s over [0, duration] plus every piece boundary, (K,)."""
         count = max(2, int(math.ceil(self.duration * rate)) + 1)
         return np.union1d(np.linspace(0.0, self.duration, count), self.piece_boundaries)
 
-    def stop_trajectory(self, t_stop):
+    def stop_trajectory(self, t_stop: float) -> 'StopTrajectory':
         """Return a stop from t_stop: self once braking has started, else a new stop."""
         if t_stop >= self.brake_start:
             return self

@@ -21,11 +21,15 @@ per phase); the Lloyd-Hayward blend is of degree 6.  Sampling is vectorised
 over any number of times.
 """
 
+from typing import Sequence, Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .interface import MotionTrajectory
+from .limits import Limits
 from .sampling import DENSE_PER_PIECE, piece_times
-from .stopping import stop_trajectory
+from .stopping import stop_trajectory, StopTrajectory
 
 #: Polynomial coefficients stored per piece (degree 6 and lower).
 N_COEFFS = 7
@@ -123,8 +127,9 @@ class Trajectory(MotionTrajectory):
       mode: the blend mode.
     """
 
-    def __init__(self, durations, coeffs, kinds, indices, waypoints, effective_blend_radii,
-                 limits, mode):
+    def __init__(self, durations: ArrayLike, coeffs: ArrayLike, kinds: Sequence[str],
+                 indices: Sequence[int], waypoints: ArrayLike, effective_blend_radii: ArrayLike,
+                 limits: Limits, mode: str) -> None:
         self._dur = np.asarray(durations, dtype=float)
         self._c = [np.asarray(coeffs, dtype=float)]
         for _ in range(3):
@@ -140,12 +145,12 @@ class Trajectory(MotionTrajectory):
         self.intervals = self._group_intervals()
 
     @property
-    def dimension(self):
+    def dimension(self) -> int:
         """Return the number of axes D."""
         return self.waypoints.shape[1]
 
     @property
-    def piece_boundaries(self):
+    def piece_boundaries(self) -> np.ndarray:
         """Start times of all pieces plus the end time, shape (P + 1,), s."""
         return np.append(self._t0, self.duration)
 
@@ -158,7 +163,7 @@ class Trajectory(MotionTrajectory):
                 out.append([kind, index, t0, t0 + d])
         return [tuple(item) for item in out]
 
-    def sample(self, t):
+    def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """
         Sample at time(s) t in s.
 
@@ -197,10 +202,10 @@ class Trajectory(MotionTrajectory):
         """Return (position, *rates): the sample with its rates replaced."""
         return (sample[0],) + tuple(rates)
 
-    def stop_trajectory(self, t_stop):
+    def stop_trajectory(self, t_stop: float) -> 'StopTrajectory':
         """Return the jerk-limited stop along this path from t_stop in s (see stopping.py)."""
         return stop_trajectory(self, t_stop)
 
-    def dense_times(self, per_piece=DENSE_PER_PIECE):
+    def dense_times(self, per_piece: int = DENSE_PER_PIECE) -> np.ndarray:
         """Return per_piece times across every piece, both ends included, plus the end (K,)."""
         return piece_times(self._t0, self._dur, per_piece)

@@ -96,13 +96,15 @@ def _internal_imports(module, path, modules):
 
 def find_cycle(graph):
     """Return one import cycle of graph {module: set of modules} as a list, or None."""
+    # A root '' that imports every module, so one depth-first search covers all.
+    edges = dict(graph, **{'': set(graph)})
     state = {}
     stack = []
 
     def visit(node):
         state[node] = 'open'
         stack.append(node)
-        for nxt in sorted(graph.get(node, ())):
+        for nxt in sorted(edges.get(node, ())):
             if state.get(nxt) == 'open':
                 return stack[stack.index(nxt):] + [nxt]
             if nxt not in state:
@@ -113,12 +115,7 @@ def find_cycle(graph):
         state[node] = 'done'
         return None
 
-    for node in sorted(graph):
-        if node not in state:
-            found = visit(node)
-            if found:
-                return found
-    return None
+    return visit('')
 
 
 def test_cycle_finder_finds_a_cycle():

@@ -62,10 +62,6 @@ class Limits:
         """Return the number of axes D."""
         return self.velocity.size
 
-    def select(self, axes) -> 'Limits':
-        """Return the limits of the given axes (a slice or index array) as new Limits."""
-        return Limits(self.velocity[axes], self.acceleration[axes], self.jerk[axes])
-
     def __repr__(self):
         """Show the three limit vectors."""
         return (f'Limits(max_velocity={self.velocity.tolist()}, '

@@ -280,7 +280,7 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
         radius[1:-1] = np.maximum(eps_in[1:-1] * e_pos[:-1], eps_out[1:-1] * e_pos[1:])
         zone[1:-1] = np.maximum(eps_in[1:-1] * e_rot[:-1], eps_out[1:-1] * e_rot[1:])
     path = path.with_budgets(eps_in, eps_out, per_input(radius, members, n))
-    corner_limits, scales = _corner_limits(path, law)
+    corner_limits = _corner_limits(path, law)
     plan6 = law.plan(path.with_budgets(eps_in, eps_out, path.input_radii, corner_limits))
     # Where the speed planning chose to stop rather than blend there is no deviation.
     blended = np.zeros(m_count, dtype=bool)
@@ -288,27 +288,25 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
     radius[~blended] = 0.0
     zone[~blended] = 0.0
     return PoseTrajectory(plan6, signed[kept], kept, per_input(radius, members, n),
-                          per_input(zone, members, n), scales)
+                          per_input(zone, members, n))
 
 
 def _corner_limits(path, law):
-    """Return (corner_limits list (M) of None or (v_max, a_max, j_max) (6,), scales (M, 3))."""
+    """Return the corner limits: a list (M) of None or (v_max, a_max, j_max) (6,) each."""
     m_count = len(path.points)
     out = [None] * m_count
-    scales = np.ones((m_count, 3))
     if not law.blends:
-        return out, scales
+        return out
     limits = path.limits
     # Corners 1 .. M - 2 (rows), vectorised: this runs on every plan of up to 10,000 poses.
     normal, planar = plane_normals(path.directions[:-1, 3:], path.directions[1:, 3:])
     theta, v0, w = law.rate_bounds(path)
     rows = np.flatnonzero(planar & (theta > 0.0))
     if rows.size == 0:
-        return out, scales
+        return out
     lam = np.stack(rate_scales(theta[rows], normal[rows], limits.velocity[3:],
                                limits.acceleration[3:], limits.jerk[3:], v0[rows], w[rows]),
                    axis=1)
-    scales[rows + 1] = lam
     for row, (lv, la, lj) in zip(rows.tolist(), lam.tolist()):
         limited = []
         for full, factor in zip((limits.velocity, limits.acceleration, limits.jerk),
@@ -317,7 +315,7 @@ def _corner_limits(path, law):
             arr[3:] *= factor
             limited.append(arr)
         out[row + 1] = tuple(limited)
-    return out, scales
+    return out
 
 
 class PoseTrajectory(MotionTrajectory):
@@ -337,15 +335,12 @@ class PoseTrajectory(MotionTrajectory):
     - effective_blend_radii (N,) m and effective_blend_angles (N,) rad: per
       input pose, how far the position and the orientation may deviate from
       it while blending (0 where the motion stops or the pose was dropped).
-    - corner_scales (M, 3): per planned pose the factors applied to the
-      rotational velocity, acceleration and jerk limits inside its blend (1
-      where none was needed).
     - limits, mode, intervals (see Trajectory).
     """
 
     flat_uniform = False
 
-    def __init__(self, path, orientations, input_index, radii, angles, corner_scales):
+    def __init__(self, path, orientations, input_index, radii, angles):
         self.path = path
         self.duration = path.duration
         self.limits = path.limits
@@ -356,7 +351,6 @@ class PoseTrajectory(MotionTrajectory):
         self.input_index = np.asarray(input_index)
         self.effective_blend_radii = np.asarray(radii, dtype=float)
         self.effective_blend_angles = np.asarray(angles, dtype=float)
-        self.corner_scales = corner_scales
         self._rot = path.waypoints[:, 3:]
         self._starts = np.array([iv[2] for iv in self.intervals])
         self._refs = np.array([iv[1] for iv in self.intervals], dtype=int)

@@ -19,7 +19,9 @@ Client-side helpers shared by the demo, the tests and the benchmarks.
 - PlannerClient: an rclpy node in its own context (spun in a background
   thread) that calls ~/plan_path and ~/stop, sets and gets parameters, and
   records streamed setpoints and latched topics.
-- make_request: a PlanPath request from arrays.
+- make_request, make_goal: a PlanPath request, an ExecutePath goal from arrays.
+- GoalRun: one ExecutePath goal sent by PlannerClient.send_goal (feedback,
+  result, cancel).
 
 Times are in s, positions in m.
 """
@@ -33,19 +35,21 @@ import tempfile
 import threading
 import time
 
+from typing import Dict, List, Optional, Sequence, Tuple
+
 import numpy as np
+from pickplace_interfaces.action import ExecutePath
 from pickplace_interfaces.srv import PlanPath
 from pickplace_ros import messages
+from pickplace_ros.qos import LATCHED_QOS
+from pickplace_ros.qos import RECORDER_QOS
 from rcl_interfaces.msg import Parameter as ParameterMsg
 import rclpy
+from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -54,16 +58,8 @@ ROOT = FilePath(__file__).resolve().parent.parent
 DEFAULT_PARAMS_FILE = ROOT / 'config' / 'planner.yaml'
 DEFAULT_PLANNER = '/pickplace_planner'
 
-#: Subscriber side of the setpoint stream: deep, so that a burst is never dropped here.
-RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-
-def pick_domain_id():
+def pick_domain_id() -> int:
     """Return a ROS_DOMAIN_ID in 1..100 for this process (PICKPLACE_DOMAIN_ID overrides)."""
     if os.environ.get('PICKPLACE_DOMAIN_ID'):
         return int(os.environ['PICKPLACE_DOMAIN_ID'])
@@ -71,7 +67,7 @@ def pick_domain_id():
     return 1 + (os.getpid() * 7 + int(time.time())) % 100
 
 
-def isolated_env(domain_id, base=None):
+def isolated_env(domain_id: int, base: Optional[Dict[str, str]] = None) -> Dict[str, str]:
     """Return a copy of the environment (base or os.environ) isolated to domain_id on localhost."""
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain_id)
@@ -91,7 +87,8 @@ class NodeProcess:
     with output().  stop() ends it with a signal and kills it on timeout.
     """
 
-    def __init__(self, domain_id, ros_args=(), params_file=DEFAULT_PARAMS_FILE, cwd=ROOT):
+    def __init__(self, domain_id: int, ros_args: Sequence[str] = (),
+                 params_file=DEFAULT_PARAMS_FILE, cwd=ROOT):
         self.domain_id = domain_id
         self.command = [sys.executable, '-m', 'pickplace_ros.node', '--ros-args']
         if params_file is not None:
@@ -103,14 +100,14 @@ class NodeProcess:
         self.process = None
         self.returncode = None
 
-    def start(self):
+    def start(self) -> 'NodeProcess':
         """Start the process; return self."""
         self.process = subprocess.Popen(
             self.command, cwd=self._cwd, env=isolated_env(self.domain_id),
             stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL)
         return self
 
-    def alive(self):
+    def alive(self) -> bool:
         """Return True while the process runs."""
         return self.process is not None and self.process.poll() is None
 
@@ -119,7 +116,7 @@ class NodeProcess:
         """Process id."""
         return self.process.pid
 
-    def stop(self, sig=signal.SIGINT, timeout=5.0):
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> Optional[int]:
         """Send sig, wait up to timeout s, kill if still running; return the exit status."""
         if self.process is None:
             return None
@@ -133,7 +130,7 @@ class NodeProcess:
         self.returncode = self.process.returncode
         return self.returncode
 
-    def output(self):
+    def output(self) -> Tuple[str, str]:
         """Return (stdout, stderr) of the process so far, as text."""
         texts = []
         for handle in (self._out, self._err):
@@ -153,8 +150,20 @@ class NodeProcess:
         return False
 
 
-def make_request(positions, blend_radii=(), frame_id='world', orientation=(0.0, 0.0, 0.0, 1.0),
-                 execute=False, blend_mode='', blend_angles=(), pose_frame_ids=None):
+def _fill(msg, positions, blend_radii, frame_id, orientation, blend_mode, blend_angles,
+          pose_frame_ids):
+    msg.path = messages.arrays_to_path(positions, orientation, frame_id,
+                                       pose_frame_ids=pose_frame_ids)
+    msg.blend_radii = [float(r) for r in blend_radii]
+    msg.blend_angles = [float(a) for a in blend_angles]
+    msg.blend_mode = blend_mode
+    return msg
+
+
+def make_request(positions, blend_radii: Sequence[float] = (), frame_id: str = 'world',
+                 orientation=(0.0, 0.0, 0.0, 1.0), execute: bool = False, blend_mode: str = '',
+                 blend_angles: Sequence[float] = (),
+                 pose_frame_ids: Optional[Sequence[str]] = None) -> PlanPath.Request:
     """
     Build a PlanPath request.
 
@@ -162,14 +171,19 @@ def make_request(positions, blend_radii=(), frame_id='world', orientation=(0.0, 
     orientation: (4,) x, y, z, w for every pose, or (N, 4); blend_angles:
     (N,) rad or empty; pose_frame_ids: None or N per-pose frame ids.
     """
-    request = PlanPath.Request()
-    request.path = messages.arrays_to_path(positions, orientation, frame_id,
-                                           pose_frame_ids=pose_frame_ids)
-    request.blend_radii = [float(r) for r in blend_radii]
-    request.blend_angles = [float(a) for a in blend_angles]
-    request.blend_mode = blend_mode
+    request = _fill(PlanPath.Request(), positions, blend_radii, frame_id, orientation,
+                    blend_mode, blend_angles, pose_frame_ids)
     request.execute = bool(execute)
     return request
+
+
+def make_goal(positions, blend_radii: Sequence[float] = (), frame_id: str = 'world',
+              orientation=(0.0, 0.0, 0.0, 1.0), blend_mode: str = '',
+              blend_angles: Sequence[float] = (),
+              pose_frame_ids: Optional[Sequence[str]] = None) -> ExecutePath.Goal:
+    """Build an ExecutePath goal (the arguments as make_request's)."""
+    return _fill(ExecutePath.Goal(), positions, blend_radii, frame_id, orientation, blend_mode,
+                 blend_angles, pose_frame_ids)
 
 
 def _wait(future, timeout, what):
@@ -268,67 +282,54 @@ class SetpointRecorder:
         self._node.destroy_subscription(self.subscription)
 
 
-class PlannerClient:
+class GoalRun:
     """
-    Talk to a running pickplace_planner from an rclpy node spun in a background thread.
+    One ExecutePath goal sent to the planner: its handle, feedback and result.
 
-    It owns its own rclpy Context, so several clients (and a test process's
-    other ROS users) stay independent.  Use as a context manager or close().
+    feedback: the Feedback messages received, arrival: their arrival times
+    (s, time.monotonic).  accepted tells whether the node took the goal.
     """
 
-    def __init__(self, domain_id=None, planner=DEFAULT_PLANNER, name='pickplace_client'):
-        self.planner = planner
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.plan_client = self.node.create_client(PlanPath, planner + '/plan_path')
-        self.stop_client = self.node.create_client(Trigger, planner + '/stop')
-        self.parameters = AsyncParameterClient(self.node, planner)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+    def __init__(self, client, goal, timeout):
+        self._lock = threading.Lock()
+        self._client = client
+        self.feedback: List = []
+        self.arrival: List[float] = []
+        future = client.in_spin_thread(lambda: client.action_client.send_goal_async(
+            goal, feedback_callback=self._on_feedback))
+        self.handle = _wait(future, timeout, 'execute_path goal')
+        self.accepted = bool(self.handle.accepted)
 
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except Exception:  # noqa: B902 (a context shut down under spin ends the thread)
-            pass
+    def _on_feedback(self, msg):
+        with self._lock:
+            self.feedback.append(msg.feedback)
+            self.arrival.append(time.monotonic())
 
-    def wait_for_planner(self, timeout=30.0):
-        """Wait for the plan, stop and parameter services; raise TimeoutError if absent."""
-        deadline = time.monotonic() + timeout
-        for client in (self.plan_client, self.stop_client):
-            if not client.wait_for_service(timeout_sec=max(0.0, deadline - time.monotonic())):
-                raise TimeoutError(f'{client.srv_name} not available within {timeout:g} s')
-        if not self.parameters.wait_for_services(
-                timeout_sec=max(0.1, deadline - time.monotonic())):
-            raise TimeoutError(f'parameter services of {self.planner} not available')
+    def feedback_snapshot(self) -> Tuple[list, list]:
+        """Return (feedback messages, arrival times) received so far."""
+        with self._lock:
+            return list(self.feedback), list(self.arrival)
 
-    def call(self, client, request, timeout=10.0):
-        """Call a service client with request; return the response or raise TimeoutError."""
-        future = client.call_async(request)
-        try:
-            return _wait(future, timeout, client.srv_name)
-        except TimeoutError:
-            client.remove_pending_request(future)
-            raise
+    def result(self, timeout: float = 30.0):
+        """Wait for the goal to end; return (GoalStatus status, ExecutePath.Result)."""
+        future = self._client.in_spin_thread(self.handle.get_result_async)
+        response = _wait(future, timeout, 'execute_path result')
+        return response.status, response.result
 
-    def plan(self, request, timeout=10.0):
-        """Call ~/plan_path; return the PlanPath response."""
-        return self.call(self.plan_client, request, timeout)
+    def cancel(self, timeout: float = 10.0):
+        """Ask to cancel the goal; return the CancelGoal response."""
+        future = self._client.in_spin_thread(self.handle.cancel_goal_async)
+        return _wait(future, timeout, 'execute_path cancel')
 
-    def timed_plan(self, request, timeout=10.0):
-        """Call ~/plan_path; return (response, round-trip time in s)."""
-        start = time.perf_counter()
-        response = self.plan(request, timeout)
-        return response, time.perf_counter() - start
 
-    def stop(self, timeout=10.0):
-        """Call ~/stop; return the Trigger response."""
-        return self.call(self.stop_client, Trigger.Request(), timeout)
+class ParameterCalls:
+    """
+    The planner's parameter services, for PlannerClient: set, get, describe, types, delete.
 
-    def set_parameters(self, values, timeout=10.0):
+    Needs self.parameters, an rclpy AsyncParameterClient spun elsewhere.
+    """
+
+    def set_parameters(self, values: Dict[str, object], timeout: float = 10.0) -> Dict:
         """
         Set parameters from a dict name -> value (each set on its own).
 
@@ -339,19 +340,139 @@ class PlannerClient:
         response = _wait(self.parameters.set_parameters(params), timeout, 'set_parameters')
         return dict(zip(values, response.results))
 
-    def get_parameters(self, names, timeout=10.0):
+    def get_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, object]:
         """Return a dict name -> Python value of the planner's parameters."""
         response = _wait(self.parameters.get_parameters(list(names)), timeout, 'get_parameters')
         return {name: Parameter.from_parameter_msg(_named(name, value)).value
                 for name, value in zip(names, response.values)}
 
-    def describe_parameters(self, names, timeout=10.0):
+    def get_parameter_types(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, int]:
+        """Return a dict name -> rcl_interfaces ParameterType value of the planner's parameters."""
+        response = _wait(self.parameters.get_parameter_types(list(names)), timeout,
+                         'get_parameter_types')
+        return dict(zip(names, response.types))
+
+    def delete_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
+        """Ask the planner to delete (undeclare) parameters; return name -> SetParametersResult."""
+        response = _wait(self.parameters.delete_parameters(list(names)), timeout,
+                         'delete_parameters')
+        return dict(zip(names, response.results))
+
+    def describe_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
         """Return a dict name -> rcl_interfaces ParameterDescriptor of the planner's parameters."""
         response = _wait(self.parameters.describe_parameters(list(names)), timeout,
                          'describe_parameters')
         return dict(zip(names, response.descriptors))
 
-    def record_setpoints(self, wait=True, timeout=10.0):
+
+class PlannerClient(ParameterCalls):
+    """
+    Talk to a running pickplace_planner from an rclpy node spun in a background thread.
+
+    It owns its own rclpy Context, so several clients (and a test process's
+    other ROS users) stay independent.  Use as a context manager or close().
+    """
+
+    def __init__(self, domain_id: Optional[int] = None, planner: str = DEFAULT_PLANNER,
+                 name: str = 'pickplace_client'):
+        self.planner = planner
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.plan_client = self.node.create_client(PlanPath, planner + '/plan_path')
+        self.stop_client = self.node.create_client(Trigger, planner + '/stop')
+        self.action_client = ActionClient(self.node, ExecutePath, planner + '/execute_path')
+        self.parameters = AsyncParameterClient(self.node, planner)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: B902 (a context shut down under spin ends the thread)
+            pass
+
+    def wait_for_planner(self, timeout: float = 30.0) -> None:
+        """Wait for the plan, stop and parameter services; raise TimeoutError if absent."""
+        deadline = time.monotonic() + timeout
+        for client in (self.plan_client, self.stop_client):
+            if not client.wait_for_service(timeout_sec=max(0.0, deadline - time.monotonic())):
+                raise TimeoutError(f'{client.srv_name} not available within {timeout:g} s')
+        if not self.action_client.wait_for_server(
+                timeout_sec=max(0.1, deadline - time.monotonic())):
+            raise TimeoutError(f'{self.planner}/execute_path not available within {timeout:g} s')
+        if not self.parameters.wait_for_services(
+                timeout_sec=max(0.1, deadline - time.monotonic())):
+            raise TimeoutError(f'parameter services of {self.planner} not available')
+
+    def wait_until_gone(self, timeout: float = 5.0) -> bool:
+        """Wait until no planner serves ~/plan_path and ~/execute_path; return True if so."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not (self.plan_client.service_is_ready() or self.action_client.server_is_ready()):
+                return True
+            time.sleep(0.02)
+        return False
+
+    def call(self, client, request, timeout=10.0):
+        """Call a service client with request; return the response or raise TimeoutError."""
+        future = client.call_async(request)
+        try:
+            return _wait(future, timeout, client.srv_name)
+        except TimeoutError:
+            client.remove_pending_request(future)
+            raise
+
+    def plan(self, request: PlanPath.Request, timeout: float = 10.0) -> PlanPath.Response:
+        """Call ~/plan_path; return the PlanPath response."""
+        return self.call(self.plan_client, request, timeout)
+
+    def timed_plan(self, request: PlanPath.Request,
+                   timeout: float = 10.0) -> Tuple[PlanPath.Response, float]:
+        """Call ~/plan_path; return (response, round-trip time in s)."""
+        start = time.perf_counter()
+        response = self.plan(request, timeout)
+        return response, time.perf_counter() - start
+
+    def stop(self, timeout: float = 10.0) -> Trigger.Response:
+        """Call ~/stop; return the Trigger response."""
+        return self.call(self.stop_client, Trigger.Request(), timeout)
+
+    def send_goal(self, goal: ExecutePath.Goal, timeout: float = 10.0) -> GoalRun:
+        """Send an ExecutePath goal; return its GoalRun once the node accepted or rejected it."""
+        return GoalRun(self, goal, timeout)
+
+    def in_spin_thread(self, request, timeout: float = 10.0):
+        """
+        Call request() in the spinning thread; return what it returns (an rclpy Future).
+
+        rclpy 7.1's ActionClient records a request's sequence number only after
+        sending it, unlocked: a response handled by the spinning thread in
+        between is dropped ("Ignoring unexpected goal response") and the
+        caller waits forever.  Sending from the spinning thread itself leaves
+        no in between.
+        """
+        done = threading.Event()
+        out = {}
+
+        def task():
+            try:
+                out['value'] = request()
+            except Exception as exc:  # noqa: B902 (raised again in the caller's thread)
+                out['error'] = exc
+            finally:
+                done.set()
+
+        self.executor.create_task(task)
+        if not done.wait(timeout):
+            raise TimeoutError(f'the client did not spin within {timeout:g} s')
+        if 'error' in out:
+            raise out['error']
+        return out['value']
+
+    def record_setpoints(self, wait: bool = True, timeout: float = 10.0) -> 'SetpointRecorder':
         """Subscribe to ~/setpoints; return a SetpointRecorder (matched to the node if wait)."""
         recorder = SetpointRecorder(self.node, self.planner + '/setpoints')
         if wait and not recorder.wait_for_publisher(timeout):
@@ -385,7 +506,7 @@ class PlannerClient:
         finally:
             self.node.destroy_subscription(sub)
 
-    def close(self):
+    def close(self) -> None:
         """Stop spinning and release the node and the context."""
         self.executor.shutdown(timeout_sec=2.0)
         self._thread.join(timeout=2.0)
@@ -411,27 +532,37 @@ class PlannerSession:
     """
     A planner node process and a client talking to it; a context manager.
 
-    Starts NodeProcess(domain_id, ros_args), connects a PlannerClient and
-    waits for the services (TimeoutError if they do not come up; the process
-    is stopped then).  close() ends both, the node with SIGINT.
+    Starts NodeProcess(domain_id, ros_args), connects a PlannerClient (or
+    uses client, a running one: its discovery is done already, which saves
+    seconds per node) and waits for the services (TimeoutError if they do
+    not come up; the process is stopped then).  close() stops the node with
+    SIGINT and closes the client it made.
     """
 
-    def __init__(self, domain_id, ros_args=(), timeout=30.0, name='pickplace_client'):
+    def __init__(self, domain_id: int, ros_args: Sequence[str] = (), timeout: float = 30.0,
+                 name: str = 'pickplace_client', client: Optional['PlannerClient'] = None):
         self.process = NodeProcess(domain_id, ros_args).start()
-        self.client = None
+        self._own_client = client is None
+        self.client = client
         try:
-            self.client = PlannerClient(domain_id, name=name)
+            if self.client is None:
+                self.client = PlannerClient(domain_id, name=name)
             self.client.wait_for_planner(timeout)
         except BaseException:
             self.close()
             raise
 
-    def close(self, sig=signal.SIGINT, timeout=5.0):
-        """Close the client, stop the node; return the node's exit status."""
-        if self.client is not None:
-            self.client.close()
-            self.client = None
-        return self.process.stop(sig, timeout)
+    def close(self, sig: int = signal.SIGINT, timeout: float = 5.0) -> Optional[int]:
+        """Stop the node, close the client if it made it; return the node's exit status."""
+        client, self.client = self.client, None
+        if client is not None and self._own_client:
+            client.close()
+        status = self.process.stop(sig, timeout)
+        if client is not None and not self._own_client:
+            # A borrowed client outlives the node: let it see the node's services go, so
+            # that the next node's are not mistaken for them.
+            client.wait_until_gone(timeout)
+        return status
 
     def __enter__(self):
         """Return self."""

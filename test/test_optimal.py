@@ -49,7 +49,7 @@ def _zigzag(n=7, step=0.1):
 def _both(pts, radii, limits):
     fast = plan(pts, radii, limits, mode='fast')
     best = plan(pts, radii, limits, mode='optimal')
-    trajcheck.check_all(best, pts, limits)
+    trajcheck.check_all(best, pts, radii, limits)
     assert best.fallback is None, best.fallback
     assert best.mode == 'optimal'
     return fast, best

@@ -16,7 +16,7 @@
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits
+from pickplace_ros.planner import Limits, MODES
 import pytest
 import trajcheck
 

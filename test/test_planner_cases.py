@@ -159,13 +159,14 @@ def test_invalid_limits_and_mode():
 
 def test_modes_are_the_registered_blend_laws():
     """MODES comes from the law registry; a law is found by its name, an unknown one named."""
-    assert MODES == ('fast', 'normal', 'special', 'stop')
+    assert MODES == ('fast', 'normal', 'special', 'stop', 'optimal')
     for mode in MODES:
         law = blend_laws.law_for(mode)
         assert isinstance(law, BlendLaw) and law.name == mode
-    assert [blend_laws.law_for(m).merge_colinear for m in MODES] == [True, True, True, False]
+    assert [blend_laws.law_for(m).merge_colinear for m in MODES] == [True, True, True, False,
+                                                                     True]
     with pytest.raises(PlanningError, match="unknown blend mode 'x'; expected one of fast, "
-                                            'normal, special, stop'):
+                                            'normal, special, stop, optimal'):
         blend_laws.law_for('x')
 
 

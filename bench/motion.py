@@ -48,7 +48,7 @@ from pickplace_ros.planner import Limits, MODES, plan  # noqa: E402
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 EXAMPLES = ('five_points_2d', 'seven_points_3d', 'zigzag')
 #: Families in the order of the tables; each case is (family, name, waypoints, radii, Limits).
-FAMILIES = ('examples', 'zigzag', 'long', 'random3d', 'random6d')
+FAMILIES = ('examples', 'issue', 'zigzag', 'long', 'random3d', 'random6d')
 #: Samples per polynomial piece of the fast plan for the TOPP-RA path (and its grid).
 TOPPRA_PER_PIECE = 192
 #: The coarser grid that TOPP-RA is run on too, to show how far the grid moves the bound.
@@ -95,6 +95,14 @@ def suite(seeds=5):
     for name in EXAMPLES:
         pts, radii, limits = load_problem(os.path.join(ROOT, 'config', 'examples', name + '.yaml'))
         cases.append(('examples', name, pts, radii, limits))
+    # The two cases of issue 11 that are not example files: a zig-zag of 7 waypoints with
+    # 0.1 m steps (the fast plan takes 2.007 s, the issue's figure), and a pick-and-place
+    # arch (up 0.2 m, across 0.4 m, down), radii 0.1 m.
+    issue_limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    cases.append(('issue', 'zigzag-7', _zigzag(7, 0.1), np.full(7, 0.05),
+                  issue_limits.select(slice(0, 2))))
+    arch = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2], [0.4, 0.0, 0.2], [0.4, 0.0, 0.0]])
+    cases.append(('issue', 'arch', arch, np.array([0.0, 0.1, 0.1, 0.0]), issue_limits))
     zig_limits = Limits([1.0, 1.0], [10.0, 10.0], [100.0, 100.0])
     for step in (0.05, 0.1, 0.2):
         pts = _zigzag(21, step)

@@ -63,8 +63,13 @@ import os
 import sys
 import time
 
-import casadi as ca
 import numpy as np
+
+# One thread for MUMPS and BLAS: on a shared 2-core machine their threads only contend.
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import casadi as ca  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
@@ -584,8 +589,13 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
     for number, (phase, n) in enumerate(zip(problem.phases, counts)):
         phase.n = int(n)
         guess = _phase_guess(problem, phase, n, warm, number)
-        T = var(f'T{number}', (1, 1), 0.0, np.inf, guess['T'])
-        h = T / n
+        # One duration variable per interval, all equal (rows below): a single T per phase
+        # would couple every row of the phase and fill the KKT factorisation in.
+        H = var(f'H{number}', (1, n), 0.0, np.inf, np.full((1, n), guess['T'] / n))
+        rows((H[:, 1:] - H[:, :-1]) * (n / guess['T']), 0.0, 0.0)
+        T = ca.sum2(H)
+        dd = 1 if phase.kind == 'segment' else dim
+        h = ca.repmat(H, dd, 1)
         if phase.kind == 'segment':
             k = phase.index
             vt, at, jt = problem.track[k]

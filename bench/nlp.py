@@ -95,6 +95,9 @@ IPOPT = {
     'ipopt.print_level': int(os.environ.get('NLP_PRINT', '0')), 'print_time': bool(int(os.environ.get('NLP_PRINT', '0'))), 'ipopt.sb': 'yes',
     'ipopt.tol': 1e-10, 'ipopt.constr_viol_tol': 1e-10, 'ipopt.acceptable_iter': 0,
     'ipopt.bound_relax_factor': 0.0, 'ipopt.max_iter': 3000, 'ipopt.mu_strategy': 'adaptive',
+    # The start is a feasible (fixed path) or nearly feasible (free geometry) plan with
+    # bang-bang jerk: keep it where it is rather than pushing it into the interior.
+    'ipopt.mu_init': 1e-4, 'ipopt.bound_push': 1e-6, 'ipopt.bound_frac': 1e-6,
 }
 
 
@@ -160,7 +163,8 @@ class _Pieces:
 
     def __init__(self, traj):
         bounds = np.asarray(traj.piece_boundaries, float)
-        keep = np.diff(bounds) > 0.0
+        # Pieces of rounding dust (1e-17 s) are dropped: sampling cannot even land in them.
+        keep = np.diff(bounds) > 1e-9 * max(traj.duration, 1e-9)
         self.t0 = bounds[:-1][keep]
         self.dur = np.diff(bounds)[keep]
         # The plan's own coefficients (local time tau - t0, degree <= 6), normalised to u.
@@ -253,6 +257,16 @@ class FixedPathSolution:
         starts = np.concatenate(([0.0], np.cumsum(self.h)))
         k = np.clip(np.searchsorted(starts, t, side='right') - 1, 0, len(self.h) - 1)
         return self._at(k, np.clip(t - starts[k], 0.0, self.h[k]))
+
+    def peaks(self):
+        """Return the peak |v|/vmax, |a|/amax, |j|/jmax over the dense samples."""
+        return _peaks(*self.sample_intervals(VERIFY_PER_INTERVAL)[2:], self.traj.limits)
+
+    def stretched(self, lam):
+        """Return this re-timing slowed down uniformly by the factor lam >= 1."""
+        return FixedPathSolution(self.traj, self.pieces, self.s, self.which, self.h * lam,
+                                 self.u / lam ** 3, self.sd / lam, self.sdd / lam ** 2,
+                                 self.stats)
 
     def verify(self):
         """Check limits, path, monotonicity, rest, finite differences; return a dict of figures."""
@@ -443,6 +457,16 @@ class FreeGeometrySolution:
             out[1][sel] = v[k] + a[k] * tl + j[k] * tl ** 2 / 2
             out[2][sel] = a[k] + j[k] * tl
         return out
+
+    def peaks(self):
+        """Return the peak |v|/vmax, |a|/amax, |j|/jmax over the dense samples."""
+        return _peaks(*self.sample_intervals(VERIFY_PER_INTERVAL)[2:5], self.problem.limits)
+
+    def stretched(self, lam):
+        """Return this motion slowed down uniformly by the factor lam >= 1 (same geometry)."""
+        phases = [(ph, T * lam, p, v / lam, a / lam ** 2, j / lam ** 3)
+                  for ph, T, p, v, a, j in self.phases]
+        return FreeGeometrySolution(self.problem, phases, self.stats)
 
     def verify(self):
         """Check limits, geometry, rest, junctions, finite differences; return a dict."""
@@ -787,6 +811,17 @@ def refine(solve, grids=GRIDS, progress=None):
             if abs(sol.duration - prev) <= CONVERGED * sol.duration:
                 out['converged'] = True
                 break
+    # The limits hold at the ends and midpoints of the intervals; between them a peak can
+    # pass a limit by ~1e-6. Slowing the solution down uniformly by the smallest factor that
+    # brings every dense-sample peak within its limit gives a motion that is verified
+    # everywhere it is sampled; its T is the reference (an upper bound of the optimum).
+    out['raw_duration'] = warm.duration
+    pv, pa, pj = warm.peaks()
+    lam = max(1.0, pv, np.sqrt(pa), np.cbrt(pj))
+    _require(lam <= 1.0 + 1e-3, f'the limits are exceeded by {lam - 1:.1e} between the nodes')
+    if lam > 1.0:
+        warm = warm.stretched(lam * (1.0 + 1e-12))
+    out['stretch'] = lam
     out['checks'] = warm.verify()
     out['duration'] = warm.duration
     out['solution'] = warm
@@ -861,7 +896,8 @@ def main(argv=None):
             print(f'{label}: T = {res["duration"]:.5f} s, {args.mode}/NLP = '
                   f'{traj.duration / res["duration"]:.4f}; grids '
                   + ', '.join(f'{n}: {T:.5f}' for n, T, _, _ in res['grids'])
-                  + f'; converged {res["converged"]}; peaks v/a/j '
+                  + f'; converged {res["converged"]}; slowed by {res["stretch"] - 1:.1e} to '
+                  'hold the limits between the nodes; verified peaks v/a/j '
                   + '/'.join(f'{x:.7f}' for x in chk['peaks']))
     print(f'({time.perf_counter() - t0:.1f} s)')
     return 0

@@ -192,6 +192,85 @@ def degenerate_rest_to_rest(length, v, a, j, rtol=1e-9):
             and abs(length - v * (v / a + a / j)) <= rtol * length)
 
 
+#: Samples per second of motion for the sample checks of justblend's output.
+CHECK_RATE = 20000.0
+
+
+def sample_checks(times, pos, vel, acc, points, radii, limits):
+    """
+    Check a sampled motion the way our trajectories are checked; return a dict of figures.
+
+    times: (K,) s, uniform; pos, vel, acc: (K, D) as the generator reports
+    them; points: (M, D) the waypoints; radii: (M,) the sphere radius at each
+    (0 at the ends). Jerk is the finite difference of acc. Keys: peaks
+    (v, a, j over the limits, largest over the axes), fd_dev (largest
+    |finite difference of pos - vel| / vmax and of vel - acc over amax),
+    off_path (m: the largest distance of a sample from the union of the
+    straight segments and the spheres), ends (m: pick and place error),
+    rest (largest |v|, |a| at both ends).
+    """
+    dt = np.diff(times)
+    jerk = np.diff(acc, axis=0) / dt[:, None]
+    peaks = (float(np.max(np.abs(vel) / limits.velocity)),
+             float(np.max(np.abs(acc) / limits.acceleration)),
+             float(np.max(np.abs(jerk) / limits.jerk)))
+    v_fd = np.diff(pos, axis=0) / dt[:, None]
+    a_fd = np.diff(vel, axis=0) / dt[:, None]
+    mid_v = 0.5 * (vel[1:] + vel[:-1])
+    mid_a = 0.5 * (acc[1:] + acc[:-1])
+    fd_dev = (float(np.max(np.abs(v_fd - mid_v) / limits.velocity)),
+              float(np.max(np.abs(a_fd - mid_a) / limits.acceleration)))
+    off = np.full(len(pos), np.inf)
+    for p0, p1 in zip(points[:-1], points[1:]):
+        d = p1 - p0
+        along = np.clip((pos - p0) @ d / (d @ d), 0.0, 1.0)
+        off = np.minimum(off, np.linalg.norm(pos - p0 - along[:, None] * d, axis=1))
+    for point, r in zip(points, radii):
+        off = np.minimum(off, np.maximum(0.0, np.linalg.norm(pos - point, axis=1) - r))
+    ends = float(max(np.max(np.abs(pos[0] - points[0])), np.max(np.abs(pos[-1] - points[-1]))))
+    rest = float(max(np.max(np.abs(vel[[0, -1]])), np.max(np.abs(acc[[0, -1]]))))
+    return {'peaks': peaks, 'fd_dev': fd_dev, 'off_path': float(np.max(off)), 'ends': ends,
+            'rest': rest}
+
+
+def justblend_plan(points, radii, limits, repeat=20):
+    """
+    Plan with justblend's S-curve generator; return a dict of figures.
+
+    points: (M, D) cleaned waypoints (no duplicates, as our planner keeps
+    them), radii: (M,) our effective blend radii there, used as justblend's
+    per-corner ``blend_radii`` (its cut-back distance along each leg: the
+    blend runs from W - r e_in to W + r e_out, inside our sphere of radius
+    r), ``CornerHandling.HYBRID`` (blend where it can, stop elsewhere), its
+    default Hermite blends (the jerk-limited ones). Keys: duration (s),
+    plan_ms (best of repeat generations), corners (justblend's corner
+    types: B blend, S stop), checks (sample_checks at CHECK_RATE).
+    """
+    import justblend
+
+    gen = justblend.SCurveTrajectoryGenerator(points.shape[1])
+    gen.set_limits(justblend.Limits(v_max=np.array(limits.velocity, float),
+                                    a_max=np.array(limits.acceleration, float),
+                                    j_max=np.array(limits.jerk, float)))
+    gen.set_options(justblend.GenerationOptions(
+        blend_radii=np.array(radii[1:-1], float),
+        corner_handling=justblend.CornerHandling.HYBRID))
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        traj = gen.generate(points)
+        best = min(best, time.perf_counter() - t0)
+    duration = traj.duration()
+    times = np.linspace(0.0, duration, max(2, int(duration * CHECK_RATE)) + 1)
+    s = traj.samples(times)
+    letters = {justblend.CornerType.BLEND: 'B', justblend.CornerType.STOP: 'S',
+               justblend.CornerType.PASS: 'P'}
+    corners = ''.join(letters.get(c, '') for c in traj.corner_types()[1:-1])
+    return {'duration': duration, 'plan_ms': best * 1e3, 'corners': corners,
+            'checks': sample_checks(np.asarray(s.t), np.asarray(s.q), np.asarray(s.qd),
+                                    np.asarray(s.qdd), points, radii, limits)}
+
+
 def _stop_times(traj):
     """Return the times (s) inside the motion where the plan is at rest (no blend between)."""
     out = []

@@ -301,13 +301,15 @@ def fixed_path(traj, total=GRIDS[0], warm=None):
     Return the time-optimal re-timing of traj's path (FixedPathSolution), grid of ~total intervals.
 
     traj: a Trajectory of any mode (piecewise polynomial, at rest at both
-    ends). warm: a FixedPathSolution on a grid this one refines (twice as
-    many intervals per piece) to start from, else the plan's own timing (tau = t, feasible).
+    ends). warm: a FixedPathSolution whose grid this one halves (every
+    interval split in two in tau) and which it starts from; else the plan's
+    own timing, tau = t, a feasible start.
     """
     pieces = _Pieces(traj)
-    s, which = _fixed_grid(pieces, total)
-    if warm is not None:
-        s, which = _refined_grid(warm)
+    if warm is None:
+        s, which = _fixed_grid(pieces, total)
+    else:
+        s, which, x0 = _split(warm, np.ones(len(warm.h), dtype=bool))
     n = len(which)
     ds = np.diff(s)
     limits = traj.limits
@@ -359,8 +361,6 @@ def fixed_path(traj, total=GRIDS[0], warm=None):
     x = ca.vertcat(w, u, sd, sdd)
     if warm is None:
         x0 = np.concatenate((np.ones(n), np.zeros(n), np.ones(n + 1), np.zeros(n + 1)))
-    else:
-        x0 = _refined_start(warm)
     lbx = np.concatenate((np.zeros(n), np.full(n, -np.inf), np.zeros(n + 1),
                           np.full(n + 1, -np.inf)))
     ubx = np.full(4 * n + 2, np.inf)
@@ -370,26 +370,26 @@ def fixed_path(traj, total=GRIDS[0], warm=None):
     return FixedPathSolution(traj, pieces, s, which, ds * wv, uv, sdv, sddv, stats)
 
 
-def _refined_grid(sol):
-    """Return (s, which) of sol's grid with every interval halved in tau."""
-    s = np.empty(2 * len(sol.h) + 1)
-    s[0::2] = sol.s
-    s[1::2] = 0.5 * (sol.s[:-1] + sol.s[1:])
-    return s, np.repeat(sol.which, 2)
-
-
-def _refined_start(sol):
-    """Return the start point on the halved grid of sol: node states interpolated."""
-    n = len(sol.h)
-    w = np.repeat(sol.h / np.diff(sol.s), 2)
-    u = np.repeat(sol.u, 2)
-    sd = np.empty(2 * n + 1)
-    sd[0::2] = sol.sd
-    sd[1::2] = 0.5 * (sol.sd[:-1] + sol.sd[1:])
-    sdd = np.empty(2 * n + 1)
-    sdd[0::2] = sol.sdd
-    sdd[1::2] = 0.5 * (sol.sdd[:-1] + sol.sdd[1:])
-    return np.concatenate((w, u, sd, sdd))
+def _split(sol, mask):
+    """Return (s, which, x0): sol's grid with the masked intervals halved in tau, warm start."""
+    reps = np.where(mask, 2, 1)
+    which = np.repeat(sol.which, reps)
+    # New node list: every old node, plus the midpoint (in tau) of each split interval.
+    first = np.concatenate(([0], np.cumsum(reps)))  # index of old node k in the new list
+    m = first[-1]
+    s = np.empty(m + 1)
+    sd = np.empty(m + 1)
+    sdd = np.empty(m + 1)
+    s[first] = sol.s
+    sd[first] = sol.sd
+    sdd[first] = sol.sdd
+    mid = first[:-1][mask] + 1
+    s[mid] = 0.5 * (sol.s[:-1] + sol.s[1:])[mask]
+    sd[mid] = 0.5 * (sol.sd[:-1] + sol.sd[1:])[mask]
+    sdd[mid] = 0.5 * (sol.sdd[:-1] + sol.sdd[1:])[mask]
+    w = np.repeat(sol.h / np.diff(sol.s), reps)
+    u = np.repeat(sol.u, reps)
+    return s, which, np.concatenate((w, u, sd, sdd))
 
 
 # --------------------------------------------------------------------------- free geometry

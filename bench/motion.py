@@ -13,11 +13,11 @@
 # limitations under the License.
 
 """
-Motion-time benchmark: our four modes against Ruckig stop-and-go and TOPP-RA (not a test).
+Motion-time benchmark: our modes against Ruckig stop-and-go, TOPP-RA, justblend (not a test).
 
-For every case of a seeded suite (the worked examples, zig-zags, long
-segments with small blends, random 3-D and 6-D paths of 5-50 waypoints)
-it plans fast, normal, special and stop, and computes
+For every case of a seeded suite (the worked examples, the two extra cases
+of issue 11, zig-zags, long segments with small blends, random 3-D and 6-D
+paths of 5-50 waypoints) it plans every mode of MODES, and computes
 
 - Ruckig stop-and-go: one 1-DOF Ruckig rest-to-rest solve per segment of
   the input path on the track, with the per-axis limits projected on the
@@ -28,8 +28,11 @@ it plans fast, normal, special and stop, and computes
   re-parametrised by arc length (exact tangent and curvature), split where
   the fast plan stops (a kink that any motion must stop at); each piece is
   parametrised rest to rest.
+- justblend (PyPI, C++ core): its S-curve generator with our effective
+  radii per corner, checked from samples like our plans.
 
-Run alone with ``python bench/motion.py`` (needs ruckig and toppra).
+The NLP references (true optima) are in bench/nlp.py and bench/references.py.
+Run alone with ``python bench/motion.py`` (needs ruckig, toppra and justblend).
 """
 
 import argparse
@@ -44,6 +47,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from pickplace_ros.cli import load_problem  # noqa: E402
 from pickplace_ros.planner import Limits, MODES, plan  # noqa: E402
+from pickplace_ros.planner.waypoints import clean_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 EXAMPLES = ('five_points_2d', 'seven_points_3d', 'zigzag')
@@ -396,7 +400,8 @@ def run_case(family, name, pts, radii, limits):
     MODES, plan_ms per mode, ruckig (s), ruckig_dev (|ruckig - stop| s),
     ruckig_nudged (segments Ruckig refused at first),
     toppra (s), toppra_v / toppra_a (peak ratios of the TOPP-RA result),
-    toppra_coarse (s, on the TOPPRA_CHECK_PER_PIECE grid).
+    toppra_coarse (s, on the TOPPRA_CHECK_PER_PIECE grid), justblend
+    (justblend_plan's dict, on our cleaned waypoints and effective radii).
     """
     row = {'family': family, 'name': name, 'n': len(pts), 'dim': pts.shape[1], 'plan_ms': {}}
     trajs = {}
@@ -409,6 +414,8 @@ def run_case(family, name, pts, radii, limits):
     row['ruckig_dev'] = abs(row['ruckig'] - row['stop'])
     row['toppra'], row['toppra_v'], row['toppra_a'] = toppra_lower_bound(trajs['fast'])
     row['toppra_coarse'] = toppra_lower_bound(trajs['fast'], TOPPRA_CHECK_PER_PIECE)[0]
+    clean = clean_path(pts, radii)
+    row['justblend'] = justblend_plan(clean.points, clean.radii, limits)
     return row
 
 
@@ -421,7 +428,9 @@ def run(seeds=5, progress=print):
         row = run_case(*case)
         rows.append(row)
         progress(f'  motion {i + 1:2d}/{len(cases)} {row["name"]:22s} fast {row["fast"]:7.3f} s '
-                 f'stop {row["stop"]:7.3f} s TOPP-RA {row["toppra"]:7.3f} s '
+                 + (f'optimal {row["optimal"]:7.3f} s ' if 'optimal' in row else '')
+                 + f'stop {row["stop"]:7.3f} s TOPP-RA {row["toppra"]:7.3f} s '
+                 f'justblend {row["justblend"]["duration"]:7.3f} s '
                  f'({time.perf_counter() - t0:.1f} s)')
     return rows
 

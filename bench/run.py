@@ -30,9 +30,11 @@ import sys
 import time
 
 import motion
+import nlp
 import node
 import numpy as np
 import planning
+import references
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 DOCS = os.path.join(ROOT, 'docs')
@@ -74,6 +76,7 @@ def machine():
         'system': f'{platform.system()} {platform.release()}',
         'python': platform.python_version(), 'numpy': np.__version__,
         'ruckig': _version('ruckig'), 'toppra': _version('toppra'), 'scipy': _version('scipy'),
+        'casadi': _version('casadi'), 'justblend': _version('justblend'),
         'matplotlib': _version('matplotlib'),
         'rclpy': _version('ros-jazzy-rclpy'), 'load': os.getloadavg(),
     }
@@ -277,7 +280,7 @@ def node_section(trips, conversions, streams):
     return lines
 
 
-def summary_section(rows, times, seg, trips, streams):
+def summary_section(rows, refs, times, seg, trips, streams):
     """Return the Markdown lines of the headline figures (what the README quotes)."""
     ratios = {f: r for f, _, r in motion.family_summary(rows)}
     zigzag = ratios.get('zigzag')
@@ -297,6 +300,20 @@ def summary_section(rows, times, seg, trips, streams):
         'ignores jerk).'
         + (f' On the zig-zags: {ratio("fast/stop", zigzag)} of stopping.' if zigzag else ''),
         f'- Ruckig stop-and-go equals `stop` to a relative {rel:.0e}.',
+    ]
+    nlp_ratios = references.ratios(rows, refs)
+
+    def nratio(key):
+        mean, lo, hi = nlp_ratios[key]
+        return f'{mean:.3f} ({lo:.3f}-{hi:.3f})'
+
+    for mode in references.FIXED_MODES:
+        lines.append(
+            f'- Against the true optima (NLP, {len(refs)} paths, geometric mean, range): `{mode}` '
+            f'takes {nratio(f"{mode}/fixed")} times the optimum along its own path and '
+            f'{nratio(f"{mode}/free")} times the optimum of the problem (free inside the '
+            f'spheres); against justblend {nratio(f"{mode}/justblend")} ({len(rows)} paths).')
+    lines += [
         f'- Planning (`fast`, random 3-D paths): {times[1000] * 1e3:.0f} ms for 1,000 '
         f'waypoints, {times[10000]:.2f} s for 10,000 (x{times[10000] / times[1000]:.1f}). Per '
         f'straight segment our solver takes {seg["ratio"]:.0f}x Ruckig\'s C++ time '
@@ -309,7 +326,81 @@ def summary_section(rows, times, seg, trips, streams):
     return lines
 
 
-def write_report(info, rows, times, sample_time, seg, trips, conversions, streams, wall,
+def optimum_section(rows, refs):
+    """Return the Markdown lines of the section on the true optima and justblend."""
+    jb_peak = max(max(r['justblend']['checks']['peaks']) for r in rows)
+    jb_off = max(r['justblend']['checks']['off_path'] for r in rows)
+    stops = [r['name'] for r in rows if 'S' in r['justblend']['corners']]
+    lines = [
+        '## Against the true optimum and justblend',
+        '',
+        'The references are nonlinear programs (`bench/nlp.py`, CasADi with IPOPT): multiple '
+        'shooting, piecewise-constant jerk as the control with exact cubic integration, '
+        'free durations, per-axis |v|, |a|, |j| limits at both ends and the midpoint of '
+        'every interval, all constraint rows normalised by the limits, IPOPT tolerances '
+        '1e-10 with bound relaxation off.',
+        '',
+        '- **Fixed path**: the geometric path of a plan re-timed. The path parameter is the '
+        "plan's own time tau (the plan is piecewise polynomial, so q(tau) and its derivatives "
+        'are exact); state (tau\', tau\'\') on a fixed grid in tau containing every piece '
+        'boundary, control tau\'\'\', interval durations free. The plan is at rest at pick and '
+        'place and at every corner where it stops, and so is any re-timing: the kinks need no '
+        'special case.',
+        '- **Free geometry**: the problem itself. Phases segment 0, sphere 1, segment 1, ...: on '
+        'a segment the point moves along the straight segment (1-D, the limits projected on it), '
+        "in the phase of waypoint m it is free inside the sphere of the plan's effective blend "
+        'radius (after clamping), entered and left on the segments at that distance; each phase '
+        'has its own free duration on a uniform grid; at rest with zero acceleration at pick '
+        'and place.',
+        '- **Checks** (the bench stops if one fails): IPOPT success on every grid; the solution '
+        f'resampled at {nlp.VERIFY_PER_INTERVAL} points per interval and by finite differences '
+        f'of positions ({nlp.FD_STEP * 1e3:g} ms step): the limits, the geometry (on the path; '
+        'inside the spheres and on the segments), the junctions, rest and exact pick and place. '
+        'Between the nodes the limits can be passed by ~1e-5; the solution is then slowed down '
+        'uniformly by the smallest factor that brings every sampled peak within its limit '
+        '("slowed by" below), and that verified motion is the reference.',
+        '- **Grids**: about 400 intervals, then every interval halved, until T moves by less '
+        f'than {nlp.CONVERGED:.1%} or {nlp.GRIDS[-1]} intervals. The error falls about linearly '
+        'with the interval (the fixed grid places jerk switches only to within an interval); '
+        'the finest T is an upper bound of the optimum, so the ratios below are lower bounds '
+        'of the true gaps by at most the last move.',
+        f'- NLP cases ({len(refs)}): ' + ', '.join(refs) + '. They run two at a time; the '
+        'other cases are too long for the bench\'s 10 minutes.',
+        '- `zigzag-7` and `arch` are the two cases of issue 11 that are not example files, '
+        'defined in `motion.suite()`: a 2-D zig-zag of 7 waypoints with 0.1 m steps (x and y), '
+        'radii 0.05, limits v 1, a 5, j 50 (fast 2.007 s, as in the issue); the arch lifts 0.2 '
+        'm, crosses 0.4 m and goes down, radii 0.1, same limits in 3-D. The issue does not '
+        'define its arch; this one is not it (the issue\'s fast time 1.259 s, ours '
+        f'{next(r["fast"] for r in rows if r["name"] == "arch"):.3f} s).',
+        '',
+    ]
+    lines += references.nlp_table(rows, refs)
+    lines += ['', 'Grid convergence and checks (peaks of the verified solution, largest over '
+              'the axes; FD dev.: largest |finite difference - analytic| over the limit; '
+              'geometry: largest distance outside the path, sphere or segment):', '']
+    lines += references.grid_table(refs)
+    lines += [
+        '',
+        '### justblend',
+        '',
+        'justblend (PyPI, C++ core with pybind11) `SCurveTrajectoryGenerator` with '
+        '`CornerHandling.HYBRID` (blend where it can, else stop) and its default Hermite '
+        'blends, on our cleaned waypoints (duplicates removed) with our effective radius per '
+        'corner as its `blend_radii` (its cut-back distance along each leg: the blend runs '
+        'from W - r e_in to W + r e_out), same per-axis limits. Its output is checked from '
+        f'samples ({motion.CHECK_RATE:.0f} per second) like ours: limits (jerk by finite '
+        'differences of its acceleration), every sample on a segment or inside a sphere, rest '
+        f'and exact ends. Largest peak over a limit: {jb_peak - 1:+.1e} (relative); largest '
+        f'distance off the segments and spheres: {jb_off:.1e} m. Corners: B blended, S stopped'
+        + (f'; it stopped in {", ".join(stops)}.' if stops else '; it blended every corner.')
+        + ' Planning time: best of 20 generations, ours: one `plan()` call.',
+        '',
+    ]
+    lines += references.justblend_table(rows)
+    return lines
+
+
+def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
                  filename):
     """Write docs/benchmarks.md."""
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
@@ -324,7 +415,8 @@ def write_report(info, rows, times, sample_time, seg, trips, conversions, stream
         f'- Machine: {info["cores"]} cores, {info["cpu"]}, {info["system"]}; load average '
         f'(1, 5, 15 min) {load} at the start, {load_end} at the end.',
         f'- Python {info["python"]}, numpy {info["numpy"]}, ruckig {info["ruckig"]}, '
-        f'toppra {info["toppra"]} (scipy {info["scipy"]}), matplotlib {info["matplotlib"]}, '
+        f'toppra {info["toppra"]} (scipy {info["scipy"]}), casadi {info["casadi"]} (IPOPT, MUMPS), '
+        f'justblend {info["justblend"]}, matplotlib {info["matplotlib"]}, '
         f'rclpy {info["rclpy"]} (ROS 2 Jazzy wheels, Fast DDS).',
         '- **The machine is shared and noisy**: other agents run test suites on the same 2 '
         'cores (the load averages above say how busy it was during this run). Measured times '
@@ -336,8 +428,9 @@ def write_report(info, rows, times, sample_time, seg, trips, conversions, stream
         '- Nothing here is a test: no figure is asserted anywhere, and no test asserts a time.',
         '',
     ]
-    lines += summary_section(rows, times, seg, trips, streams) + ['']
+    lines += summary_section(rows, refs, times, seg, trips, streams) + ['']
     lines += motion_section(rows) + ['']
+    lines += optimum_section(rows, refs) + ['']
     lines += planning_section(times, sample_time, seg) + ['']
     lines += node_section(trips, conversions, streams) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
@@ -359,6 +452,10 @@ def main(argv=None):
 
     progress('motion-time suite (our modes, Ruckig stop-and-go, TOPP-RA)')
     rows = motion.run(args.seeds, progress=progress)
+    progress(f'NLP references (CasADi + IPOPT), {len(references.NLP_CASES)} cases, '
+             'two at a time')
+    refs = references.run(args.seeds, progress=progress)
+    print('\n'.join(references.nlp_table(rows, refs)), flush=True)
     motion.plot(rows, os.path.join(DOCS, 'motion_times.png'))
     print('\n'.join(motion.summary_table(rows)), flush=True)
 
@@ -376,9 +473,9 @@ def main(argv=None):
     node.plot(streams, os.path.join(DOCS, 'stream_interarrival.png'))
 
     report = os.path.join(DOCS, 'benchmarks.md')
-    write_report(info, rows, times, results['sample'], seg, trips, conversions, streams,
+    write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
                  time.monotonic() - progress.start, report)
-    print('\n'.join(summary_section(rows, times, seg, trips, streams)), flush=True)
+    print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')
     return 0
 

@@ -441,21 +441,32 @@ def _geomean(values):
     return float(np.exp(np.mean(np.log(values)))) if values.size else float('nan')
 
 
-def family_summary(rows):
-    """
-    Return per family: (family, cases, ratios) with ratios a dict name -> (geomean, min, max).
+def _ratio_keys(rows):
+    """Return the (name, numerator, denominator) of the per-family ratios."""
+    keys = [('fast/stop', 'fast', 'stop'), ('fast/normal', 'fast', 'normal'),
+            ('fast/special', 'fast', 'special'), ('fast/TOPP-RA', 'fast', 'toppra'),
+            ('fast/justblend', 'fast', 'justblend')]
+    if rows and 'optimal' in rows[0]:
+        keys += [('optimal/fast', 'optimal', 'fast'), ('optimal/justblend', 'optimal',
+                                                       'justblend')]
+    return keys
 
-    The ratios are fast/stop, fast/normal, fast/special and fast/TOPP-RA.
-    """
+
+def _value(row, key):
+    """Return a motion time (s) of a row: a mode, a peer (justblend's is a dict)."""
+    return row[key]['duration'] if key == 'justblend' else row[key]
+
+
+def family_summary(rows):
+    """Return [(family, cases, {ratio: (geomean, min, max)})] per family and 'all'."""
     out = []
     for family in FAMILIES + ('all',):
         sel = [r for r in rows if family in ('all', r['family'])]
         if not sel:
             continue
         ratios = {}
-        for key, den in (('fast/stop', 'stop'), ('fast/normal', 'normal'),
-                         ('fast/special', 'special'), ('fast/TOPP-RA', 'toppra')):
-            vals = np.array([r['fast'] / r[den] for r in sel])
+        for key, num, den in _ratio_keys(rows):
+            vals = np.array([_value(r, num) / _value(r, den) for r in sel])
             fin = vals[np.isfinite(vals)]
             ratios[key] = (_geomean(fin), float(fin.min()), float(fin.max()))
         out.append((family, len(sel), ratios))
@@ -464,21 +475,26 @@ def family_summary(rows):
 
 def case_table(rows):
     """Return the per-case table as Markdown lines."""
-    lines = ['| case | N | D | fast [s] | normal [s] | special [s] | stop [s] | Ruckig s&g [s] '
-             '| TOPP-RA [s] | fast/stop | fast/normal | fast/TOPP-RA |',
-             '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+    opt = bool(rows) and 'optimal' in rows[0]
+    lines = ['| case | N | D | fast [s] | ' + ('optimal [s] | ' if opt else '')
+             + 'normal [s] | special [s] | stop [s] | Ruckig s&g [s] | TOPP-RA [s] '
+             '| justblend [s] | fast/stop | fast/normal | fast/TOPP-RA | fast/justblend |',
+             '|---|---:|---:|---:|' + ('---:|' if opt else '') + '---:|' * 10]
     for r in rows:
+        jb = r['justblend']['duration']
         lines.append(
-            f'| {r["name"]} | {r["n"]} | {r["dim"]} | {r["fast"]:.3f} | {r["normal"]:.3f} | '
+            f'| {r["name"]} | {r["n"]} | {r["dim"]} | {r["fast"]:.3f} | '
+            + (f'{r["optimal"]:.3f} | ' if opt else '')
+            + f'{r["normal"]:.3f} | '
             f'{r["special"]:.3f} | {r["stop"]:.3f} | {r["ruckig"]:.3f} | {r["toppra"]:.3f} | '
-            f'{r["fast"] / r["stop"]:.3f} | {r["fast"] / r["normal"]:.3f} | '
-            f'{r["fast"] / r["toppra"]:.3f} |')
+            f'{jb:.3f} | {r["fast"] / r["stop"]:.3f} | {r["fast"] / r["normal"]:.3f} | '
+            f'{r["fast"] / r["toppra"]:.3f} | {r["fast"] / jb:.3f} |')
     return lines
 
 
 def summary_table(rows):
     """Return the per-family ratio table (geometric mean [min-max]) as Markdown lines."""
-    keys = ('fast/stop', 'fast/normal', 'fast/special', 'fast/TOPP-RA')
+    keys = [key for key, _, _ in _ratio_keys(rows)]
     lines = ['| family | cases | ' + ' | '.join(keys) + ' |',
              '|---|---:|' + '---:|' * len(keys)]
     for family, count, ratios in family_summary(rows):
@@ -494,22 +510,26 @@ def plot(rows, filename):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    keys = ('fast', 'normal', 'special', 'toppra')
-    labels = ('fast', 'normal (Lloyd-Hayward)', 'special (Lloyd-Hayward)',
-              'TOPP-RA on fast path (no jerk limit)')
+    keys = ['fast', 'normal', 'special', 'toppra', 'justblend']
+    labels = ['fast', 'normal (Lloyd-Hayward)', 'special (Lloyd-Hayward)',
+              'TOPP-RA on fast path (no jerk limit)', 'justblend']
+    if rows and 'optimal' in rows[0]:
+        keys.insert(1, 'optimal')
+        labels.insert(1, 'optimal')
     x = np.arange(len(rows))
-    width = 0.2
+    width = 0.8 / len(keys)
     fig, ax = plt.subplots(figsize=(12, 4.5))
     for i, (key, label) in enumerate(zip(keys, labels)):
-        ax.bar(x + (i - 1.5) * width, [r[key] / r['stop'] for r in rows], width, label=label)
+        ax.bar(x + (i - (len(keys) - 1) / 2) * width,
+               [_value(r, key) / r['stop'] for r in rows], width, label=label)
     ax.axhline(1.0, color='k', lw=0.8, label='stop (= Ruckig stop-and-go)')
     ax.set_xticks(x)
     ax.set_xticklabels([r['name'] for r in rows], rotation=60, ha='right', fontsize=7)
     ax.set_ylabel('motion time / stop-mode time')
     ax.set_title('Motion time per mode across the suite (lower is faster)')
-    top = max(r[key] / r['stop'] for r in rows for key in keys)
+    top = max(_value(r, key) / r['stop'] for r in rows for key in keys)
     ax.set_ylim(0.0, 1.22 * top)
-    ax.legend(fontsize=7, ncol=5, loc='upper center')
+    ax.legend(fontsize=7, ncol=4, loc='upper center')
     fig.tight_layout()
     fig.savefig(filename, dpi=80)
     plt.close(fig)

@@ -63,13 +63,13 @@ import os
 import sys
 import time
 
-import numpy as np
-
-# One thread for MUMPS and BLAS: on a shared 2-core machine their threads only contend.
+# One thread for MUMPS and BLAS (set before they load): on a shared 2-core machine their
+# threads only contend, and made the solves many times slower.
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
@@ -92,7 +92,9 @@ FD_STEP = 1e-4
 DEGREE = 6
 
 IPOPT = {
-    'ipopt.print_level': int(os.environ.get('NLP_PRINT', '0')), 'print_time': bool(int(os.environ.get('NLP_PRINT', '0'))), 'ipopt.sb': 'yes',
+    # NLP_PRINT=5 in the environment shows IPOPT's iterations and timings.
+    'ipopt.print_level': int(os.environ.get('NLP_PRINT', '0')),
+    'print_time': bool(int(os.environ.get('NLP_PRINT', '0'))), 'ipopt.sb': 'yes',
     'ipopt.tol': 1e-10, 'ipopt.constr_viol_tol': 1e-10, 'ipopt.acceptable_iter': 0,
     'ipopt.bound_relax_factor': 0.0, 'ipopt.max_iter': 3000, 'ipopt.mu_strategy': 'adaptive',
     # The start is a feasible (fixed path) or nearly feasible (free geometry) plan with
@@ -173,8 +175,8 @@ class _Pieces:
         powers = self.dur[:, None] ** np.arange(DEGREE + 1)[None, :]
         self.coeffs = raw * powers[:, :, None]
         check = np.linspace(0.05, 0.95, 7)
-        fit = self.evaluate(np.repeat(np.arange(len(self.t0)), check.size), np.tile(check,
-                                                                                  len(self.t0)))
+        fit = self.evaluate(np.repeat(np.arange(len(self.t0)), check.size),
+                            np.tile(check, len(self.t0)))
         true = traj.sample((self.t0[:, None] + self.dur[:, None] * check).ravel())
         for order in range(4):
             scale = max(1.0, float(np.max(np.abs(true[order]))))
@@ -489,8 +491,8 @@ class FreeGeometrySolution:
                           float(np.max(along - pb.lengths[k])))
         # Junctions: the state is continuous from phase to phase (nodes, exact cubic ends).
         jump = 0.0
-        for (_, T0, p0, v0, a0, j0), (_, _, p1, v1, a1, _) in zip(self.phases[:-1],
-                                                                   self.phases[1:]):
+        pairs = zip(self.phases[:-1], self.phases[1:])
+        for (_, T0, p0, v0, a0, j0), (_, _, p1, v1, a1, _) in pairs:
             h = T0 / len(j0)
             pe = p0[-2] + v0[-2] * h + a0[-2] * h ** 2 / 2 + j0[-1] * h ** 3 / 6
             ve = v0[-2] + a0[-2] * h + j0[-1] * h ** 2 / 2
@@ -784,7 +786,7 @@ def effective_radii(waypoints, blend_radii, traj):
     """Return (M,) the effective blend radius at each of traj's (cleaned) waypoints."""
     clean = clean_path(waypoints, blend_radii)
     _require(np.allclose(clean.points, traj.waypoints),
-             'the plan\'s waypoints differ from the cleaned input')
+             "the plan's waypoints differ from the cleaned input")
     return clean.radii
 
 

@@ -15,10 +15,12 @@
 """
 Run every benchmark and write docs/benchmarks.md and its plots (entry point of make bench).
 
-Motion time against the peers (bench/motion.py), planning time against
+Motion time against the peers (bench/motion.py) and against the true optima
+of the NLP references (bench/nlp.py, bench/references.py), planning time against
 the number of waypoints and per segment against Ruckig (bench/planning.py),
 the node's service round trip and setpoint stream (bench/node.py). Not a
-test: it asserts nothing about times. Takes about 2.5 minutes on 2 cores (quiet machine).
+test: it asserts nothing about times, but it stops if an NLP reference fails to converge
+or its solution fails its checks (bench/nlp.py). Takes about 10 minutes on 2 cores.
 """
 
 import argparse
@@ -122,7 +124,8 @@ def motion_section(rows):
         '## Motion time',
         '',
         f'{len(rows)} seeded cases (`bench/motion.py`, `suite()`): the three worked examples '
-        'of `config/examples/`; zig-zags of 21 waypoints with blends of half a segment; '
+        'of `config/examples/`; the zig-zag of 7 waypoints and the arch of issue 11 (family '
+        '`issue`, defined below); zig-zags of 21 waypoints with blends of half a segment; '
         'long segments (1-3 m) with small blends (5-20 mm); random 3-D and 6-D walks of '
         '5-50 waypoints (steps 0.05-0.5 m, radii 0-0.15, random per-axis limits). The 6-D '
         'paths are planned with plain `plan()` on six Euclidean axes (the documented core API, '
@@ -140,6 +143,8 @@ def motion_section(rows):
         'is parametrised rest to rest (`JointVelocityConstraint`, '
         '`JointAccelerationConstraint`, grid at the samples).',
         '- **normal / special**: the conventional constant-speed Lloyd-Hayward blend (seed 001).',
+        '- **justblend**: the PyPI S-curve blender (C++ core) with our radii and limits, '
+        'described and checked in the next section.',
         '',
         'Ratios below 1 mean `fast` is faster. Per family: geometric mean [min-max].',
         '',
@@ -342,8 +347,8 @@ def optimum_section(rows, refs):
         '',
         '- **Fixed path**: the geometric path of a plan re-timed. The path parameter is the '
         "plan's own time tau (the plan is piecewise polynomial, so q(tau) and its derivatives "
-        'are exact); state (tau\', tau\'\') on a fixed grid in tau containing every piece '
-        'boundary, control tau\'\'\', interval durations free. The plan is at rest at pick and '
+        "are exact); state (tau', tau'') on a fixed grid in tau containing every piece "
+        "boundary, control tau''', interval durations free. The plan is at rest at pick and "
         'place and at every corner where it stops, and so is any re-timing: the kinks need no '
         'special case.',
         '- **Free geometry**: the problem itself. Phases segment 0, sphere 1, segment 1, ...: on '
@@ -365,12 +370,12 @@ def optimum_section(rows, refs):
         'the finest T is an upper bound of the optimum, so the ratios below are lower bounds '
         'of the true gaps by at most the last move.',
         f'- NLP cases ({len(refs)}): ' + ', '.join(refs) + '. They run two at a time; the '
-        'other cases are too long for the bench\'s 10 minutes.',
+        "other cases are too long for the bench's 10 minutes.",
         '- `zigzag-7` and `arch` are the two cases of issue 11 that are not example files, '
         'defined in `motion.suite()`: a 2-D zig-zag of 7 waypoints with 0.1 m steps (x and y), '
         'radii 0.05, limits v 1, a 5, j 50 (fast 2.007 s, as in the issue); the arch lifts 0.2 '
         'm, crosses 0.4 m and goes down, radii 0.1, same limits in 3-D. The issue does not '
-        'define its arch; this one is not it (the issue\'s fast time 1.259 s, ours '
+        "define its arch; this one is not it (the issue's fast time 1.259 s, ours "
         f'{next(r["fast"] for r in rows if r["name"] == "arch"):.3f} s).',
         '',
     ]
@@ -415,7 +420,8 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
         f'- Machine: {info["cores"]} cores, {info["cpu"]}, {info["system"]}; load average '
         f'(1, 5, 15 min) {load} at the start, {load_end} at the end.',
         f'- Python {info["python"]}, numpy {info["numpy"]}, ruckig {info["ruckig"]}, '
-        f'toppra {info["toppra"]} (scipy {info["scipy"]}), casadi {info["casadi"]} (IPOPT, MUMPS), '
+        f'toppra {info["toppra"]} (scipy {info["scipy"]}), casadi {info["casadi"]} '
+        '(IPOPT, MUMPS), '
         f'justblend {info["justblend"]}, matplotlib {info["matplotlib"]}, '
         f'rclpy {info["rclpy"]} (ROS 2 Jazzy wheels, Fast DDS).',
         '- **The machine is shared and noisy**: other agents run test suites on the same 2 '

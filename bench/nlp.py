@@ -662,26 +662,23 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
         pe = p0 + v0 * h + a0 * h ** 2 / 2 + js * h ** 3 / 6
         ve = v0 + a0 * h + js * h ** 2 / 2
         ae = a0 + js * h
+        # Rows normalised by the scales: position by the segment's length or the radius.
         if phase.kind == 'segment':
             pscale, vscale, ascale = scale[0], scale[1], scale[2]
-            rows((pe - ps[:, 1:]) / pscale, 0.0, 0.0)
-            rows((ve - vs[:, 1:]) / vscale, 0.0, 0.0)
-            rows((ae - as_[:, 1:]) / ascale, 0.0, 0.0)
-            hm = h / 2
-            pm = p0 + v0 * hm + a0 * hm ** 2 / 2 + js * hm ** 3 / 6
-            vm = v0 + a0 * hm + js * hm ** 2 / 2
-            rows(vm / vscale, -1.0, 1.0)
+        else:
+            pscale = r
+            vscale = ca.repmat(ca.DM(lim.velocity), 1, n)
+            ascale = ca.repmat(ca.DM(lim.acceleration), 1, n)
+        rows((pe - ps[:, 1:]) / pscale, 0.0, 0.0)
+        rows((ve - vs[:, 1:]) / vscale, 0.0, 0.0)
+        rows((ae - as_[:, 1:]) / ascale, 0.0, 0.0)
+        hm = h / 2
+        pm = p0 + v0 * hm + a0 * hm ** 2 / 2 + js * hm ** 3 / 6
+        vm = v0 + a0 * hm + js * hm ** 2 / 2
+        rows(vm / vscale, -1.0, 1.0)
+        if phase.kind == 'segment':
             rows(pm / pscale, 0.0, 1.0)
         else:
-            vl = ca.repmat(ca.DM(lim.velocity), 1, n)
-            al = ca.repmat(ca.DM(lim.acceleration), 1, n)
-            rows((pe - ps[:, 1:]) / r, 0.0, 0.0)
-            rows((ve - vs[:, 1:]) / vl, 0.0, 0.0)
-            rows((ae - as_[:, 1:]) / al, 0.0, 0.0)
-            hm = h / 2
-            pm = p0 + v0 * hm + a0 * hm ** 2 / 2 + js * hm ** 3 / 6
-            vm = v0 + a0 * hm + js * hm ** 2 / 2
-            rows(vm / vl, -1.0, 1.0)
             rows(ca.sum1(P ** 2), -np.inf, 1.0)
             rows(ca.sum1((pm / r) ** 2), -np.inf, 1.0)
         syms.append((phase, T, P, V, A, U, ps, vs, as_, js))

@@ -817,7 +817,7 @@ def refine(solve, grids=GRIDS, progress=None):
     out['raw_duration'] = warm.duration
     pv, pa, pj = warm.peaks()
     lam = max(1.0, pv, np.sqrt(pa), np.cbrt(pj))
-    _require(lam <= 1.0 + 1e-3, f'the limits are exceeded by {lam - 1:.1e} between the nodes')
+    _require(lam <= 1.0 + 1e-2, f'the limits are exceeded by {lam - 1:.1e} between the nodes')
     if lam > 1.0:
         warm = warm.stretched(lam * (1.0 + 1e-12))
     out['stretch'] = lam

@@ -70,10 +70,10 @@ def solve_case(case):
     return out
 
 
-def run(seeds=5, progress=print, workers=2):
-    """Solve the references of NLP_CASES in `workers` processes; return {name: solve_case}."""
+def run(seeds=5, progress=print, workers=2, names=NLP_CASES):
+    """Solve the references of the cases `names` in `workers` processes; {name: solve_case}."""
     cases = [(name, pts, radii, limits) for _, name, pts, radii, limits in motion.suite(seeds)
-             if name in NLP_CASES]
+             if name in names]
     out = {}
     with multiprocessing.get_context('fork').Pool(workers) as pool:
         for res in pool.imap_unordered(solve_case, cases):
@@ -82,7 +82,7 @@ def run(seeds=5, progress=print, workers=2):
                               for mode in FIXED_MODES)
             progress(f'  NLP {len(out)}/{len(cases)} {res["name"]:16s} {fixed}, free geometry '
                      f'{res["free"]["duration"]:.4f} s ({res["seconds"]:.0f} s)')
-    return {name: out[name] for name in NLP_CASES if name in out}
+    return {name: out[name] for name in names if name in out}
 
 
 def _geomean(values):

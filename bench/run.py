@@ -42,6 +42,15 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), 
 DOCS = os.path.join(ROOT, 'docs')
 SIZES = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
 COMMAND = 'make bench'
+#: Why the free-geometry optimum of the 21-waypoint zig-zag is so much shorter.
+NOTE_TANGENT_SPHERES = (
+    'On `zigzag-21x0.05` the radii are half a segment, so neighbouring spheres touch at '
+    'the segment midpoints, and these all lie on one straight line (y = step / 2) that '
+    'stays inside the union of the spheres: the free-geometry optimum runs almost straight'
+    ' along it, 2.3 times faster than `fast`. No motion that turns at the corners comes '
+    "near it; the ratio says more about the problem's definition (free inside touching "
+    'spheres) than about a planner. The other zig-zags of 21 waypoints (not solved here) '
+    'are built the same way.')
 
 
 class Progress:
@@ -369,8 +378,8 @@ def optimum_section(rows, refs):
         'with the interval (the fixed grid places jerk switches only to within an interval); '
         'the finest T is an upper bound of the optimum, so the ratios below are lower bounds '
         'of the true gaps by at most the last move.',
-        f'- NLP cases ({len(refs)}): ' + ', '.join(refs) + '. They run two at a time; the '
-        "other cases are too long for the bench's 10 minutes.",
+        f'- NLP cases ({len(refs)}): ' + ', '.join(refs) + '. They run two at a time and '
+        "take most of the bench's time.",
         '- `zigzag-7` and `arch` are the two cases of issue 11 that are not example files, '
         'defined in `motion.suite()`: a 2-D zig-zag of 7 waypoints with 0.1 m steps (x and y), '
         'radii 0.05, limits v 1, a 5, j 50 (fast 2.007 s, as in the issue); the arch lifts 0.2 '
@@ -380,6 +389,8 @@ def optimum_section(rows, refs):
         '',
     ]
     lines += references.nlp_table(rows, refs)
+    if 'zigzag-21x0.05' in refs:
+        lines += ['', NOTE_TANGENT_SPHERES]
     lines += ['', 'Grid convergence and checks (peaks of the verified solution, largest over '
               'the axes; FD dev.: largest |finite difference - analytic| over the limit; '
               'geometry: largest distance outside the path, sphere or segment):', '']
@@ -449,6 +460,8 @@ def main(argv=None):
     parser.add_argument('--seeds', type=int, default=5, help='random paths per random family')
     parser.add_argument('--calls', type=int, default=100, help='service calls per size')
     parser.add_argument('--repeats', type=int, default=3, help='stream runs per rate')
+    parser.add_argument('--nlp-cases', default=','.join(references.NLP_CASES),
+                        help='comma-separated suite cases to solve the NLP references for')
     args = parser.parse_args(argv)
     progress = Progress()
     os.makedirs(DOCS, exist_ok=True)
@@ -458,9 +471,9 @@ def main(argv=None):
 
     progress('motion-time suite (our modes, Ruckig stop-and-go, TOPP-RA)')
     rows = motion.run(args.seeds, progress=progress)
-    progress(f'NLP references (CasADi + IPOPT), {len(references.NLP_CASES)} cases, '
-             'two at a time')
-    refs = references.run(args.seeds, progress=progress)
+    nlp_cases = tuple(name for name in args.nlp_cases.split(',') if name)
+    progress(f'NLP references (CasADi + IPOPT), {len(nlp_cases)} cases, two at a time')
+    refs = references.run(args.seeds, progress=progress, names=nlp_cases)
     print('\n'.join(references.nlp_table(rows, refs)), flush=True)
     motion.plot(rows, os.path.join(DOCS, 'motion_times.png'))
     print('\n'.join(motion.summary_table(rows)), flush=True)

@@ -47,7 +47,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from pickplace_ros.cli import load_problem  # noqa: E402
 from pickplace_ros.planner import Limits, MODES, plan  # noqa: E402
-from pickplace_ros.planner.waypoints import clean_path  # noqa: E402
+from pickplace_ros.planner.path import clean_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 EXAMPLES = ('five_points_2d', 'seven_points_3d', 'zigzag')
@@ -104,7 +104,7 @@ def suite(seeds=5):
     # arch (up 0.2 m, across 0.4 m, down), radii 0.1 m.
     issue_limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
     cases.append(('issue', 'zigzag-7', _zigzag(7, 0.1), np.full(7, 0.05),
-                  issue_limits.select(slice(0, 2))))
+                  Limits([1.0] * 2, [5.0] * 2, [50.0] * 2)))
     arch = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2], [0.4, 0.0, 0.2], [0.4, 0.0, 0.0]])
     cases.append(('issue', 'arch', arch, np.array([0.0, 0.1, 0.1, 0.0]), issue_limits))
     zig_limits = Limits([1.0, 1.0], [10.0, 10.0], [100.0, 100.0])
@@ -414,8 +414,8 @@ def run_case(family, name, pts, radii, limits):
     row['ruckig_dev'] = abs(row['ruckig'] - row['stop'])
     row['toppra'], row['toppra_v'], row['toppra_a'] = toppra_lower_bound(trajs['fast'])
     row['toppra_coarse'] = toppra_lower_bound(trajs['fast'], TOPPRA_CHECK_PER_PIECE)[0]
-    clean = clean_path(pts, radii)
-    row['justblend'] = justblend_plan(clean.points, clean.radii, limits)
+    clean = clean_path(pts, radii, limits)
+    row['justblend'] = justblend_plan(clean.points, np.asarray(clean.eps_in), limits)
     return row
 
 

@@ -74,7 +74,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 from pickplace_ros.planner import plan  # noqa: E402
-from pickplace_ros.planner.waypoints import clean_path  # noqa: E402
+from pickplace_ros.planner.path import clean_path  # noqa: E402
 
 #: Total number of intervals of the successive grids.
 GRIDS = (400, 800, 1600, 3200)
@@ -781,10 +781,10 @@ def _phase_guess(problem, phase, n, warm, number):
 
 def effective_radii(waypoints, blend_radii, traj):
     """Return (M,) the effective blend radius at each of traj's (cleaned) waypoints."""
-    clean = clean_path(waypoints, blend_radii)
+    clean = clean_path(waypoints, blend_radii, traj.limits)
     _require(np.allclose(clean.points, traj.waypoints),
              "the plan's waypoints differ from the cleaned input")
-    return clean.radii
+    return np.asarray(clean.eps_in, float)
 
 
 def refine(solve, grids=GRIDS, progress=None):

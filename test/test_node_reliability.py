@@ -43,7 +43,8 @@ from pickplace_ros import messages
 from pickplace_ros.client import make_request
 from pickplace_ros.client import PlannerClient
 import pytest
-from test_node_stream import check_sequence
+from streamcheck import check_sequence
+from streamcheck import check_taylor
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
 #: A good request, asked after faults to show the node still serves.
@@ -66,29 +67,6 @@ def rss_kb(pid):
 def report(text):
     """Print one figure for docs/reliability.md (shown with pytest -s)."""
     print(f'reliability: {text}', flush=True)
-
-
-@pytest.fixture(scope='module')
-def limits(client):
-    """Return (vmax, amax, jmax), each (3,), of the node's translational limits."""
-    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
-    return tuple(np.asarray(values[name], dtype=float)[:3]
-                 for name in ('max_velocity', 'max_acceleration', 'max_jerk'))
-
-
-@pytest.fixture
-def recorder(client):
-    """
-    Subscribe to ~/setpoints (matched to the node's publisher) for one test.
-
-    Matching is seen from this side; the node's writer matches the new
-    reader on its own discovery: give it a moment, so that a stream started
-    next is received from its first setpoint.
-    """
-    rec = client.record_setpoints()
-    time.sleep(0.3)
-    yield rec
-    rec.close()
 
 
 @pytest.fixture
@@ -209,13 +187,7 @@ def test_stop_at_cruise_is_as_fast_as_the_limits(client, recorder, limits, rate_
     # On the line, moving forward only, within the limits; C2 with |jerk| <= jmax.
     np.testing.assert_array_equal(p[:, 1:], 0.0)
     assert np.all(np.diff(p[:, 0]) >= 0.0)
-    assert np.all(np.abs(v) <= vmax * (1 + 1e-9)) and np.all(np.abs(a) <= amax * (1 + 1e-9))
-    dt = np.diff(t)[:, None]
-    slack = 2e-9 / dt  # time_from_start has 1 ns resolution
-    assert np.all(np.abs(np.diff(p, axis=0) / dt - v[:-1] - a[:-1] * dt / 2)
-                  <= jmax * dt ** 2 / 6 + vmax * slack + 1e-12)
-    assert np.all(np.abs(np.diff(v, axis=0) / dt - a[:-1]) <= jmax * dt / 2 + amax * slack)
-    assert np.all(np.abs(np.diff(a, axis=0)) / dt <= jmax * (1 + slack + 1e-9))
+    check_taylor(t, p, v, a, vmax, amax, jmax)
     assert not np.any(v[-1]) and not np.any(a[-1])
     # As fast as the limits allow: braking from cruise takes v/A + A/J, reaching -A.
     cruise = np.flatnonzero(v[:, 0] >= vmax[0] * (1 - 1e-9))
@@ -263,16 +235,25 @@ def check_answer(response, path, rate):
     assert len(arr['t']) == math.floor(response.motion_time * rate - 1e-9) + 2
 
 
-def sequential(client, session, calls, warmup=20):
-    """Make calls plan-only calls of 20 waypoints; return (rss before kB, after kB, seconds)."""
-    for i in range(warmup):
-        check_answer(client.plan(make_request(path20(i))), path20(i), 100.0)
-    before = rss_kb(session.process.pid)
-    start = time.perf_counter()
-    for i in range(calls):
-        check_answer(client.plan(make_request(path20(10_000 + i))), path20(10_000 + i), 100.0)
-    elapsed = time.perf_counter() - start
-    return before, rss_kb(session.process.pid), elapsed
+def sequential(client, session, calls, rate, warmup=20):
+    """
+    Make calls plan-only calls of 20 waypoints at rate Hz; return (rss before, after kB, s).
+
+    The update_rate is put back to 100 Hz afterwards.
+    """
+    assert client.set_parameters({'update_rate': rate})['update_rate'].successful
+    try:
+        for i in range(warmup):
+            check_answer(client.plan(make_request(path20(i))), path20(i), rate)
+        before = rss_kb(session.process.pid)
+        start = time.perf_counter()
+        for i in range(calls):
+            seed = 10_000 + i
+            check_answer(client.plan(make_request(path20(seed))), path20(seed), rate)
+        elapsed = time.perf_counter() - start
+        return before, rss_kb(session.process.pid), elapsed
+    finally:
+        assert client.set_parameters({'update_rate': 100.0})['update_rate'].successful
 
 
 def concurrent(ros_domain_id, clients, calls, rate, while_running=None):
@@ -359,11 +340,11 @@ def check_whole_stream(recorder, response, rate):
     return count, float(np.max(late)), float(np.percentile(late, 99))
 
 
-def run_sequential(client, session, calls):
-    before, after, elapsed = sequential(client, session, calls)
+def run_sequential(client, session, calls, rate):
+    before, after, elapsed = sequential(client, session, calls, rate)
     growth = (after - before) / before
-    report(f'{calls} sequential plan-only calls of 20 waypoints: all correct, RSS '
-           f'{before} -> {after} kB ({100 * growth:+.2f} %), {elapsed:.1f} s')
+    report(f'{calls} sequential plan-only calls of 20 waypoints at {rate:g} Hz: all correct, '
+           f'RSS {before} -> {after} kB ({100 * growth:+.2f} %), {elapsed:.1f} s')
     assert growth < 0.10
 
 
@@ -410,8 +391,13 @@ def run_large_plan_with_stream(client, recorder, n, rate, seconds):
 
 
 def test_sequential_calls_keep_memory(client, session):
-    """100 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %."""
-    run_sequential(client, session, 100)
+    """
+    100 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %.
+
+    At 20 Hz (about 230 setpoints a response): the message conversions of 1,100
+    setpoints at 100 Hz took most of the suite's time; the soak test keeps 100 Hz.
+    """
+    run_sequential(client, session, 100, 20.0)
 
 
 def test_concurrent_clients_while_streaming(ros_domain_id, client, recorder, rate_250):
@@ -426,8 +412,8 @@ def test_large_plan_while_streaming(client, recorder, rate_250):
 
 @pytest.mark.soak
 def test_soak_sequential_calls_keep_memory(client, session):
-    """1,000 plan-only calls of 20 waypoints: each correct, the node's RSS grows < 10 %."""
-    run_sequential(client, session, 1000)
+    """1,000 plan-only calls of 20 waypoints at 100 Hz: each correct, RSS grows < 10 %."""
+    run_sequential(client, session, 1000, 100.0)
 
 
 @pytest.mark.soak

@@ -13,11 +13,11 @@
 # limitations under the License.
 
 """
-Motion-time benchmark: our four modes against Ruckig stop-and-go and TOPP-RA (not a test).
+Motion-time benchmark: our modes against Ruckig stop-and-go, TOPP-RA, justblend (not a test).
 
-For every case of a seeded suite (the worked examples, zig-zags, long
-segments with small blends, random 3-D and 6-D paths of 5-50 waypoints)
-it plans fast, normal, special and stop, and computes
+For every case of a seeded suite (the worked examples, the two extra cases
+of issue 11, zig-zags, long segments with small blends, random 3-D and 6-D
+paths of 5-50 waypoints) it plans every mode of MODES, and computes
 
 - Ruckig stop-and-go: one 1-DOF Ruckig rest-to-rest solve per segment of
   the input path on the track, with the per-axis limits projected on the
@@ -28,8 +28,11 @@ it plans fast, normal, special and stop, and computes
   re-parametrised by arc length (exact tangent and curvature), split where
   the fast plan stops (a kink that any motion must stop at); each piece is
   parametrised rest to rest.
+- justblend (PyPI, C++ core): its S-curve generator with our effective
+  radii per corner, checked from samples like our plans.
 
-Run alone with ``python bench/motion.py`` (needs ruckig and toppra).
+The NLP references (true optima) are in bench/nlp.py and bench/references.py.
+Run alone with ``python bench/motion.py`` (needs ruckig, toppra and justblend).
 """
 
 import argparse
@@ -44,11 +47,12 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from pickplace_ros.cli import load_problem  # noqa: E402
 from pickplace_ros.planner import Limits, MODES, plan  # noqa: E402
+from pickplace_ros.planner.path import clean_path  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 EXAMPLES = ('five_points_2d', 'seven_points_3d', 'zigzag')
 #: Families in the order of the tables; each case is (family, name, waypoints, radii, Limits).
-FAMILIES = ('examples', 'zigzag', 'long', 'random3d', 'random6d')
+FAMILIES = ('examples', 'issue', 'zigzag', 'long', 'random3d', 'random6d')
 #: Samples per polynomial piece of the fast plan for the TOPP-RA path (and its grid).
 TOPPRA_PER_PIECE = 192
 #: The coarser grid that TOPP-RA is run on too, to show how far the grid moves the bound.
@@ -95,6 +99,14 @@ def suite(seeds=5):
     for name in EXAMPLES:
         pts, radii, limits = load_problem(os.path.join(ROOT, 'config', 'examples', name + '.yaml'))
         cases.append(('examples', name, pts, radii, limits))
+    # The two cases of issue 11 that are not example files: a zig-zag of 7 waypoints with
+    # 0.1 m steps (the fast plan takes 2.007 s, the issue's figure), and a pick-and-place
+    # arch (up 0.2 m, across 0.4 m, down), radii 0.1 m.
+    issue_limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    cases.append(('issue', 'zigzag-7', _zigzag(7, 0.1), np.full(7, 0.05),
+                  Limits([1.0] * 2, [5.0] * 2, [50.0] * 2)))
+    arch = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.2], [0.4, 0.0, 0.2], [0.4, 0.0, 0.0]])
+    cases.append(('issue', 'arch', arch, np.array([0.0, 0.1, 0.1, 0.0]), issue_limits))
     zig_limits = Limits([1.0, 1.0], [10.0, 10.0], [100.0, 100.0])
     for step in (0.05, 0.1, 0.2):
         pts = _zigzag(21, step)
@@ -182,6 +194,85 @@ def degenerate_rest_to_rest(length, v, a, j, rtol=1e-9):
     """
     return (abs(v - a * a / j) <= rtol * v
             and abs(length - v * (v / a + a / j)) <= rtol * length)
+
+
+#: Samples per second of motion for the sample checks of justblend's output.
+CHECK_RATE = 20000.0
+
+
+def sample_checks(times, pos, vel, acc, points, radii, limits):
+    """
+    Check a sampled motion the way our trajectories are checked; return a dict of figures.
+
+    times: (K,) s, uniform; pos, vel, acc: (K, D) as the generator reports
+    them; points: (M, D) the waypoints; radii: (M,) the sphere radius at each
+    (0 at the ends). Jerk is the finite difference of acc. Keys: peaks
+    (v, a, j over the limits, largest over the axes), fd_dev (largest
+    |finite difference of pos - vel| / vmax and of vel - acc over amax),
+    off_path (m: the largest distance of a sample from the union of the
+    straight segments and the spheres), ends (m: pick and place error),
+    rest (largest |v|, |a| at both ends).
+    """
+    dt = np.diff(times)
+    jerk = np.diff(acc, axis=0) / dt[:, None]
+    peaks = (float(np.max(np.abs(vel) / limits.velocity)),
+             float(np.max(np.abs(acc) / limits.acceleration)),
+             float(np.max(np.abs(jerk) / limits.jerk)))
+    v_fd = np.diff(pos, axis=0) / dt[:, None]
+    a_fd = np.diff(vel, axis=0) / dt[:, None]
+    mid_v = 0.5 * (vel[1:] + vel[:-1])
+    mid_a = 0.5 * (acc[1:] + acc[:-1])
+    fd_dev = (float(np.max(np.abs(v_fd - mid_v) / limits.velocity)),
+              float(np.max(np.abs(a_fd - mid_a) / limits.acceleration)))
+    off = np.full(len(pos), np.inf)
+    for p0, p1 in zip(points[:-1], points[1:]):
+        d = p1 - p0
+        along = np.clip((pos - p0) @ d / (d @ d), 0.0, 1.0)
+        off = np.minimum(off, np.linalg.norm(pos - p0 - along[:, None] * d, axis=1))
+    for point, r in zip(points, radii):
+        off = np.minimum(off, np.maximum(0.0, np.linalg.norm(pos - point, axis=1) - r))
+    ends = float(max(np.max(np.abs(pos[0] - points[0])), np.max(np.abs(pos[-1] - points[-1]))))
+    rest = float(max(np.max(np.abs(vel[[0, -1]])), np.max(np.abs(acc[[0, -1]]))))
+    return {'peaks': peaks, 'fd_dev': fd_dev, 'off_path': float(np.max(off)), 'ends': ends,
+            'rest': rest}
+
+
+def justblend_plan(points, radii, limits, repeat=20):
+    """
+    Plan with justblend's S-curve generator; return a dict of figures.
+
+    points: (M, D) cleaned waypoints (no duplicates, as our planner keeps
+    them), radii: (M,) our effective blend radii there, used as justblend's
+    per-corner ``blend_radii`` (its cut-back distance along each leg: the
+    blend runs from W - r e_in to W + r e_out, inside our sphere of radius
+    r), ``CornerHandling.HYBRID`` (blend where it can, stop elsewhere), its
+    default Hermite blends (the jerk-limited ones). Keys: duration (s),
+    plan_ms (best of repeat generations), corners (justblend's corner
+    types: B blend, S stop), checks (sample_checks at CHECK_RATE).
+    """
+    import justblend
+
+    gen = justblend.SCurveTrajectoryGenerator(points.shape[1])
+    gen.set_limits(justblend.Limits(v_max=np.array(limits.velocity, float),
+                                    a_max=np.array(limits.acceleration, float),
+                                    j_max=np.array(limits.jerk, float)))
+    gen.set_options(justblend.GenerationOptions(
+        blend_radii=np.array(radii[1:-1], float),
+        corner_handling=justblend.CornerHandling.HYBRID))
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        traj = gen.generate(points)
+        best = min(best, time.perf_counter() - t0)
+    duration = traj.duration()
+    times = np.linspace(0.0, duration, max(2, int(duration * CHECK_RATE)) + 1)
+    s = traj.samples(times)
+    letters = {justblend.CornerType.BLEND: 'B', justblend.CornerType.STOP: 'S',
+               justblend.CornerType.PASS: 'P'}
+    corners = ''.join(letters.get(c, '') for c in traj.corner_types()[1:-1])
+    return {'duration': duration, 'plan_ms': best * 1e3, 'corners': corners,
+            'checks': sample_checks(np.asarray(s.t), np.asarray(s.q), np.asarray(s.qd),
+                                    np.asarray(s.qdd), points, radii, limits)}
 
 
 def _stop_times(traj):
@@ -309,7 +400,8 @@ def run_case(family, name, pts, radii, limits):
     MODES, plan_ms per mode, ruckig (s), ruckig_dev (|ruckig - stop| s),
     ruckig_nudged (segments Ruckig refused at first),
     toppra (s), toppra_v / toppra_a (peak ratios of the TOPP-RA result),
-    toppra_coarse (s, on the TOPPRA_CHECK_PER_PIECE grid).
+    toppra_coarse (s, on the TOPPRA_CHECK_PER_PIECE grid), justblend
+    (justblend_plan's dict, on our cleaned waypoints and effective radii).
     """
     row = {'family': family, 'name': name, 'n': len(pts), 'dim': pts.shape[1], 'plan_ms': {}}
     trajs = {}
@@ -322,6 +414,8 @@ def run_case(family, name, pts, radii, limits):
     row['ruckig_dev'] = abs(row['ruckig'] - row['stop'])
     row['toppra'], row['toppra_v'], row['toppra_a'] = toppra_lower_bound(trajs['fast'])
     row['toppra_coarse'] = toppra_lower_bound(trajs['fast'], TOPPRA_CHECK_PER_PIECE)[0]
+    clean = clean_path(pts, radii, limits)
+    row['justblend'] = justblend_plan(clean.points, np.asarray(clean.eps_in), limits)
     return row
 
 
@@ -334,7 +428,9 @@ def run(seeds=5, progress=print):
         row = run_case(*case)
         rows.append(row)
         progress(f'  motion {i + 1:2d}/{len(cases)} {row["name"]:22s} fast {row["fast"]:7.3f} s '
-                 f'stop {row["stop"]:7.3f} s TOPP-RA {row["toppra"]:7.3f} s '
+                 + (f'optimal {row["optimal"]:7.3f} s ' if 'optimal' in row else '')
+                 + f'stop {row["stop"]:7.3f} s TOPP-RA {row["toppra"]:7.3f} s '
+                 f'justblend {row["justblend"]["duration"]:7.3f} s '
                  f'({time.perf_counter() - t0:.1f} s)')
     return rows
 
@@ -345,21 +441,32 @@ def _geomean(values):
     return float(np.exp(np.mean(np.log(values)))) if values.size else float('nan')
 
 
-def family_summary(rows):
-    """
-    Return per family: (family, cases, ratios) with ratios a dict name -> (geomean, min, max).
+def _ratio_keys(rows):
+    """Return the (name, numerator, denominator) of the per-family ratios."""
+    keys = [('fast/stop', 'fast', 'stop'), ('fast/normal', 'fast', 'normal'),
+            ('fast/special', 'fast', 'special'), ('fast/TOPP-RA', 'fast', 'toppra'),
+            ('fast/justblend', 'fast', 'justblend')]
+    if rows and 'optimal' in rows[0]:
+        keys += [('optimal/fast', 'optimal', 'fast'), ('optimal/justblend', 'optimal',
+                                                       'justblend')]
+    return keys
 
-    The ratios are fast/stop, fast/normal, fast/special and fast/TOPP-RA.
-    """
+
+def _value(row, key):
+    """Return a motion time (s) of a row: a mode, a peer (justblend's is a dict)."""
+    return row[key]['duration'] if key == 'justblend' else row[key]
+
+
+def family_summary(rows):
+    """Return [(family, cases, {ratio: (geomean, min, max)})] per family and 'all'."""
     out = []
     for family in FAMILIES + ('all',):
         sel = [r for r in rows if family in ('all', r['family'])]
         if not sel:
             continue
         ratios = {}
-        for key, den in (('fast/stop', 'stop'), ('fast/normal', 'normal'),
-                         ('fast/special', 'special'), ('fast/TOPP-RA', 'toppra')):
-            vals = np.array([r['fast'] / r[den] for r in sel])
+        for key, num, den in _ratio_keys(rows):
+            vals = np.array([_value(r, num) / _value(r, den) for r in sel])
             fin = vals[np.isfinite(vals)]
             ratios[key] = (_geomean(fin), float(fin.min()), float(fin.max()))
         out.append((family, len(sel), ratios))
@@ -368,21 +475,26 @@ def family_summary(rows):
 
 def case_table(rows):
     """Return the per-case table as Markdown lines."""
-    lines = ['| case | N | D | fast [s] | normal [s] | special [s] | stop [s] | Ruckig s&g [s] '
-             '| TOPP-RA [s] | fast/stop | fast/normal | fast/TOPP-RA |',
-             '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+    opt = bool(rows) and 'optimal' in rows[0]
+    lines = ['| case | N | D | fast [s] | ' + ('optimal [s] | ' if opt else '')
+             + 'normal [s] | special [s] | stop [s] | Ruckig s&g [s] | TOPP-RA [s] '
+             '| justblend [s] | fast/stop | fast/normal | fast/TOPP-RA | fast/justblend |',
+             '|---|---:|---:|---:|' + ('---:|' if opt else '') + '---:|' * 10]
     for r in rows:
+        jb = r['justblend']['duration']
         lines.append(
-            f'| {r["name"]} | {r["n"]} | {r["dim"]} | {r["fast"]:.3f} | {r["normal"]:.3f} | '
+            f'| {r["name"]} | {r["n"]} | {r["dim"]} | {r["fast"]:.3f} | '
+            + (f'{r["optimal"]:.3f} | ' if opt else '')
+            + f'{r["normal"]:.3f} | '
             f'{r["special"]:.3f} | {r["stop"]:.3f} | {r["ruckig"]:.3f} | {r["toppra"]:.3f} | '
-            f'{r["fast"] / r["stop"]:.3f} | {r["fast"] / r["normal"]:.3f} | '
-            f'{r["fast"] / r["toppra"]:.3f} |')
+            f'{jb:.3f} | {r["fast"] / r["stop"]:.3f} | {r["fast"] / r["normal"]:.3f} | '
+            f'{r["fast"] / r["toppra"]:.3f} | {r["fast"] / jb:.3f} |')
     return lines
 
 
 def summary_table(rows):
     """Return the per-family ratio table (geometric mean [min-max]) as Markdown lines."""
-    keys = ('fast/stop', 'fast/normal', 'fast/special', 'fast/TOPP-RA')
+    keys = [key for key, _, _ in _ratio_keys(rows)]
     lines = ['| family | cases | ' + ' | '.join(keys) + ' |',
              '|---|---:|' + '---:|' * len(keys)]
     for family, count, ratios in family_summary(rows):
@@ -398,22 +510,26 @@ def plot(rows, filename):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    keys = ('fast', 'normal', 'special', 'toppra')
-    labels = ('fast', 'normal (Lloyd-Hayward)', 'special (Lloyd-Hayward)',
-              'TOPP-RA on fast path (no jerk limit)')
+    keys = ['fast', 'normal', 'special', 'toppra', 'justblend']
+    labels = ['fast', 'normal (Lloyd-Hayward)', 'special (Lloyd-Hayward)',
+              'TOPP-RA on fast path (no jerk limit)', 'justblend']
+    if rows and 'optimal' in rows[0]:
+        keys.insert(1, 'optimal')
+        labels.insert(1, 'optimal')
     x = np.arange(len(rows))
-    width = 0.2
+    width = 0.8 / len(keys)
     fig, ax = plt.subplots(figsize=(12, 4.5))
     for i, (key, label) in enumerate(zip(keys, labels)):
-        ax.bar(x + (i - 1.5) * width, [r[key] / r['stop'] for r in rows], width, label=label)
+        ax.bar(x + (i - (len(keys) - 1) / 2) * width,
+               [_value(r, key) / r['stop'] for r in rows], width, label=label)
     ax.axhline(1.0, color='k', lw=0.8, label='stop (= Ruckig stop-and-go)')
     ax.set_xticks(x)
     ax.set_xticklabels([r['name'] for r in rows], rotation=60, ha='right', fontsize=7)
     ax.set_ylabel('motion time / stop-mode time')
     ax.set_title('Motion time per mode across the suite (lower is faster)')
-    top = max(r[key] / r['stop'] for r in rows for key in keys)
+    top = max(_value(r, key) / r['stop'] for r in rows for key in keys)
     ax.set_ylim(0.0, 1.22 * top)
-    ax.legend(fontsize=7, ncol=5, loc='upper center')
+    ax.legend(fontsize=7, ncol=4, loc='upper center')
     fig.tight_layout()
     fig.savefig(filename, dpi=80)
     plt.close(fig)

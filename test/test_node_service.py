@@ -25,6 +25,7 @@ import numpy as np
 from pickplace_ros import messages
 from pickplace_ros import views
 from pickplace_ros.client import make_request
+from pickplace_ros.planner import MODES
 import pytest
 from streamcheck import check_taylor
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -145,7 +146,7 @@ def test_default_radius_and_frame(client, params):
 def test_modes_differ(client):
     """The stop mode halts at every waypoint: slower than blending, all within the limits."""
     times = {}
-    for mode in ('fast', 'normal', 'special', 'stop'):
+    for mode in MODES:
         response = client.plan(make_request(PATH, RADII, blend_mode=mode))
         assert response.success, (mode, response.message)
         assert mode in response.message
@@ -157,6 +158,7 @@ def test_modes_differ(client):
                 near = np.linalg.norm(arr['position'] - corner, axis=1) < 1e-3
                 assert near.any()
     assert times['stop'] > times['fast']
+    assert times['optimal'] <= times['fast'] * (1 + 1e-9)
 
 
 def _ends_at(point, place):

@@ -153,23 +153,27 @@ class LloydHaywardLaw(BlendLaw):
         caps = [0.0] * (n + 1)
         head = [0.0] * (n + 1)
         tail = [0.0] * (n + 1)
-        eps = [min(a, b) for a, b in zip(path.eps_in, path.eps_out)]
+        eps = np.minimum(path.eps_in, path.eps_out)
+        # Every corner at once: the peaks are one polynomial per variant, scaled per axis.
+        speeds = lloyd_hayward.max_blend_speeds(
+            path.directions[:-1], path.directions[1:], eps[1:-1], *path.corner_limit_stack(),
+            variant=self.name).tolist()
+        c_halt, c_start = lloyd_hayward.blend_extent(1.0, variant=self.name)
+        eps = eps.tolist()
         for m in range(1, n):
-            v_max, a_max, j_max = path.corner_limit_arrays(m)
-            caps[m] = min(*path.corner_caps(m), lloyd_hayward.max_blend_speed(
-                path.directions[m - 1], path.directions[m], eps[m], v_max, a_max, j_max,
-                variant=self.name))
+            caps[m] = min(*path.corner_caps(m), speeds[m - 1])
             if caps[m] > 0.0:
-                tail[m - 1], head[m] = lloyd_hayward.blend_extent(eps[m], variant=self.name)
+                tail[m - 1], head[m] = c_halt * eps[m], c_start * eps[m]
         v = speeds_equal(path, caps, head, tail)
         blends = [None] * (n + 1)
-        for m in range(1, n):
-            if v[m] > 0.0:
-                total, c = lloyd_hayward.blend_coefficients(
-                    path.points[m], path.directions[m - 1], path.directions[m], v[m], eps[m],
-                    variant=self.name)
+        rows = [m for m in range(1, n) if v[m] > 0.0]
+        if rows:
+            total, c = lloyd_hayward.coefficients_many(
+                path.points[rows], path.directions[[m - 1 for m in rows]], path.directions[rows],
+                np.array([v[m] for m in rows]), np.array([eps[m] for m in rows]), self.name)
+            for m, duration, coeffs in zip(rows, total.tolist(), c):
                 blends[m] = Blend(tail[m - 1], head[m], functools.partial(
-                    _add_block, index=m, durations=[total], coeffs=c[None]))
+                    _add_block, index=m, durations=[duration], coeffs=coeffs[None]))
         return assemble(path, self.name, v[:-1], v[1:], blends)
 
     def rate_bounds(self, path):

@@ -92,6 +92,7 @@ slower blend.  V_i has no simple form and can exceed ``max(|e1_i|, |e2_i|)``
 (up to 1.35 for "normal", 2.56 for "special" near a reversal).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -139,12 +140,15 @@ def _directions(e1, e2):
     return e1, e2
 
 
-def _normalized(e1, e2, variant):
+def _shape(variant):
     """
-    Return (width, q) of the blend shape with v = 1, eps = 1.
+    Return (width, lin, shape) of the blend with v = 1, eps = 1, for every axis.
 
-    q is (7, D): ``x - p = sum_k q[k] * sigma**k`` for sigma in [0, width],
-    width = c_halt + c_start (dimensionless; the blend lasts width * eps / v).
+    ``x - p = sum_k q[k] * sigma**k`` for sigma in [0, width] (width =
+    c_halt + c_start, dimensionless; the blend lasts width * eps / v) with q
+    (7, D) = lin (2,) times e1 on its first two rows plus shape (7,) times
+    e2 - e1: every axis is one fixed polynomial scaled and shifted, so the
+    peaks are found once per variant rather than per corner and axis.
     """
     c_halt, c_start = _components(variant)
     width = c_halt + c_start
@@ -152,11 +156,72 @@ def _normalized(e1, e2, variant):
     alpha = _ALPHA / width ** np.arange(_ALPHA.size)
     # sigma - c_halt is v (t - t_c) / eps, the signed distance travelled past p.
     lin = np.array([-c_halt, 1.0])
-    q = np.zeros((7, e1.size))
-    q[:2] += np.outer(lin, e1)
+    return width, lin, np.convolve(lin, alpha)
+
+
+def _normalized_many(e1, e2, variant):
+    """
+    Return (width, q) of C blend shapes with v = 1, eps = 1; e1, e2 (C, D).
+
+    q is (C, 7, D): ``x - p = sum_k q[:, k] * sigma**k`` (see :func:`_shape`).
+    """
+    width, lin, shape = _shape(variant)
+    q = np.zeros((e1.shape[0], 7, e1.shape[1]))
+    q[:, :2] += lin[None, :, None] * e1[:, None, :]
     # Written on (e2 - e1) so a straight line gives exactly zero acceleration.
-    q += np.outer(np.convolve(lin, alpha), e2 - e1)
+    q += shape[None, :, None] * (e2 - e1)[:, None, :]
     return width, q
+
+
+def _critical_values(c, width):
+    """
+    Return c (ascending coefficients) at its critical points in [0, width].
+
+    Those are the end points and the real roots of c' inside (np.roots): the
+    extrema of ``a + b c`` over [0, width], for any constants a, b, are
+    among these values.
+    """
+    candidates = [0.0, width]
+    d = np.polynomial.polynomial.polyder(c)
+    if np.any(d != 0.0):
+        roots = np.roots(d[::-1])
+        real = roots.real[np.abs(roots.imag) <= ROOT_IMAG_PRECISION * (1.0 + np.abs(roots.real))]
+        candidates.extend(np.clip(real, 0.0, width))
+    return np.polynomial.polynomial.polyval(np.array(candidates), c)
+
+
+@functools.lru_cache(maxsize=None)
+def _shape_peaks(variant):
+    """
+    Return (rate (K,), acc, jerk) of the shape of a variant (see :func:`_shape`).
+
+    Axis i's normalised velocity is ``e1_i + (e2_i - e1_i) s1``, its
+    acceleration and jerk ``(e2_i - e1_i)`` times s2 and s3 (s1, s2, s3 the
+    shape's first three derivatives): so the largest |velocity_i| is at one
+    of the K critical points of s1 (rate holds s1 there), and the
+    acceleration and jerk peaks are ``|e2_i - e1_i|`` times acc = max |s2|
+    and jerk = max |s3|.
+    """
+    width, _, shape = _shape(variant)
+    pder = np.polynomial.polynomial.polyder
+    rate = _critical_values(pder(shape), width)
+    acc = float(np.max(np.abs(_critical_values(pder(shape, 2), width))))
+    jerk = float(np.max(np.abs(_critical_values(pder(shape, 3), width))))
+    return rate, acc, jerk
+
+
+def peaks_many(e1, e2, variant='normal'):
+    """
+    Return per-axis peaks (V, A, J), each (C, D), of C blends with v = 1 m/s, eps = 1 m.
+
+    e1, e2: (C, D) unit directions, not checked (the planner's own); see
+    :func:`normalized_peaks`.
+    """
+    rate, acc, jerk = _shape_peaks(variant)
+    d = e2 - e1
+    vel = np.max(np.abs(e1[:, :, None] + d[:, :, None] * rate), axis=2)
+    size = np.abs(d)
+    return vel, size * acc, size * jerk
 
 
 def blend_extent(eps, variant='normal'):
@@ -197,27 +262,23 @@ def blend_coefficients(p, e1, e2, v, eps, variant='normal'):
         raise ValueError(f'v must be finite and > 0, got {v!r}')
     if not (math.isfinite(eps) and eps > 0.0):
         raise ValueError(f'eps must be finite and > 0, got {eps!r}')
-    width, q = _normalized(e1, e2, variant)
+    durations, coeffs = coefficients_many(p[None], e1[None], e2[None], np.array([v]),
+                                          np.array([eps]), variant)
+    return float(durations[0]), coeffs[0]
+
+
+def coefficients_many(p, e1, e2, v, eps, variant='normal'):
+    """
+    Vectorised :func:`blend_coefficients` of C blends, inputs not checked.
+
+    p, e1, e2: (C, D); v, eps: (C,) > 0.  Returns (durations (C,) s, coeffs
+    (C, 7, D)).
+    """
+    width, q = _normalized_many(e1, e2, variant)
     time_unit = eps / v
-    coeffs = eps * q / time_unit ** np.arange(7)[:, None]
-    coeffs[0] += p
+    coeffs = eps[:, None, None] * q / time_unit[:, None, None] ** np.arange(7)[None, :, None]
+    coeffs[:, 0] += p
     return width * time_unit, coeffs
-
-
-def _peak_abs(c, width):
-    """
-    Return max |c(sigma)| over sigma in [0, width]; c ascending coefficients.
-
-    The extremum is at an end point or at a real root of c' inside the
-    interval, found with np.roots.
-    """
-    candidates = [0.0, width]
-    d = np.polynomial.polynomial.polyder(c)
-    if np.any(d != 0.0):
-        roots = np.roots(d[::-1])
-        real = roots.real[np.abs(roots.imag) <= ROOT_IMAG_PRECISION * (1.0 + np.abs(roots.real))]
-        candidates.extend(np.clip(real, 0.0, width))
-    return float(np.max(np.abs(np.polynomial.polynomial.polyval(np.array(candidates), c))))
 
 
 def normalized_peaks(e1, e2, variant='normal'):
@@ -232,15 +293,9 @@ def normalized_peaks(e1, e2, variant='normal'):
     ``v^2 / eps A`` and ``v^3 / eps^2 J``.
     """
     e1, e2 = _directions(e1, e2)
-    width, q = _normalized(e1, e2, variant)
-    pder = np.polynomial.polynomial.polyder
-    peaks = np.zeros((3, e1.size))
-    for i in range(e1.size):
-        c = q[:, i]
-        for order in range(3):
-            c = pder(c)
-            peaks[order, i] = _peak_abs(c, width)
-    return peaks[0], peaks[1], peaks[2]
+    _components(variant)
+    vel, acc, jerk = peaks_many(e1[None], e2[None], variant)
+    return vel[0], acc[0], jerk[0]
 
 
 def _per_axis(value, dim, name):
@@ -273,11 +328,22 @@ def max_blend_speed(e1, e2, eps, vmax, amax, jmax, variant='normal'):
     vmax = _per_axis(vmax, dim, 'vmax')
     amax = _per_axis(amax, dim, 'amax')
     jmax = _per_axis(jmax, dim, 'jmax')
-    if eps == 0.0:
-        return 0.0
-    vel, acc, jerk = normalized_peaks(e1, e2, variant)
+    return float(max_blend_speeds(e1[None], e2[None], np.array([eps]), vmax[None], amax[None],
+                                  jmax[None], variant)[0])
+
+
+def max_blend_speeds(e1, e2, eps, vmax, amax, jmax, variant='normal'):
+    """
+    Vectorised :func:`max_blend_speed` of C corners, inputs not checked.
+
+    e1, e2: (C, D) unit directions; eps: (C,) blend radii in m (>= 0);
+    vmax, amax, jmax: (C, D) per-axis limits.  Returns (C,) speeds in m/s,
+    0 where eps is 0.
+    """
+    vel, acc, jerk = peaks_many(e1, e2, variant)
+    radius = eps[:, None]
     # A zero peak sets no bound; a subnormal one a bound that overflows to inf.
-    with np.errstate(divide='ignore', over='ignore'):
-        bounds = np.concatenate([vmax / vel, np.sqrt(amax * eps / acc),
-                                 np.cbrt(jmax * eps * eps / jerk)])
-    return float(np.min(bounds))
+    with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+        bounds = np.minimum(np.minimum(vmax / vel, np.sqrt(amax * radius / acc)),
+                            np.cbrt(jmax * radius * radius / jerk))
+    return np.where(eps > 0.0, np.min(bounds, axis=1), 0.0)

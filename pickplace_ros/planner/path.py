@@ -98,6 +98,19 @@ class Path:
             return special[m]
         return self.limits.velocity, self.limits.acceleration, self.limits.jerk
 
+    def corner_limit_stack(self):
+        """Return (v_max, a_max, j_max) (M - 2, D): corner_limit_arrays of the inner corners."""
+        count = len(self.points) - 2
+        out = [np.broadcast_to(lim, (count, lim.size)).copy()
+               for lim in (self.limits.velocity, self.limits.acceleration, self.limits.jerk)]
+        special = self.corner_limits
+        if special is not None:
+            rows = [m - 1 for m in range(1, count + 1) if special[m] is not None]
+            if rows:
+                for arr, i in zip(out, range(3)):
+                    arr[rows] = [special[r + 1][i] for r in rows]
+        return tuple(out)
+
     def corner_caps(self, m):
         """Return the largest blend speeds (in, out) at waypoint m from its velocity limits."""
         special = self.corner_limits

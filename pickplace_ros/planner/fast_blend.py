@@ -173,6 +173,32 @@ class Corner:
             lam *= 1.0 - BLEND_BACKOFF_SLACK
         return lam
 
+    def _fixed_terms(self, fixed, out):
+        """
+        Split bound_time's per-axis terms for one fixed speed: (axes, alpha0, beta0).
+
+        With the free speed x, axis i's bound is ``max(|x y_i - c_i|, x b_i,
+        k_i)`` (k_i the fixed speed's own term); axes holds (y_i, c_i, b_i,
+        1 / A_i, 1 / J_i), and alpha0, beta0 are the largest k_i / A_i and
+        k_i / J_i, so each evaluation in the speed search loops over fewer
+        terms and gives bound_time's value bit for bit (rounding is monotone,
+        so the max of the scaled terms is the scaled max).
+        """
+        axes = []
+        alpha0 = beta0 = 0.0
+        for x1, x2, a1, a2, ia, ij in self._axes:
+            if out:
+                axes.append((x2, fixed * x1, a2, ia, ij))
+                k = fixed * a1
+            else:
+                axes.append((x1, fixed * x2, a1, ia, ij))
+                k = fixed * a2
+            if k * ia > alpha0:
+                alpha0 = k * ia
+            if k * ij > beta0:
+                beta0 = k * ij
+        return axes, alpha0, beta0
+
     def max_speed(self, fixed, cap, side):
         """
         Largest free speed in [0, cap] that fits with the other speed fixed.
@@ -184,11 +210,13 @@ class Corner:
         correction brackets v* and returns the admissible end, to
         BLEND_SPEED_PRECISION relative to cap.
         """
-        out = side == 'out'
-        f_hi = self._excess(fixed, cap, out)
+        axes, alpha0, beta0 = self._fixed_terms(fixed, side == 'out')
+        eps_fixed, eps_free = ((self.eps_in, self.eps_out) if side == 'out'
+                               else (self.eps_out, self.eps_in))
+        f_hi = _free_excess(cap, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
         if f_hi <= 0.0:
             return cap
-        f_lo = self._excess(fixed, 0.0, out)
+        f_lo = _free_excess(0.0, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
         if f_lo > 0.0:
             return None
         lo, hi = 0.0, cap
@@ -203,7 +231,7 @@ class Corner:
             if not lo < x < hi or hi - lo > 0.5 * width:
                 x = 0.5 * (lo + hi)
             width = hi - lo
-            fx = self._excess(fixed, x, out)
+            fx = _free_excess(x, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
             if fx <= 0.0:
                 lo, f_lo = x, fx
                 if side_kept == -1:
@@ -215,6 +243,34 @@ class Corner:
                     f_lo *= 0.5
                 side_kept = 1
         return lo
+
+
+def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
+    """
+    Return Corner._excess with the free speed x, from Corner._fixed_terms (axes, alpha, beta).
+
+    The same arithmetic as bound_time, inlined: this is the speed search's
+    innermost evaluation.
+    """
+    for y, c, b, ia, ij in axes:
+        dv = x * y - c
+        if dv < 0.0:
+            dv = -dv
+        w = x * b
+        if w > dv:
+            dv = w
+        if dv * ia > alpha:
+            alpha = dv * ia
+        if dv * ij > beta:
+            beta = dv * ij
+    if alpha <= 0.0:
+        half = 0.0
+    elif beta <= alpha * alpha:
+        half = 0.5 * (beta / alpha + alpha)
+    else:
+        t_jerk = math.sqrt(beta)
+        half = 0.5 * (t_jerk + t_jerk)
+    return max(fixed * half - eps_fixed, x * half - eps_free)
 
 
 def add_blend(builder, index, p, corner, v_in, v_out):

@@ -95,9 +95,10 @@ def speeds_fast(path, corners):
         lam = corner.joint_scale(cap_in, cap_out)
         avail = path.lengths[k] - head[k]
         v_in = min(lam * cap_in, _reach(path, k, start[k], avail))
-        if corner.max_speed(v_in, cap_out, 'out') is None:
-            v_in = corner.max_speed(0.0, v_in, 'in')
         v_out = corner.max_speed(v_in, cap_out, 'out')
+        if v_out is None:
+            v_in = corner.max_speed(0.0, v_in, 'in')
+            v_out = corner.max_speed(v_in, cap_out, 'out')
         d_in, d_out = corner.reach(v_in, v_out)
         if v_in > start[k] and not fits(start[k], v_in, avail - d_in, path.a_track[k],
                                         path.j_track[k]):

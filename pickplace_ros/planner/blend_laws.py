@@ -160,8 +160,9 @@ class LloydHaywardLaw(BlendLaw):
             variant=self.name).tolist()
         c_halt, c_start = lloyd_hayward.blend_extent(1.0, variant=self.name)
         eps = eps.tolist()
+        caps_in, caps_out = path.corner_caps_all()
         for m in range(1, n):
-            caps[m] = min(*path.corner_caps(m), speeds[m - 1])
+            caps[m] = min(caps_in[m], caps_out[m], speeds[m - 1])
             if caps[m] > 0.0:
                 tail[m - 1], head[m] = c_halt * eps[m], c_start * eps[m]
         v = speeds_equal(path, caps, head, tail)

@@ -29,7 +29,7 @@ import numpy as np
 from .errors import as_float_array, PlanningError
 from .limits import Limits, MAX_AXES
 from .profile import track_limits_many
-from .tolerances import COLINEAR_PRECISION, DUPLICATE_PRECISION
+from .tolerances import AXIS_COMPONENT_PRECISION, COLINEAR_PRECISION, DUPLICATE_PRECISION
 
 #: Largest accepted coordinate magnitude: beyond it double precision cannot
 #: resolve micrometres, so such input is a unit error rather than a path.
@@ -111,14 +111,33 @@ class Path:
                     arr[rows] = [special[r + 1][i] for r in rows]
         return tuple(out)
 
-    def corner_caps(self, m):
-        """Return the largest blend speeds (in, out) at waypoint m from its velocity limits."""
+    def corner_caps_all(self):
+        """
+        Return (cap_in, cap_out): lists (M) of the largest blend speeds in and out per waypoint.
+
+        From the velocity limits in force at each corner: the segments'
+        track limits, lowered by the corner limits' v_max projected on the
+        two directions where there are some (0 at the ends).  One vectorised
+        pass: this runs on every plan of up to 10,000 waypoints.
+        """
+        count = len(self.points)
+        cap_in, cap_out = [0.0] * count, [0.0] * count
+        cap_in[1:-1] = self.v_track[:-1]
+        cap_out[1:-1] = self.v_track[1:]
         special = self.corner_limits
-        if special is None or special[m] is None:
-            return self.v_track[m - 1], self.v_track[m]
-        v_max = special[m][0]
-        caps = track_limits_many(self.directions[m - 1:m + 1], v_max, v_max, v_max)[0]
-        return min(self.v_track[m - 1], caps[0]), min(self.v_track[m], caps[1])
+        rows = [] if special is None else [m for m in range(1, count - 1)
+                                           if special[m] is not None]
+        if rows:
+            v_max = np.array([special[m][0] for m in rows])
+            rows_in = [m - 1 for m in rows]
+            for caps, dirs in ((cap_in, self.directions[rows_in]),
+                               (cap_out, self.directions[rows])):
+                e = np.abs(dirs)
+                used = e > AXIS_COMPONENT_PRECISION
+                limit = np.where(used, v_max / np.where(used, e, 1.0), np.inf).min(axis=1)
+                for m, value in zip(rows, limit.tolist()):
+                    caps[m] = min(caps[m], value)
+        return cap_in, cap_out
 
 
 def as_waypoints(waypoints, blend_radii):

@@ -86,12 +86,13 @@ def speeds_fast(path, corners):
     end = [0.0] * n
     head = [0.0] * n
     tail = [0.0] * n
+    caps_in, caps_out = path.corner_caps_all()
     for m in range(1, n):
         corner = corners[m]
         if corner.blocked:
             continue
         k = m - 1
-        cap_in, cap_out = path.corner_caps(m)
+        cap_in, cap_out = caps_in[m], caps_out[m]
         lam = corner.joint_scale(cap_in, cap_out)
         avail = path.lengths[k] - head[k]
         v_in = min(lam * cap_in, _reach(path, k, start[k], avail))

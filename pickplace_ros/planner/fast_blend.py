@@ -100,24 +100,7 @@ class Corner:
         the rectangle [0, v_in] x [0, v_out] (a convex function peaks at a
         vertex), so the result never decreases when a speed grows.
         """
-        alpha = beta = 0.0
-        for x1, x2, a1, a2, ia, ij in self._axes:
-            # Inline comparisons: this is the planner's innermost call.
-            dv = v_out * x2 - v_in * x1
-            if dv < 0.0:
-                dv = -dv
-            w = v_in * a1
-            if w > dv:
-                dv = w
-            w = v_out * a2
-            if w > dv:
-                dv = w
-            if dv * ia > alpha:
-                alpha = dv * ia
-            if dv * ij > beta:
-                beta = dv * ij
-        t_jerk, t_edge = ramp_shape(alpha, beta)
-        return t_jerk + t_edge
+        return _free_time(v_out, *self._fixed_terms(v_in, True))
 
     def reach(self, v_in, v_out):
         """Reserved distances (d_in, d_out) along e1 and e2 under the bound time."""
@@ -245,12 +228,12 @@ class Corner:
         return lo
 
 
-def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
+def _free_time(x, axes, alpha, beta):
     """
-    Return Corner._excess with the free speed x, from Corner._fixed_terms (axes, alpha, beta).
+    Return Corner.bound_time in s with the free speed x, from Corner._fixed_terms.
 
-    The same arithmetic as bound_time, inlined: this is the speed search's
-    innermost evaluation.
+    axes, alpha, beta as _fixed_terms returns them.  Inline comparisons:
+    this is the speed search's innermost evaluation.
     """
     for y, c, b, ia, ij in axes:
         dv = x * y - c
@@ -263,13 +246,13 @@ def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
             alpha = dv * ia
         if dv * ij > beta:
             beta = dv * ij
-    if alpha <= 0.0:
-        half = 0.0
-    elif beta <= alpha * alpha:
-        half = 0.5 * (beta / alpha + alpha)
-    else:
-        t_jerk = math.sqrt(beta)
-        half = 0.5 * (t_jerk + t_jerk)
+    t_jerk, t_edge = ramp_shape(alpha, beta)
+    return t_jerk + t_edge
+
+
+def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
+    """Return Corner._excess with the free speed x (see _free_time)."""
+    half = 0.5 * _free_time(x, axes, alpha, beta)
     return max(fixed * half - eps_fixed, x * half - eps_free)
 
 

@@ -31,7 +31,7 @@ BUILD_INPUTS := package.xml setup.py setup.cfg $(wildcard resource/*) $(wildcard
     $(wildcard pickplace_interfaces/srv/*.srv) $(wildcard pickplace_interfaces/msg/*.msg)
 BUILD_STAMP := install/.pickplace-build-stamp
 
-.PHONY: env build test lint demo bench clean distclean
+.PHONY: env build cli test lint demo bench clean distclean
 
 SETUP_STAMP := .venv/.pickplace-setup-stamp
 
@@ -47,6 +47,28 @@ build: $(BUILD_STAMP)
 $(BUILD_STAMP): $(BUILD_INPUTS) $(SETUP_STAMP)
 	@$(ROS_ENV) $(COLCON_BUILD)
 	@touch $@
+
+# The real ros2 CLI (ros2cli, launch, launch_ros) has no wheel: install it from the upstream
+# source archives the machine provides beside the repository, once per archive or venv change
+# (the stamp lives in the CLI workspace the installer builds, so removing either reinstalls).
+# Without them nothing happens and the CLI tests are skipped. UPSTREAM=<dir> overrides.
+UPSTREAM ?= $(firstword $(patsubst %/install-ros2-cli,%,$(wildcard \
+    $(CURDIR)/../shared/upstream/install-ros2-cli /work/shared/upstream/install-ros2-cli)))
+CLI_WS := $(CURDIR)/.ros2-cli-ws
+CLI_STAMP := $(CLI_WS)/.pickplace-cli-stamp
+
+ifeq ($(UPSTREAM),)
+cli: env
+	@echo "cli: no ../shared/upstream/install-ros2-cli (nor /work/shared/upstream): ros2 CLI" \
+	    "not installed, the CLI tests will be skipped"
+else
+cli: $(CLI_STAMP)
+
+$(CLI_STAMP): $(UPSTREAM)/install-ros2-cli $(wildcard $(UPSTREAM)/*.tar.gz) $(SETUP_STAMP)
+	@echo "cli: installing the ros2 CLI from $(UPSTREAM) into $(VENV)"
+	@$(UPSTREAM)/install-ros2-cli $(VENV) $(CLI_WS)
+	@touch $@
+endif
 
 test: build
 	@$(ROS_ENV) python -m pytest test/ -q -rfE $(PYTEST_ARGS)

@@ -27,6 +27,7 @@ COLCON_BUILD := colcon --log-base log build --base-paths . pickplace_interfaces 
 # The workspace is rebuilt only when something colcon installs has changed; with
 # --symlink-install, edits to existing or new modules under pickplace_ros/ need no rebuild.
 BUILD_INPUTS := package.xml setup.py setup.cfg $(wildcard resource/*) $(wildcard config/*.yaml) \
+    $(wildcard launch/*.launch.py) \
     pickplace_interfaces/package.xml pickplace_interfaces/CMakeLists.txt \
     $(wildcard pickplace_interfaces/srv/*.srv) $(wildcard pickplace_interfaces/msg/*.msg)
 BUILD_STAMP := install/.pickplace-build-stamp

@@ -19,6 +19,9 @@
   <depend>rcl_interfaces</depend>
   <depend>pickplace_interfaces</depend>
   <depend>python3-numpy</depend>
+  <!-- launch/pickplace_planner.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

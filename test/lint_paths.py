@@ -19,7 +19,7 @@ import pathlib
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 # Folders holding the project's Python code; missing ones are skipped.
-PYTHON_DIRS = ('pickplace_ros', 'test', 'scripts', 'bench')
+PYTHON_DIRS = ('pickplace_ros', 'test', 'scripts', 'bench', 'launch')
 PYTHON_FILES = ('setup.py',)
 
 

@@ -101,7 +101,8 @@ def _complete(command):
 
 def words(command):
     """Return the shell words of a command (as bash would pass them)."""
-    return shlex.split(command)
+    # bash drops a backslash-newline (a continued line); shlex would keep the newline.
+    return shlex.split(command.replace('\\\n', ''))
 
 
 def run_ros2(command, env, cwd=ROOT, timeout=60.0):

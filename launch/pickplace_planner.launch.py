@@ -42,7 +42,7 @@ def generate_launch_description():
             description='YAML parameters file of the planner (limits, update_rate, ...)'),
         DeclareLaunchArgument(
             'node_name', default_value='pickplace_planner',
-            description='name of the node; its services and topics are under /<namespace>/<name>/'),
+            description='name of the node: its services and topics are /<namespace>/<name>/...'),
         DeclareLaunchArgument(
             'namespace', default_value='', description='namespace of the node (empty: none)'),
         DeclareLaunchArgument(

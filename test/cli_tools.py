@@ -54,6 +54,7 @@ NO_LAUNCH = ('no ros2 launch (launch_ros and composition_interfaces): `make cli`
 needs_ros2 = pytest.mark.skipif(ROS2 is None, reason=NO_ROS2)
 needs_launch = pytest.mark.skipif(not HAVE_LAUNCH, reason=NO_ROS2 if ROS2 is None else NO_LAUNCH)
 
+
 def readme_commands(text=None):
     """
     Return the `ros2 ...` commands of README.md's bash blocks as (section, command) pairs.
@@ -203,18 +204,29 @@ def start_node(command, env, cwd=ROOT, timeout=60.0):
     return node
 
 
-def wait_for_node_listed(env, name=PLANNER, tries=10):
+def wait_for_listed(env, name=PLANNER, kind='node', tries=10):
     """
-    Start the ros2 daemon and ask `ros2 node list` until it lists the node; return True if so.
+    Ask `ros2 <kind> list` (through the daemon) until it lists name; return True if it does.
 
-    The daemon's first answer on a fresh domain can miss a node that is up (known upstream
-    behaviour), so the README's daemon-backed lines are only run once it has seen the node.
+    The daemon's first answers on a fresh domain can miss a node or topic that is up (known
+    upstream behaviour), and `ros2 topic echo` without a type fails on a topic the daemon has
+    not seen, so the README's daemon-backed lines only run once the daemon has seen them.
     """
     for _ in range(tries):
-        status, out = run_ros2(['ros2', 'node', 'list'], env)
+        status, out = run_ros2(['ros2', kind, 'list'], env)
         if status == 0 and name in out.split():
             return True
         time.sleep(0.2)
+    return False
+
+
+def wait_for_subscribers(client, topic, count, timeout=30.0):
+    """Wait until topic has count subscribers (seen by a PlannerClient); return True if so."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if client.node.count_subscribers(topic) >= count:
+            return True
+        time.sleep(0.05)
     return False
 
 

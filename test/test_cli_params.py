@@ -26,7 +26,7 @@ from cli_tools import ROOT
 from cli_tools import run_many
 from cli_tools import start_node
 from cli_tools import stop_daemon
-from cli_tools import wait_for_node_listed
+from cli_tools import wait_for_listed
 from pickplace_ros.client import isolated_env
 import pytest
 import yaml
@@ -73,7 +73,7 @@ def env(ros_domain_id):
     env = isolated_env(ros_domain_id)
     node = start_node(START, env)
     try:
-        assert wait_for_node_listed(env), node.output()
+        assert wait_for_listed(env), node.output()
         yield env
     finally:
         node.interrupt()
@@ -190,8 +190,8 @@ def test_rejected_changes_keep_types_and_values(env):
     results = params(env, *(args for args, _ in REJECTED))
     for (args, answer), out in zip(REJECTED, results):
         assert answer in out and args[1] in out, f'ros2 param {args} not refused: {out}'
-    dump, listing, description = params(env, ('dump',), ('list', '--param-type'),
-                                         ('describe', *CONFIG))
+    dump, listing, description = params(
+        env, ('dump',), ('list', '--param-type'), ('describe', *CONFIG))
     assert yaml.safe_load(dump)[PLANNER]['ros__parameters'] == before
     listed = _listed_types(listing)
     described = _described_types(description)

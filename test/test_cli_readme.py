@@ -23,7 +23,6 @@ have shown a message by the end; every other line runs in README order and must 
 """
 
 import re
-import time
 
 from cli_tools import Background
 from cli_tools import needs_launch
@@ -34,7 +33,8 @@ from cli_tools import ROOT
 from cli_tools import run_ros2
 from cli_tools import start_node
 from cli_tools import stop_daemon
-from cli_tools import wait_for_node_listed
+from cli_tools import wait_for_listed
+from cli_tools import wait_for_subscribers
 from cli_tools import words
 from pickplace_ros.client import isolated_env
 from pickplace_ros.client import PlannerClient
@@ -93,17 +93,6 @@ def check_call(command, status, out):
         assert 'Goal accepted' in out and 'SUCCEEDED' in out, where
 
 
-def _wait_for_subscribers(domain_id, topic, count, timeout=30.0):
-    """Wait until topic has at least count subscribers; return True if it has."""
-    with PlannerClient(domain_id, name='test_cli_readme_probe') as probe:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if probe.node.count_subscribers(topic) >= count:
-                return True
-            time.sleep(0.05)
-    return False
-
-
 def test_readme_names_the_cli_lines():
     """The extraction finds the README's command lines (a reformat cannot empty the test)."""
     verbs = {tuple(words(c)[1:3]) for section, c in COMMANDS if section == 'Command line'}
@@ -124,13 +113,16 @@ def test_readme_lines_against_the_node(ros_domain_id):
     started = []
     try:
         # The README lines use the daemon: it must know the node first (see cli_tools).
-        assert wait_for_node_listed(env), f'{PLANNER} never listed:\n{node.output()}'
+        assert wait_for_listed(env), f'{PLANNER} never listed:\n{node.output()}'
+        for topic in {words(c)[3] for c in streams}:
+            assert wait_for_listed(env, topic, 'topic'), f'{topic} never listed'
         started = [Background(c, env) for c in streams]
         echoes = [c for c in streams if words(c)[1:3] == ['topic', 'echo']]
         if echoes:
-            assert _wait_for_subscribers(ros_domain_id, words(echoes[0])[3], len(echoes)), (
-                'the README echo lines never subscribed:\n'
-                + '\n'.join(b.output() for b in started))
+            with PlannerClient(ros_domain_id, name='test_cli_readme_probe') as probe:
+                assert wait_for_subscribers(probe, words(echoes[0])[3], len(echoes)), (
+                    'the README echo lines never subscribed:\n'
+                    + '\n'.join(b.output() for b in started))
         for command in _lines('call'):
             status, out = run_ros2(command, env)
             check_call(command, status, out)
@@ -171,7 +163,7 @@ def test_readme_launch_lines(ros_domain_id):
 
 @needs_ros2
 def test_readme_other_run_lines(ros_domain_id, tmp_path):
-    """The other `ros2 run` lines (the workspace section's from a workspace root) start the node."""
+    """The other `ros2 run` lines (the workspace section's from a workspace root) start nodes."""
     # A workspace root as the section has it: src/pickplace_ros is this repository.
     (tmp_path / 'src').mkdir()
     (tmp_path / 'src' / 'pickplace_ros').symlink_to(ROOT)

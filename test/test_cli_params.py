@@ -107,9 +107,19 @@ def declared_type(value):
     return TYPE_NAMES[type(value)]
 
 
-def dumped(env):
-    """Return the node's parameters as `ros2 param dump` prints them (name -> value)."""
-    return yaml.safe_load(param(env, 'dump'))[PLANNER]['ros__parameters']
+def _values(dump_out):
+    """Return the config/planner.yaml parameters from `ros2 param dump` output (name -> value)."""
+    values = yaml.safe_load(dump_out)[PLANNER]['ros__parameters']
+    return {name: value for name, value in values.items() if name in CONFIG}
+
+
+@pytest.fixture
+def restore(env, tmp_path):
+    """Return a params file of config/planner.yaml's values, loaded again after the test."""
+    path = tmp_path / 'restore.yaml'
+    path.write_text(yaml.safe_dump({PLANNER: {'ros__parameters': CONFIG}}))
+    yield path
+    param(env, 'load', str(path))
 
 
 def _listed_types(out):
@@ -129,54 +139,36 @@ def _described_types(out):
     return types
 
 
-def test_dump_is_the_params_file(env):
-    """`ros2 param dump` gives back every value of config/planner.yaml."""
-    values = dumped(env)
-    for name, value in CONFIG.items():
-        assert values[name] == value, name
-
-
-def test_set_get_describe(env):
-    """An integer for a double is accepted and stored as a double; describe keeps its type."""
-    try:
-        for out in params(env, ('set', 'update_rate', '200'),
-                          ('set', 'max_velocity', '[0.5, 0.5, 0.5, 1.0, 1.0, 1.0]')):
-            assert 'Set parameter successful' in out, out
-        rate, velocity, described = params(env, ('get', 'update_rate'), ('get', 'max_velocity'),
-                                           ('describe', 'update_rate'))
-        assert rate.strip() == 'Double value is: 200.0'
-        assert velocity.strip() == 'Double values are: [0.5, 0.5, 0.5, 1.0, 1.0, 1.0]'
-        assert 'Type: double\n' in described and 'Min value: 1.0' in described, described
-    finally:
-        params(env, ('set', 'update_rate', repr(CONFIG['update_rate'])),
-               ('set', 'max_velocity', repr(CONFIG['max_velocity'])))
-
-
-def test_load(env, tmp_path):
-    """`ros2 param load` applies a file's good values and names the refused one."""
-    good = dict(CONFIG, update_rate=250.0, blend_mode='normal')
-    bad = dict(good, max_waypoints=1)
-    restore = tmp_path / 'restore.yaml'
-    restore.write_text(yaml.safe_dump({PLANNER: {'ros__parameters': CONFIG}}))
-    path = tmp_path / 'planner.yaml'
-    path.write_text(yaml.safe_dump({PLANNER: {'ros__parameters': bad}}))
-    try:
-        out = param(env, 'load', str(path))
-        assert 'Set parameter update_rate successful' in out, out
-        assert 'Set parameter max_waypoints failed' in out, out
-        values = dumped(env)
-        assert values['update_rate'] == 250.0 and values['blend_mode'] == 'normal', values
-        assert values['max_waypoints'] == CONFIG['max_waypoints']
-    finally:
-        param(env, 'load', str(restore))
-    assert {n: v for n, v in dumped(env).items() if n in CONFIG} == CONFIG
-
-
-def test_list_param_type(env):
-    """`ros2 param list --param-type` shows every parameter with its declared type."""
-    types = _listed_types(param(env, 'list', '--param-type'))
+def test_dump_and_list_param_type(env):
+    """`ros2 param dump` gives config/planner.yaml's values, `list --param-type` their types."""
+    dump, listing = params(env, ('dump',), ('list', '--param-type'))
+    assert _values(dump) == CONFIG
+    types = _listed_types(listing)
     for name, value in CONFIG.items():
         assert types[name] == declared_type(value), name
+
+
+def test_set_get_describe(env, restore):
+    """An integer for a double is accepted and stored as a double; describe keeps its type."""
+    for out in params(env, ('set', 'update_rate', '200'),
+                      ('set', 'max_velocity', '[0.5, 0.5, 0.5, 1.0, 1.0, 1.0]')):
+        assert 'Set parameter successful' in out, out
+    rate, velocity, described = params(env, ('get', 'update_rate'), ('get', 'max_velocity'),
+                                       ('describe', 'update_rate'))
+    assert rate.strip() == 'Double value is: 200.0'
+    assert velocity.strip() == 'Double values are: [0.5, 0.5, 0.5, 1.0, 1.0, 1.0]'
+    assert 'Type: double\n' in described and 'Min value: 1.0' in described, described
+
+
+def test_load(env, restore, tmp_path):
+    """`ros2 param load` applies a file's good values and names the refused one."""
+    changed = dict(CONFIG, update_rate=250.0, blend_mode='normal', max_waypoints=1)
+    path = tmp_path / 'planner.yaml'
+    path.write_text(yaml.safe_dump({PLANNER: {'ros__parameters': changed}}))
+    out = param(env, 'load', str(path))
+    assert 'Set parameter update_rate successful' in out, out
+    assert 'Set parameter max_waypoints failed' in out, out
+    assert _values(param(env, 'dump')) == dict(CONFIG, update_rate=250.0, blend_mode='normal')
 
 
 def test_rejected_changes_keep_types_and_values(env):
@@ -184,15 +176,15 @@ def test_rejected_changes_keep_types_and_values(env):
     After 20 kinds of refused set/delete, every type and value is as declared (defect 3).
 
     rclpy 7.1.6 with dynamic typing writes the descriptor's type before the node's callback
-    refuses: `describe` / `list --param-type` then showed the refused value's type.
+    refuses: `describe` / `list --param-type` then showed the refused value's type. (The
+    other tests leave config/planner.yaml's values in force.)
     """
-    before = dumped(env)
     results = params(env, *(args for args, _ in REJECTED))
     for (args, answer), out in zip(REJECTED, results):
         assert answer in out and args[1] in out, f'ros2 param {args} not refused: {out}'
     dump, listing, description = params(
         env, ('dump',), ('list', '--param-type'), ('describe', *CONFIG))
-    assert yaml.safe_load(dump)[PLANNER]['ros__parameters'] == before
+    assert _values(dump) == CONFIG
     listed = _listed_types(listing)
     described = _described_types(description)
     wrong = {name: (listed[name], described[name]) for name, value in CONFIG.items()

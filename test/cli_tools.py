@@ -167,18 +167,19 @@ class Background:
     def interrupt(self, timeout=15.0):
         """SIGINT the process group, wait up to timeout s (then SIGKILL it); return the status."""
         if self.process.poll() is None:
-            self._signal_group(signal.SIGINT)
+            self.signal_group(signal.SIGINT)
             try:
                 self.process.wait(timeout)
             except subprocess.TimeoutExpired:
-                self._signal_group(signal.SIGKILL)
+                self.signal_group(signal.SIGKILL)
                 self.process.wait(5.0)
         # Whatever of the group outlived the leader (a node orphaned by ros2 run) goes too.
-        self._signal_group(signal.SIGKILL)
+        self.signal_group(signal.SIGKILL)
         self.returncode = self.process.returncode
         return self.returncode
 
-    def _signal_group(self, sig):
+    def signal_group(self, sig):
+        """Send sig to the command's process group (as a terminal sends Ctrl-C to its job)."""
         try:
             os.killpg(self.process.pid, sig)
         except ProcessLookupError:

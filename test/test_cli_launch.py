@@ -17,13 +17,16 @@
 
 Ctrl-C in a terminal sends SIGINT to the launch's whole process group, and launch then sends
 SIGINT to the node itself: the node gets two (issue 10, defect 2). The test does the same,
-20 times, and wants every end clean.
+20 times, and wants every end clean. A double Ctrl-C of `ros2 run` (two SIGINTs to its group)
+must end as cleanly.
 """
 
 import concurrent.futures
+import signal
 import time
 
 from cli_tools import Background
+from cli_tools import start_node
 from cli_tools import needs_launch
 from cli_tools import READY
 from cli_tools import run_many
@@ -98,3 +101,26 @@ def test_launch_arguments(ros_domain_id, tmp_path):
     assert '/cell1/planner_left/plan_path' in out, out
     assert '[DEBUG]' in out, 'log_level:=debug shows debug messages'
     assert not unclean(status, out), unclean(status, out) + '\n' + out
+
+
+def double_ctrl_c_of_run(env, index):
+    """`ros2 run` a node, Ctrl-C twice 0.05 s apart; return (status, output)."""
+    node = start_node(['ros2', 'run', 'pickplace_ros', 'pickplace_planner', '--ros-args',
+                       '-r', f'__node:=double_ctrl_c_{index}'], env)
+    try:
+        node.signal_group(signal.SIGINT)
+        time.sleep(0.05)
+        node.signal_group(signal.SIGINT)
+        node.process.wait(15.0)
+    finally:
+        status = node.interrupt()
+    return status, node.output()
+
+
+def test_ros2_run_double_ctrl_c(ros_domain_id):
+    """Two SIGINTs 0.05 s apart to `ros2 run` and its node: exit 0, no traceback (3 runs)."""
+    env = isolated_env(ros_domain_id)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=3) as pool:
+        results = list(pool.map(lambda i: double_ctrl_c_of_run(env, i), range(3)))
+    for status, out in results:
+        assert status == 0 and 'Traceback' not in out, f'exit status {status}:\n{out}'

@@ -26,10 +26,10 @@ import signal
 import time
 
 from cli_tools import Background
-from cli_tools import start_node
 from cli_tools import needs_launch
 from cli_tools import READY
 from cli_tools import run_many
+from cli_tools import start_node
 from pickplace_ros.client import isolated_env
 import yaml
 

@@ -93,6 +93,20 @@ def check_call(command, status, out):
         assert 'Goal accepted' in out and 'SUCCEEDED' in out, where
 
 
+def test_extraction_takes_commands_as_bash_reads_them():
+    """Quoted arguments over several lines and continued lines are one command; text is not."""
+    text = '\n'.join([
+        '## One', 'ros2 outside a block', '```bash', '# ros2 in a comment',
+        'ros2 service call /a b/srv/C \\', '  "{x: [', '    1]}"',
+        'scripts/ros-env python', 'ros2 param get /n p', '```', '## Two', '```python',
+        'ros2 = 1', '```', '```bash', 'ros2 topic echo /t', '```'])
+    commands = readme_commands(text)
+    assert commands == [('One', 'ros2 service call /a b/srv/C \\\n  "{x: [\n    1]}"'),
+                        ('One', 'ros2 param get /n p'), ('Two', 'ros2 topic echo /t')]
+    assert words(commands[0][1]) == ['ros2', 'service', 'call', '/a', 'b/srv/C',
+                                     '{x: [\n    1]}']
+
+
 def test_readme_names_the_cli_lines():
     """The extraction finds the README's command lines (a reformat cannot empty the test)."""
     verbs = {tuple(words(c)[1:3]) for section, c in COMMANDS if section == 'Command line'}
@@ -127,8 +141,8 @@ def test_readme_lines_against_the_node(ros_domain_id):
             status, out = run_ros2(command, env)
             check_call(command, status, out)
         for stream in started:
-            # echo prints each message as YAML; hz an average once it has seen messages.
-            shown = stream.wait_for(r'joint_names:|average rate:', 20.0)
+            # echo ends each message it prints with '---'; hz prints an average rate.
+            shown = stream.wait_for(r'(?m)^---$|average rate:', 20.0)
             assert shown, f'README line {stream.command!r} showed nothing:\n{stream.output()}'
     finally:
         for stream in started:

@@ -27,13 +27,12 @@ import time
 
 from cli_tools import Background
 from cli_tools import needs_launch
+from cli_tools import needs_ros2
 from cli_tools import READY
 from cli_tools import run_many
 from cli_tools import start_node
 from pickplace_ros.client import isolated_env
 import yaml
-
-pytestmark = needs_launch
 
 LAUNCH = ['ros2', 'launch', 'pickplace_ros', 'pickplace_planner.launch.py']
 CTRL_C_RUNS = 20
@@ -67,6 +66,7 @@ def unclean(status, out):
     return ', '.join(reasons)
 
 
+@needs_launch
 def test_ctrl_c_20_times_every_end_clean(ros_domain_id):
     """SIGINT to the launch's process group 20 times: exit 0, the node finished cleanly."""
     env = isolated_env(ros_domain_id)
@@ -79,6 +79,7 @@ def test_ctrl_c_20_times_every_end_clean(ros_domain_id):
                         f'(runs {[i for i, _, _ in failed]}):\n{report}')
 
 
+@needs_launch
 def test_launch_arguments(ros_domain_id, tmp_path):
     """params_file, node_name, namespace and log_level reach the node."""
     env = isolated_env(ros_domain_id)
@@ -117,6 +118,7 @@ def double_ctrl_c_of_run(env, index):
     return status, node.output()
 
 
+@needs_ros2
 def test_ros2_run_double_ctrl_c(ros_domain_id):
     """Two SIGINTs 0.05 s apart to `ros2 run` and its node: exit 0, no traceback (3 runs)."""
     env = isolated_env(ros_domain_id)

@@ -34,10 +34,8 @@ from cli_tools import run_ros2
 from cli_tools import start_node
 from cli_tools import stop_daemon
 from cli_tools import wait_for_listed
-from cli_tools import wait_for_subscribers
 from cli_tools import words
 from pickplace_ros.client import isolated_env
-from pickplace_ros.client import PlannerClient
 import pytest
 
 WORKSPACE_SECTION = 'Build in a ROS 2 workspace'
@@ -93,6 +91,16 @@ def check_call(command, status, out):
         assert 'Goal accepted' in out and 'SUCCEEDED' in out, where
 
 
+def _wait_for_subscriptions(env, topic, count, tries=10):
+    """Ask `ros2 topic info` until topic has count subscriptions; return True if it has."""
+    for _ in range(tries):
+        status, out = run_ros2(['ros2', 'topic', 'info', topic], env)
+        match = re.search(r'Subscription count: (\d+)', out)
+        if status == 0 and match and int(match.group(1)) >= count:
+            return True
+    return False
+
+
 def test_extraction_takes_commands_as_bash_reads_them():
     """Quoted arguments over several lines and continued lines are one command; text is not."""
     text = '\n'.join([
@@ -133,10 +141,9 @@ def test_readme_lines_against_the_node(ros_domain_id):
         started = [Background(c, env) for c in streams]
         echoes = [c for c in streams if words(c)[1:3] == ['topic', 'echo']]
         if echoes:
-            with PlannerClient(ros_domain_id, name='test_cli_readme_probe') as probe:
-                assert wait_for_subscribers(probe, words(echoes[0])[3], len(echoes)), (
-                    'the README echo lines never subscribed:\n'
-                    + '\n'.join(b.output() for b in started))
+            assert _wait_for_subscriptions(env, words(echoes[0])[3], len(echoes)), (
+                'the README echo lines never subscribed:\n'
+                + '\n'.join(b.output() for b in started))
         for command in _lines('call'):
             status, out = run_ros2(command, env)
             check_call(command, status, out)

@@ -27,12 +27,13 @@ COLCON_BUILD := colcon --log-base log build --base-paths . pickplace_interfaces 
 # The workspace is rebuilt only when something colcon installs has changed; with
 # --symlink-install, edits to existing or new modules under pickplace_ros/ need no rebuild.
 BUILD_INPUTS := package.xml setup.py setup.cfg $(wildcard resource/*) $(wildcard config/*.yaml) \
+    $(wildcard launch/*.launch.py) \
     pickplace_interfaces/package.xml pickplace_interfaces/CMakeLists.txt \
     $(wildcard pickplace_interfaces/srv/*.srv) $(wildcard pickplace_interfaces/msg/*.msg) \
     $(wildcard pickplace_interfaces/action/*.action)
 BUILD_STAMP := install/.pickplace-build-stamp
 
-.PHONY: env build test lint demo bench clean distclean
+.PHONY: env build cli test lint demo bench clean distclean
 
 SETUP_STAMP := .venv/.pickplace-setup-stamp
 
@@ -49,8 +50,30 @@ $(BUILD_STAMP): $(BUILD_INPUTS) $(SETUP_STAMP)
 	@$(ROS_ENV) $(COLCON_BUILD)
 	@touch $@
 
+# The real ros2 CLI (ros2cli, launch, launch_ros) has no wheel: install it from the upstream
+# source archives the machine provides beside the repository, once per archive or venv change
+# (the stamp lives in the CLI workspace the installer builds, so removing either reinstalls).
+# Without them nothing happens and the CLI tests are skipped. UPSTREAM=<dir> overrides.
+UPSTREAM ?= $(firstword $(patsubst %/install-ros2-cli,%,$(wildcard \
+    $(CURDIR)/../shared/upstream/install-ros2-cli /work/shared/upstream/install-ros2-cli)))
+CLI_WS := $(CURDIR)/.ros2-cli-ws
+CLI_STAMP := $(CLI_WS)/.pickplace-cli-stamp
+
+ifeq ($(UPSTREAM),)
+cli: env
+	@echo "cli: no ../shared/upstream/install-ros2-cli (nor /work/shared/upstream): ros2 CLI" \
+	    "not installed, the CLI tests will be skipped"
+else
+cli: $(CLI_STAMP)
+
+$(CLI_STAMP): $(UPSTREAM)/install-ros2-cli $(wildcard $(UPSTREAM)/*.tar.gz) $(SETUP_STAMP)
+	@echo "cli: installing the ros2 CLI from $(UPSTREAM) into $(VENV)"
+	@$(UPSTREAM)/install-ros2-cli $(VENV) $(CLI_WS)
+	@touch $@
+endif
+
 test: build
-	@$(ROS_ENV) python -m pytest test/ -q -rfE $(PYTEST_ARGS)
+	@$(ROS_ENV) python -m pytest test/ -q -rfEs $(PYTEST_ARGS)
 
 lint: env
 	@$(ROS_ENV) python -m pytest -q test/test_flake8.py test/test_pep257.py test/test_copyright.py

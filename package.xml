@@ -20,6 +20,9 @@
   <depend>pickplace_interfaces</depend>
   <depend>python3-numpy</depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- launch/pickplace_planner.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

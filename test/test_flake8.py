@@ -14,9 +14,9 @@
 
 """flake8 (ament_flake8 configuration: 99 columns, Jazzy's plugins) over the project's code."""
 
-import os
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors
 from lint_paths import python_paths
 from lint_paths import ROOT
 import pytest
@@ -25,11 +25,12 @@ import pytest
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    """Check pickplace_ros/, test/, scripts/, bench/ and setup.py with ament_flake8."""
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        rc, errors = main_with_errors(argv=python_paths())
-    finally:
-        os.chdir(cwd)
-    assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)
+    """Check pickplace_ros/, test/, scripts/, bench/, launch/ and setup.py with ament_flake8."""
+    # In a process of its own: flake8 forks worker processes, and a fork of this pytest process
+    # after an in-process rclpy client has started its DDS threads crashed in the children
+    # (segmentation fault during garbage collection, the pool then hung).
+    result = subprocess.run(
+        [sys.executable, '-c', 'import sys; from ament_flake8.main import main; sys.exit(main())',
+         *python_paths()],
+        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, 'ament_flake8 found code style errors:\n' + result.stdout

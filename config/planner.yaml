@@ -1,6 +1,6 @@
 # Parameters of the pickplace_planner node (units: m, rad, s).
 # Limits are per DOF: x, y, z (m/s, m/s^2, m/s^3), then rotation-vector rx, ry, rz (rad/s ...).
-pickplace_planner:
+/**:
   ros__parameters:
     max_velocity: [1.0, 1.0, 1.0, 1.5, 1.5, 1.5]
     max_acceleration: [5.0, 5.0, 5.0, 8.0, 8.0, 8.0]

@@ -40,7 +40,7 @@ ACTION = PLANNER + '/execute_path'
 ACTION_TYPE = 'pickplace_interfaces/action/ExecutePath'
 #: The node's parameters (config/planner.yaml): the goal leaves them in force.
 PARAMS = yaml.safe_load((ROOT / 'config' / 'planner.yaml').read_text(encoding='utf-8'))[
-    'pickplace_planner']['ros__parameters']
+    '/**']['ros__parameters']
 PHASES = {'segment', 'blend', 'stopping'}
 
 pytestmark = [

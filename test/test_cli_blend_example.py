@@ -41,7 +41,7 @@ QUATERNION_DEFAULT = {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0}
 def node_parameters():
     """Return the node's parameters from config/planner.yaml (a dict name -> value)."""
     with open(ROOT / 'config' / 'planner.yaml', encoding='utf-8') as f:
-        return yaml.safe_load(f)['pickplace_planner']['ros__parameters']
+        return yaml.safe_load(f)['/**']['ros__parameters']
 
 
 def readme_service_request():

@@ -36,7 +36,7 @@ pytestmark = needs_ros2
 START = 'ros2 run pickplace_ros pickplace_planner --ros-args --params-file config/planner.yaml'
 #: The node's parameters as config/planner.yaml sets them (name -> value).
 CONFIG = yaml.safe_load((ROOT / 'config' / 'planner.yaml').read_text(encoding='utf-8'))[
-    'pickplace_planner']['ros__parameters']
+    '/**']['ros__parameters']
 #: `ros2 param` type names of the YAML value types the parameters are declared with.
 TYPE_NAMES = {bool: 'boolean', int: 'integer', float: 'double', str: 'string'}
 

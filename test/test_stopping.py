@@ -25,6 +25,7 @@ samples, and a closed-form stop on a straight line.
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 from pickplace_ros.planner import Limits, MODES, plan, plan_poses
+from pickplace_ros.planner import braking, stopping
 from pickplace_ros.planner.stopping import stop_trajectory, StopTrajectory
 import pytest
 import trajcheck
@@ -65,6 +66,35 @@ def dense(stop, rate=RATE):
     return np.union1d(np.linspace(0.0, stop.duration, count), stop.piece_boundaries)
 
 
+def deviation_from_plan(traj, t_stop, t, p, count=20001):
+    """
+    Return the largest distance of positions p (K, L) at t >= t_stop from the plan's path.
+
+    The plan's positions from t_stop to its end at count times form the
+    reference polyline (positions only: a pose plan's sample.position).
+    """
+    braking = t >= t_stop
+    ref = traj.sample(np.linspace(t_stop, traj.duration, count))
+    ref = ref.position if hasattr(ref, 'position') else ref[0]
+    if not braking.any():
+        return 0.0
+    return float(trajcheck.distance_to_polyline(p[braking], ref).max())
+
+
+def check_stop_geometry(stop, traj, t, p, pts):
+    """Assert a stop on the path (time-scaling) or within its reported deviation (brake)."""
+    assert stop.method in ('time-scaling', 'brake')
+    assert stop.found and stop.rest_time == stop.duration
+    if stop.method == 'time-scaling':
+        assert stop.path_deviation == 0.0
+        trajcheck.check_geometry(p, pts, traj.effective_blend_radii)
+        return
+    assert stop.brake_start == stop.t_stop and stop.path_deviation >= 0.0
+    measured = deviation_from_plan(traj, stop.t_stop, t, p)
+    assert measured <= stop.path_deviation * (1.0 + 1e-9) + 1e-12, \
+        f'deviation {measured} above the reported {stop.path_deviation}'
+
+
 def check_stop(traj, pts, limits, t_stop):
     """Run every check of a stop of traj at t_stop; return the stop."""
     stop = traj.stop_trajectory(t_stop)
@@ -86,7 +116,7 @@ def check_stop(traj, pts, limits, t_stop):
     t = dense(stop)
     p, v, a, j = stop.sample(t)
     trajcheck.check_limits(v, a, j, vmax, amax, jmax)
-    trajcheck.check_geometry(p, pts, traj.effective_blend_radii)
+    check_stop_geometry(stop, traj, t, p, pts)
     # At rest at the end, and the sampled end is a point of the plan's path.
     assert not np.any(v[-1]) and not np.any(a[-1]) and not np.any(j[-1])
     np.testing.assert_array_equal(p[-1], stop.end_position)
@@ -324,13 +354,23 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
     trajcheck.check_limits(np.hstack([got.linear_velocity, got.angular_velocity]),
                            np.hstack([got.linear_acceleration, got.angular_acceleration]),
                            np.hstack([got.linear_jerk, got.angular_jerk]), vmax, amax, jmax)
-    trajcheck.check_geometry(got.position, positions, traj.effective_blend_radii)
+    check_stop_geometry(stop, traj, t, got.position, positions)
     np.testing.assert_allclose(np.linalg.norm(got.orientation, axis=1), 1.0, atol=1e-12)
     # At rest at the end.
     for name in ('linear_velocity', 'linear_acceleration', 'angular_velocity',
                  'angular_acceleration', 'linear_jerk', 'angular_jerk'):
         assert not np.any(getattr(got, name)[-1]), name
     np.testing.assert_array_equal(got.position[-1], stop.end_position)
+    np.testing.assert_array_equal(got.orientation[-1], stop.end_orientation)
+    if stop.method == 'time-scaling':
+        check_poses_along_the_plan(stop, traj, t, got)
+    check_pose_rates(stop, h)
+    return stop
+
+
+def check_poses_along_the_plan(stop, traj, t, got):
+    """Assert the braking poses are ones the plan passes through, in the plan's order."""
+    vmax = LIMITS6.velocity
     # Along the plan's path: braking poses (position and orientation; 200 of them) are
     # ones the plan passes through, in the plan's order.
     braking = t >= stop.brake_start
@@ -347,6 +387,11 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
         near[k] = np.argmin(dist)
         assert dist[near[k]] <= step, f'pose at t = {t[braking][k]} is off the planned path'
     assert np.all(np.diff(near) >= -1), 'the stop goes back along the path'
+
+
+def check_pose_rates(stop, h):
+    """Assert the braking rates are derivatives of the sampled poses (inside every piece)."""
+    vmax, amax, jmax = LIMITS6.velocity, LIMITS6.acceleration, LIMITS6.jerk
     # While braking, rates are derivatives of what is sampled (trapezoid rule inside every
     # piece); the angular velocity from quaternion differences.
     bounds = stop.piece_boundaries
@@ -371,7 +416,6 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
         omega = dq[:, :3] * np.sign(dq[:, 3:]) / h
         assert np.abs(omega - x.angular_velocity[1:-1]).max() <= 1e-4 * vmax[3], \
             'angular velocity disagrees with the quaternions'
-    return stop
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -403,25 +447,117 @@ def dense_helix(n):
     return np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(n)])
 
 
-def test_no_stop_on_a_densely_blended_path_is_said_and_bounded():
-    """
-    Where no braking start keeps the limits, the stop says so and costs little.
+def zigzag(rng, n, dim=3):
+    """Return n waypoints 2-10 mm apart, turning by up to 180 degrees at each (dim axes)."""
+    steps = rng.normal(size=(n - 1, dim))
+    steps *= (rng.uniform(0.002, 0.010, n - 1) / np.linalg.norm(steps, axis=1))[:, None]
+    return np.vstack([np.zeros(dim), np.cumsum(steps, axis=0)])
 
-    On a dense helix every piece is at a jerk limit; a time-scaling from any
-    start exceeds the jerk (y''' = x''' s^3 + 3 x'' s s' + x' s'').  The
-    search tries MAX_STARTS starts only (before: every one of the plan's
-    boundaries, hours for 2,000 waypoints) and reports found = False, its
-    rest being the plan's own end, which is still a valid (within the
-    limits) trajectory.
+
+def dense_plans(seed):
+    """Yield (plan, waypoints, limits) of dense paths: a helix and zig-zags (3 and 6 axes)."""
+    rng = np.random.default_rng(seed)
+    mode = MODES[seed % len(MODES)]
+    pts = dense_helix(80)
+    yield plan(pts, np.full(len(pts), 0.05), LIMITS, mode=mode), pts, LIMITS
+    for dim in (3, 6):
+        pts = zigzag(rng, 40, dim)
+        limits = trajcheck.random_limits(rng, dim, 0.5, 10.0)
+        radii = rng.uniform(0.0, 0.01, len(pts))
+        yield plan(pts, radii, limits, mode=mode), pts, limits
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_dense_paths_always_stop(seed):
     """
-    from pickplace_ros.planner import stopping
+    On dense paths (every piece at a jerk limit) a stop from any instant rests soon.
+
+    Before the per-axis brake, the time-scaling found no braking start here
+    (found False, the robot running on to the plan's end, which stayed the
+    'stop'); now every stop keeps every check, rests within the per-axis
+    brake's time of the fastest axis bound, and reports its deviation.
+    """
+    rng = np.random.default_rng(100 + seed)
+    methods = set()
+    for traj, pts, limits in dense_plans(seed):
+        for t_stop in rng.uniform(0.0, traj.duration, 3):
+            stop = check_stop(traj, pts, limits, t_stop)
+            assert stop.found
+            # Bound: the slowest axis from the plan's state (|v| <= V, |a| <= A) needs at most
+            # V / A + 2 A / J (remove a, ramp to -A, hold, ramp back): PATH_PREFERENCE times it.
+            worst = np.max(limits.velocity / limits.acceleration
+                           + 2.0 * limits.acceleration / limits.jerk)
+            assert stop.rest_time - t_stop <= stopping.PATH_PREFERENCE * worst
+            methods.add(stop.method)
+    # The fast mode's dense blends admit no time-scaling (the Lloyd-Hayward ones often do).
+    assert 'brake' in methods or MODES[seed % len(MODES)] != 'fast'
+
+
+def test_dense_helix_stop_was_refused_before():
+    """The stop of the dense helix at 0.3 s: a19dff8 said found = False and ran to the end."""
     pts = dense_helix(400)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
-    assert len(traj.piece_boundaries) > 20 * stopping.MAX_STARTS
-    stop = traj.stop_trajectory(0.3)
-    assert not stop.found and stop.curve is None
-    assert stop.duration == traj.duration
-    # A stop close enough to the plan's end is found (the end is a rest within MAX_BRAKING).
-    assert traj.stop_trajectory(traj.duration - 1.0).found
-    # And on a plan it can brake, found is True.
-    assert plan(ELL, ELL_RADII, LIMITS).stop_trajectory(0.5).found
+    stop = check_stop(traj, pts, LIMITS, 0.3)
+    assert stop.found and stop.method == 'brake'
+    assert stop.rest_time - 0.3 < 0.2 < traj.duration - 0.3
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_dense_pose_paths_always_stop(seed):
+    """Dense 6-D pose paths (5 mm, 0.02 rad steps): stops within the 6 true-rate limits."""
+    rng = np.random.default_rng(200 + seed)
+    n = 60
+    pos = zigzag(rng, n)
+    rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
+    quats = np.vstack([np.append(np.sin(0.5 * np.linalg.norm(r)) * r / np.linalg.norm(r),
+                                 np.cos(0.5 * np.linalg.norm(r))) for r in rotvec])
+    traj = plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6,
+                      mode=MODES[seed % len(MODES)])
+    for t_stop in rng.uniform(0.0, traj.duration, 3):
+        stop = check_pose_stop(traj, pos, t_stop)
+        assert stop.found and stop.rest_time - t_stop <= 5.0
+
+
+@pytest.mark.parametrize('period', [0.0, 0.5, 1.0])
+def test_stop_in_the_first_and_last_period(period):
+    """Stops within the first and the last 1 ms period of a dense plan and of the L."""
+    pts = dense_helix(80)
+    for traj, path in ((plan(pts, np.full(len(pts), 0.05), LIMITS), pts),
+                       (plan(ELL, ELL_RADII, LIMITS), ELL)):
+        for t_stop in (period * 1e-3, traj.duration - period * 1e-3):
+            check_stop(traj, path, LIMITS, t_stop)
+
+
+def test_stop_of_a_braking_stop():
+    """Stopping a stop: once braking (time-scaling or brake) the same stop, else a new one."""
+    pts = dense_helix(200)
+    traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
+    stop = check_stop(traj, pts, LIMITS, 0.4)
+    assert stop.method == 'brake'
+    assert stop.stop_trajectory(0.4 + 0.5 * (stop.duration - 0.4)) is stop
+    again = stop.stop_trajectory(0.2)
+    assert again.t_stop == 0.2 and again.original is traj
+    check_stop(traj, pts, LIMITS, 0.2)
+
+
+def test_brake_on_a_line_matches_the_closed_form():
+    """From cruise (v, a = 0) the per-axis brake takes exactly v / A + A / J."""
+    durations, jerks = braking.axis_brakes([1.0, -0.5, 0.0], [0.0, 0.0, 0.0], [1.0] * 3,
+                                           [5.0, 5.0, 5.0], [50.0, 50.0, 50.0])
+    np.testing.assert_allclose(durations.sum(axis=1), [1.0 / 5.0 + 5.0 / 50.0,
+                                                       0.5 / 5.0 + 5.0 / 50.0, 0.0])
+    # From v = 0.2 (below A^2 / J = 0.5): no constant phase, T = 2 sqrt(v / J).
+    durations, _ = braking.axis_brakes([0.2], [0.0], [1.0], [5.0], [50.0])
+    assert durations.sum() == pytest.approx(2.0 * np.sqrt(0.2 / 50.0), rel=1e-12)
+
+
+def test_brake_removes_an_outward_acceleration_first():
+    """Accelerating away from rest (v = 0.5, a = +4): jerk -J first, then as on a line."""
+    durations, jerks = braking.axis_brakes([0.5], [4.0], [1.0], [5.0], [50.0])
+    brake = braking.Brake([0.0], None, [0.5], [4.0], Limits([1.0], [5.0], [50.0]))
+    tau = np.linspace(0.0, brake.duration, 20001)
+    _, _, v, a, j = brake.state(tau)
+    assert jerks[0, 0] == -50.0 and v.max() == pytest.approx(0.5 + 16.0 / 100.0, rel=1e-6)
+    assert a.min() == pytest.approx(-5.0) and np.abs(j).max() == 50.0
+    assert v[-1, 0] == 0.0 and a[-1, 0] == 0.0
+    assert abs(brake.axis_states([brake.duration * (1 - 1e-12)])[1][0, 0]) < 1e-9

@@ -74,6 +74,7 @@ import math
 
 import numpy as np
 
+from .braking import Brake
 from .interface import first_of, MotionTrajectory
 from .kernel import phase_cubics, ramp_phases, ramp_time
 from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_PRECISION,
@@ -92,6 +93,13 @@ MAX_SCALE = 8.0
 MAX_STARTS = 32
 #: Longest braking considered (s); a stop that needs longer is none (see StopTrajectory.found).
 MAX_BRAKING = 3.0
+#: A stop along the path is kept if it rests within this many times the per-axis brake's
+#: time (from t_stop): staying on the path (no deviation) is worth a somewhat longer stop.
+PATH_PREFERENCE = 10.0
+#: Samples of the brake and of the plan in the deviation measure (see path_deviation).
+DEVIATION_SAMPLES = 801
+#: The part of the remaining plan the brake is compared with, in brake durations from t_stop.
+DEVIATION_WINDOW = 3.0
 #: Points of the S-curve's sigma(tau) table that locate where sigma crosses a plan boundary
 #: (linear interpolation; 2^11 + 1 points: crossing times to ~1e-7 of the braking time).
 CROSSING_GRID = 2049
@@ -301,80 +309,170 @@ class _Problem:
         return float(self.traj.duration)
 
 
+def _configuration(sample):
+    """Return (position (K, L), orientation (K, 4) or None) of an array sample of a plan."""
+    orientation = getattr(sample, 'orientation', None)
+    position = sample.position if orientation is not None else sample[0]
+    return np.asarray(position, dtype=float), orientation
+
+
+def _with_configuration(sample, position, orientation):
+    """Return the array sample with its position (and orientation, pose plans) replaced."""
+    if orientation is None:
+        return (position,) + tuple(sample[1:])
+    return sample._replace(position=position, orientation=orientation)
+
+
+def _distance_to_polyline(points, vertices, chunk=256):
+    """Return the distance (K,) of points (K, L) to the polyline through vertices (M, L)."""
+    q0, q1 = vertices[:-1], vertices[1:]
+    if not len(q0):
+        return np.linalg.norm(points - vertices[0], axis=1)
+    d = q1 - q0
+    dd = np.maximum(np.sum(d * d, axis=1), DIVISOR_FLOOR)
+    out = np.empty(len(points))
+    for k in range(0, len(points), chunk):
+        p = points[k:k + chunk]
+        rel = p[:, None, :] - q0[None, :, :]
+        lam = np.clip(np.sum(rel * d[None], axis=2) / dd[None], 0.0, 1.0)
+        gap = rel - lam[:, :, None] * d[None]
+        out[k:k + chunk] = np.sqrt(np.sum(gap * gap, axis=2).min(axis=1))
+    return out
+
+
+def path_deviation(traj, t_stop, brake, limits):
+    """
+    Return an upper bound (in the linear axes' units) of the brake's distance from the path.
+
+    traj: the plan; brake: a Brake starting at t_stop (s).  The brake's
+    positions at DEVIATION_SAMPLES times are compared with the polyline of
+    the plan's positions at DEVIATION_SAMPLES times over [t_stop, t_stop +
+    DEVIATION_WINDOW brake.duration] (a part of the remaining path: the
+    distance to it bounds the distance to the whole).  Two margins make it a
+    bound for every instant and for the plan's curve itself: a braking
+    position between two samples dt apart is within (|v|_max + |a_max| dt)
+    dt / 2 of one of them (|v|_max the largest sampled speed), and a chord
+    of the plan within |a_max| dt^2 / 8 of its arc (|a_max| the norm of the
+    linear axes' acceleration limits).
+    """
+    if brake.duration <= 0.0:
+        return 0.0
+    lin = brake.linear
+    anorm = float(np.linalg.norm(limits.acceleration[:lin]))
+    tau = np.linspace(0.0, brake.duration, DEVIATION_SAMPLES)
+    points, _, velocity = brake.state(tau)[:3]
+    dt = tau[1] - tau[0]
+    speed = float(np.linalg.norm(velocity[:, :lin], axis=1).max()) + anorm * dt
+    end = min(float(traj.duration), t_stop + DEVIATION_WINDOW * brake.duration)
+    t_ref = np.linspace(t_stop, end, DEVIATION_SAMPLES)
+    reference = _configuration(traj.sample(t_ref))[0]
+    gap = float(_distance_to_polyline(points, reference).max())
+    dt_ref = t_ref[1] - t_ref[0]
+    return gap + 0.5 * speed * dt + 0.125 * anorm * dt_ref * dt_ref
+
+
 def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
                     rate: float = CHECK_RATE) -> 'StopTrajectory':
     """
-    Return a StopTrajectory: traj followed until t_stop, then brought to rest along its path.
+    Return a StopTrajectory: traj followed until t_stop, then brought to rest.
 
     traj: a planned Trajectory or PoseTrajectory (duration, sample(t),
     piece_boundaries, limits); t_stop in s on traj's time base (clipped to
     [0, duration]); limits: the Limits to keep (default traj.limits; for a
     pose plan on x, y, z and the true angular rates); rate: samples per
-    second of the dense limit check (Hz).  See the module docstring for the
-    method and its guarantees.
+    second of the dense limit check (Hz).  Along the path (a time-scaling)
+    where one rests within PATH_PREFERENCE times the per-axis brake's time,
+    else by that brake (see the module docstring).
     """
     limits = traj.limits if limits is None else limits
     duration = float(traj.duration)
     t_stop = min(max(float(t_stop), 0.0), duration)
     problem = _Problem(traj, limits, rate)
-    # The plan's own next rest (its end, or a waypoint of the stop mode) is always a valid
-    # stop; look for an earlier one, braking from one of the first MAX_STARTS starts.
+    now = traj.sample(np.array([t_stop]))
+    position, orientation = _configuration(now)
+    xv, xa, _ = traj.split_rates(now)
+    brake = Brake(position[0], None if orientation is None else orientation[0], xv[0], xa[0],
+                  limits)
+    # The plan's own next rest (its end, or a waypoint of the stop mode) is a stop along the
+    # path; look for an earlier one, braking from one of the first MAX_STARTS starts.
+    deadline = t_stop + min(MAX_BRAKING, PATH_PREFERENCE * brake.duration)
     later = problem.bounds[(problem.bounds > t_stop) & (problem.bounds < duration)]
     starts = np.concatenate(([t_stop], later))
     best_rest = problem.first_rest(starts)
     best_start, best_curve = best_rest, None
     for t_b in starts[:MAX_STARTS].tolist():
-        if t_b >= best_rest:
+        if t_b >= min(best_rest, deadline):
             break
-        curve = problem.fastest_brake(t_b, min(best_rest - t_b, MAX_BRAKING))
+        curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b)
         if curve is not None and t_b + curve.duration < best_rest:
             best_rest, best_start, best_curve = t_b + curve.duration, t_b, curve
-    return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
+    if best_rest <= deadline:
+        return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
+    return StopTrajectory(traj, t_stop, t_stop, None, limits, brake=brake,
+                          deviation=path_deviation(traj, t_stop, brake, limits))
 
 
 class StopTrajectory(MotionTrajectory):
     """
-    A plan followed until braking starts, then time-scaled to rest along its path.
+    A plan followed until braking starts, then brought to rest within the limits.
 
     Built by :func:`stop_trajectory`.  Same time base and sampling API as
     the plan (a Trajectory's (p, v, a, j) tuples, or a PoseTrajectory's
     PoseSample with sample_uniform giving (t, PoseSample)):
 
-    - duration: time of rest in s (from the plan's t = 0).
+    - method: 'time-scaling' (the plan's path, time-scaled to rest, or the
+      plan's own next rest) or 'brake' (every axis braked by its own
+      jerk-limited profile from t_stop, :mod:`~pickplace_ros.planner.braking`).
+    - duration, rest_time: time of rest in s (from the plan's t = 0).
+    - path_deviation: an upper bound of the distance of the braking
+      positions from the planned path, in the linear axes' units (m for
+      poses, position only); 0.0 for a time-scaling.
     - t_stop: when the stop was asked for, s; brake_start: when braking
-      starts (>= t_stop; the plan is followed unchanged until then);
-      curve: the SCurve of sigma' (None when the plan's own rest is used);
-      sigma_end: the plan time whose configuration is the rest.
-    - found: False if no stop came within MAX_BRAKING s of t_stop (no
-      braking start among the first MAX_STARTS was feasible): the stop is
-      then the plan's own next rest, which may be far off.
-    - end_position: (D,) the rest position, a point of the plan's path (3
-      for a pose plan, whose end_orientation (4,) is the rest orientation);
-      waypoints: (2, D) the pick and end_position.
+      starts (>= t_stop; the plan is followed unchanged until then; t_stop
+      for a brake); curve: the SCurve of sigma' (None when the plan's own
+      rest or a brake is used); brake: the Brake or None; sigma_end: the
+      plan time whose configuration is the rest (None for a brake).
+    - found: True (a stop within the limits always exists; kept for
+      callers of the time when it could be False).
+    - end_position: (D,) the rest position (3 for a pose plan, whose
+      end_orientation (4,) is the rest orientation); waypoints: (2, D) the
+      pick and end_position.
     - original: the plan; limits, mode, effective_blend_radii,
       effective_blend_angles and input_index (pose plans): the plan's.
     """
 
-    def __init__(self, original, t_stop, brake_start, curve, limits=None):
+    def __init__(self, original, t_stop, brake_start, curve, limits=None, brake=None,
+                 deviation=0.0):
         self.original = original
         self.t_stop = float(t_stop)
         self.brake_start = float(brake_start)
         self.curve = curve
+        self.brake = brake
+        self.method = 'time-scaling' if brake is None else 'brake'
+        self.path_deviation = float(deviation)
         self.limits = original.limits if limits is None else limits
         self.mode = original.mode
         self.effective_blend_radii = original.effective_blend_radii
         self.effective_blend_angles = getattr(original, 'effective_blend_angles', None)
         self.input_index = getattr(original, 'input_index', None)
         self.flat_uniform = original.flat_uniform
-        braking = 0.0 if curve is None else curve.duration
-        self.duration = self.brake_start + braking
-        self.sigma_end = self.brake_start + (0.0 if curve is None else curve.distance)
-        self.found = curve is not None or self.duration - self.t_stop <= MAX_BRAKING
-        end = original.sample(self.sigma_end)
-        self.end_position = np.array(end[0], dtype=float)
-        orientation = getattr(end, 'orientation', None)
-        if orientation is not None:
-            self.end_orientation = np.array(orientation, dtype=float)
+        self.found = True
+        if brake is not None:
+            self.duration = self.brake_start + brake.duration
+            self.sigma_end = None
+            self.end_position = brake.end_position.copy()
+            if brake.q0 is not None:
+                self.end_orientation = brake.end_orientation.copy()
+        else:
+            braking = 0.0 if curve is None else curve.duration
+            self.duration = self.brake_start + braking
+            self.sigma_end = self.brake_start + (0.0 if curve is None else curve.distance)
+            end = original.sample(self.sigma_end)
+            self.end_position = np.array(end[0], dtype=float)
+            orientation = getattr(end, 'orientation', None)
+            if orientation is not None:
+                self.end_orientation = np.array(orientation, dtype=float)
+        self.rest_time = self.duration
         self.waypoints = np.vstack([original.sample(0.0)[0], self.end_position])
 
     @property
@@ -392,6 +490,8 @@ class StopTrajectory(MotionTrajectory):
         """
         own = np.asarray(self.original.piece_boundaries, dtype=float)
         out = [own[own < self.brake_start], [self.brake_start]]
+        if self.brake is not None:
+            out.append(self.brake_start + self.brake.phase_ends)
         if self.curve is not None:
             out.append(self.brake_start + self.curve.starts[1:])
             crossed = own[(own > self.brake_start) & (own < self.sigma_end)]
@@ -414,6 +514,9 @@ class StopTrajectory(MotionTrajectory):
         """
         scalar = np.ndim(t) == 0
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.brake is not None:
+            out = self._sample_brake(t)
+            return first_of(out) if scalar else out
         rest = t >= self.duration
         braking = (t >= self.brake_start) & ~rest
         # Where the plan is read: t before braking, sigma(t) while braking, the rest after.
@@ -432,6 +535,26 @@ class StopTrajectory(MotionTrajectory):
             r[rest] = 0.0
         out = self.original.join_rates(x, rates)
         return first_of(out) if scalar else out
+
+    def _sample_brake(self, t):
+        """Return the array sample at times t (K,) s of a stop by the per-axis brake."""
+        braking = t >= self.brake_start
+        x = self.original.sample(np.where(braking, self.brake_start, t))
+        if not braking.any():
+            return x
+        position, orientation = _configuration(x)
+        position = np.array(position, dtype=float)
+        rates = [np.array(r, dtype=float) for r in self.original.split_rates(x)]
+        # At and after duration exactly the rest (t - brake_start may round below it).
+        tau = np.where(t >= self.duration, self.brake.duration, t - self.brake_start)
+        p, q, v, a, j = self.brake.state(tau[braking])
+        position[braking] = p
+        if orientation is not None:
+            orientation = np.array(orientation, dtype=float)
+            orientation[braking] = q
+        for r, value in zip(rates, (v, a, j)):
+            r[braking] = value
+        return self.original.join_rates(_with_configuration(x, position, orientation), rates)
 
     def split_rates(self, sample):
         """Return (v, a, j) (K, D) of a sample: the plan's limited rates."""

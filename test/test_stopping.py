@@ -518,6 +518,38 @@ def test_dense_pose_paths_always_stop(seed):
         assert stop.found and stop.rest_time - t_stop <= 5.0
 
 
+@pytest.mark.parametrize('mode', ['fast', 'normal'])
+def test_pose_brake_keeps_the_true_rates(mode, monkeypatch):
+    """
+    The per-axis brake of a pose plan (forced: PATH_PREFERENCE = 0) on a dense helix.
+
+    The pose blends run at reduced rotational limits, so a time-scaling
+    usually exists there; forcing the brake checks its orientation (Magnus
+    integration of omega) against quaternion differences and its 6 limits.
+    """
+    monkeypatch.setattr(stopping, 'PATH_PREFERENCE', 0.0)
+    rng = np.random.default_rng(7)
+    n = 40
+    pos = dense_helix(n)
+    rotvec = np.cumsum(rng.normal(scale=0.05, size=(n, 3)), axis=0)
+    angle = np.linalg.norm(rotvec, axis=1)[:, None]
+    quats = np.hstack([np.sin(0.5 * angle) * rotvec / angle, np.cos(0.5 * angle)])
+    traj = plan_poses(pos, quats, np.full(n, 0.05), np.full(n, 0.1), LIMITS6, mode=mode)
+    for t_stop in (0.37 * traj.duration,):
+        stop = check_pose_stop(traj, pos, t_stop)
+        assert stop.method == 'brake' and stop.path_deviation > 0.0
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(stops())
+def test_forced_brake_properties(case):
+    """Any plan, any mode, any instant, braked per axis (forced): every check holds."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(stopping, 'PATH_PREFERENCE', 0.0)
+        stop = check_stop(*case)
+    assert stop.method == 'brake' or stop.duration == case[3]
+
+
 @pytest.mark.parametrize('period', [0.0, 0.5, 1.0])
 def test_stop_in_the_first_and_last_period(period):
     """Stops within the first and the last 1 ms period of a dense plan and of the L."""

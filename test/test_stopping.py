@@ -24,8 +24,8 @@ samples, and a closed-form stop on a straight line.
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, MODES, plan, plan_poses
 from pickplace_ros.planner import braking, stopping
+from pickplace_ros.planner import Limits, MODES, plan, plan_poses
 from pickplace_ros.planner.stopping import stop_trajectory, StopTrajectory
 import pytest
 import trajcheck

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A jerk-limited stop along the planned path: a time-scaling of the rest of a plan.
+A jerk-limited stop: a time-scaling of the rest of a plan, else a per-axis brake.
 
 Stopping a running trajectory x(t) at t_stop must keep the position,
 velocity and acceleration continuous (the controller follows the setpoints),
@@ -47,8 +47,17 @@ start |s'| / (1 - s) ~ 2 / tau for every S-curve with s'(0) = 0; such a
 phase must therefore come well after braking starts.  On densely blended
 paths (waypoints millimetres apart) these phases recur every few
 milliseconds and no braking start exists.  The search tries MAX_STARTS
-starts and MAX_BRAKING s of braking at most, and StopTrajectory.found tells
-whether a stop came within MAX_BRAKING s of t_stop.
+starts and MAX_BRAKING s of braking at most.
+
+The fallback that always exists: every axis braked from its state at
+t_stop by its own time-optimal jerk-limited profile
+(:mod:`~pickplace_ros.planner.braking`), which keeps every per-axis limit
+from any state within them but leaves the path.  The stop is the
+time-scaling (or the plan's own next rest) if it rests within
+PATH_PREFERENCE times the brake's time of t_stop, else the brake; the
+result says which (``method``), when it rests (``rest_time``) and how far
+the brake may stray from the remaining path (``path_deviation``, an upper
+bound from samples, see :func:`path_deviation`).
 
 The dense check evaluates y', y'', y''' analytically (from the plan's own
 derivatives) at CHECK_RATE samples per second of braking, at the S-curve's
@@ -64,7 +73,9 @@ coordinates, so omega_y = omega_x(sigma) s, and so on by the chain rule);
 the limits checked are the 6 of the pose plan, on the true angular rates.
 
 If the plan comes to rest (at its place, or at a waypoint of the stop mode)
-before any braking would, that rest is the stop.  The plan's motion from t =
+before any braking would, that rest is the stop.  Pose plans brake their
+linear axes and their true angular rates per axis; the orientation is then
+integrated from the angular velocity.  The plan's motion from t =
 0 to t_stop is kept unchanged: the stop is a trajectory on the plan's time
 base (sample(t) for t <= t_stop is the plan's), so a stream that has
 published samples k / rate <= t_stop continues with the same k.

@@ -227,22 +227,31 @@ def test_stop_at_cruise_is_as_fast_as_the_limits(client, recorder, limits, rate_
            f'deceleration {-a[:, 0].min():.4f} m/s^2, {len(t)} setpoints, none lost')
 
 
-def test_stop_without_a_braking_start_is_refused(client, recorder):
+def test_stop_without_a_braking_start_still_stops(client, recorder, limits):
     """
-    On a densely blended path (all pieces at a jerk limit) stop says no; the stream runs on.
+    On a densely blended path (all pieces at a jerk limit) stop still stops, within the limits.
 
     No time-scaling of such a path keeps the jerk limit (see planner/stopping.py): the
-    stop answers success: false with the reason instead of searching for hours, and the
-    stream arrives whole, as planned.
+    stop brakes every axis by its own jerk-limited profile instead (planner/braking.py).
+    Before, it answered success: false and the stream ran on to the place.  Checked on
+    the received setpoints: every k once, at rest at the end, well before the place,
+    velocity and acceleration within the limits, and the jerk of the differences.
     """
+    vmax, amax, jmax = limits
     first = client.plan(make_request(helix(60), (), execute=True))
     assert first.success, first.message
     assert recorder.wait_for_count(50, 10.0)
     stopped = client.stop(timeout=30.0)
-    assert not stopped.success
-    assert 'no stop along the planned path' in stopped.message
-    count, _, _ = check_whole_stream(recorder, first, 100.0)
-    assert count == len(first.trajectory.points)
+    assert stopped.success, stopped.message
+    recorder.wait_until_quiet(0.5, timeout=first.motion_time + 10.0)
+    rec = recorder.arrays()
+    stamp = messages.duration_from_msg(first.trajectory.header.stamp)
+    check_sequence(rec, 100.0, stamp)  # every k once, in order, at rest at the end
+    t, v, a = rec['t'], rec['velocity'], rec['acceleration']
+    assert t[-1] < first.motion_time - 0.2, 'stopped well before the place'
+    assert np.all(np.abs(v) <= vmax * (1 + 1e-9)) and np.all(np.abs(a) <= amax * (1 + 1e-9))
+    dt = np.diff(t)[:, None]
+    assert np.all(np.abs(np.diff(a, axis=0)) / dt <= jmax * (1 + 2e-9 / dt + 1e-9))
 
 
 # ------------------------------------------------------------------ load

@@ -118,10 +118,14 @@ class Brake:
         self._end = p
         self.end_position = p[:self.linear].copy()
         self.q0 = None if q0 is None else np.asarray(q0, dtype=float)
-        if self.q0 is not None:
-            self._grid = np.arange(0.0, self.duration + ORIENTATION_STEP, ORIENTATION_STEP)
-            self._grid_q = self._integrate_grid()
-            self.end_orientation = self._orientation(np.array([self.duration]))[0]
+        # The orientation grid is integrated on first use: a stop that keeps the
+        # time-scaling builds its Brake only to compare durations.
+        self._grid = self._grid_q = None
+
+    @property
+    def end_orientation(self):
+        """Return the rest orientation (4,) (pose plans)."""
+        return self._orientation(np.array([self.duration]))[0]
 
     def axis_states(self, tau):
         """Return (x, v, a, j) (K, D) at times tau (K,) s from the braking start."""
@@ -156,17 +160,25 @@ class Brake:
 
     def _integrate_grid(self):
         """Return the orientations (G, 4) at the grid times."""
-        steps = self._steps(self._grid[:-1], np.diff(self._grid))
-        out = np.empty((self._grid.size, 4))
-        out[0] = self.q0
-        for k in range(1, self._grid.size):
-            # Only the chain of products is sequential; renormalised against drift.
-            q = rotation.multiply(steps[k - 1], out[k - 1])
-            out[k] = q / math.sqrt(float(q @ q))
-        return out
+        steps = self._steps(self._grid[:-1], np.diff(self._grid)).tolist()
+        out = [tuple(self.q0.tolist())]
+        for x1, y1, z1, w1 in steps:
+            # Only the chain of products is sequential: the Hamilton product in scalars
+            # (numpy's per-call cost would dominate), renormalised against drift.
+            x2, y2, z2, w2 = out[-1]
+            q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                 w1 * y2 + y1 * w2 + z1 * x2 - x1 * z2,
+                 w1 * z2 + z1 * w2 + x1 * y2 - y1 * x2,
+                 w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
+            norm = math.sqrt(sum(c * c for c in q))
+            out.append(tuple(c / norm for c in q))
+        return np.array(out)
 
     def _orientation(self, tau):
         """Return the orientations (K, 4) at times tau (K,) s (clipped to [0, duration])."""
+        if self._grid is None:
+            self._grid = np.arange(0.0, self.duration + ORIENTATION_STEP, ORIENTATION_STEP)
+            self._grid_q = self._integrate_grid()
         tau = np.clip(tau, 0.0, self.duration)
         k = np.clip(np.searchsorted(self._grid, tau, side='right') - 1, 0, self._grid.size - 1)
         q = rotation.multiply(self._steps(self._grid[k], tau - self._grid[k]), self._grid_q[k])

@@ -22,8 +22,10 @@ by every process a test starts (nodes, clients).
 
 
 import os
+import time
 
 import hypothesis
+import numpy as np
 import pytest
 
 
@@ -87,20 +89,55 @@ def ros_env(ros_domain_id):
     return env
 
 
-@pytest.fixture(scope='module')
-def session(request, ros_domain_id):
+@pytest.fixture(scope='session')
+def planner_client(ros_domain_id):
     """
-    Start one planner node for the test module; stop it (SIGINT, then kill) at the end.
+    Return one PlannerClient for the whole test run, spun in its own thread.
 
-    The node is named after the module. A module that needs other arguments defines its own.
+    Every module's node is found by this one client: its DDS participant
+    and discovery outlive the nodes, which saves seconds per node started.
     """
-    from pickplace_ros.client import PlannerSession  # rclpy only once os.environ is set
-    name = request.module.__name__.rpartition('.')[2]
-    with PlannerSession(ros_domain_id, name=name) as planner:
+    from pickplace_ros.client import PlannerClient  # rclpy only once os.environ is set
+    with PlannerClient(ros_domain_id, name='pickplace_tests') as planner:
         yield planner
 
 
 @pytest.fixture(scope='module')
-def client(session):
-    """Return the module's PlannerClient (the session's, spun in its own thread)."""
-    return session.client
+def session(ros_domain_id, planner_client):
+    """
+    Start one planner node for the test module; stop it (SIGINT, then kill) at the end.
+
+    A module that needs other arguments defines its own.
+    """
+    from pickplace_ros.client import PlannerSession
+    with PlannerSession(ros_domain_id, client=planner_client) as planner:
+        yield planner
+
+
+@pytest.fixture(scope='module')
+def client(session, planner_client):
+    """Return the client talking to the module's node (planner_client)."""
+    return planner_client
+
+
+@pytest.fixture(scope='module')
+def limits(client):
+    """Return the node's translational limits: vmax, amax, jmax, each (3,), m/s, m/s^2, m/s^3."""
+    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
+    return tuple(np.asarray(values[name], dtype=float)[:3]
+                 for name in ('max_velocity', 'max_acceleration', 'max_jerk'))
+
+
+@pytest.fixture
+def recorder(client):
+    """
+    Subscribe to ~/setpoints (matched to the node's publisher) for one test.
+
+    Matching is seen from this side; the node's writer matches the new
+    reader on its own discovery: give it a moment, so that a stream started
+    next is received from its first setpoint.
+    """
+    rec = client.record_setpoints()
+    time.sleep(0.3)
+    yield rec
+    rec.close()

@@ -56,8 +56,8 @@ def line_figures():
 
 
 def helix(n):
-    """Return the first n waypoints, 5 mm apart, of a 0.3 m helix (m)."""
     """Return the first n waypoints, 5 mm apart, on a helix of radius 0.3 m."""
+    angle = np.arange(n) * 0.005 / 0.3
     return np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(n)])
 
 

@@ -32,7 +32,7 @@ BUILD_INPUTS := package.xml setup.py setup.cfg $(wildcard resource/*) $(wildcard
     $(wildcard pickplace_interfaces/action/*.action)
 BUILD_STAMP := install/.pickplace-build-stamp
 
-.PHONY: env build test lint demo bench clean distclean
+.PHONY: env build test lint demo bench soak clean distclean
 
 SETUP_STAMP := .venv/.pickplace-setup-stamp
 
@@ -69,6 +69,12 @@ $(BENCH_STAMP): requirements/bench.txt $(SETUP_STAMP)
 
 bench: build $(BENCH_STAMP)
 	@$(ROS_ENV) python bench/run.py
+
+# A seeded random campaign over every mode, verified from samples; resumable (SOAK_STATE).
+SOAK_SEEDS ?= 0:10000
+SOAK_STATE ?= soak_state.jsonl
+soak: build
+	@$(ROS_ENV) nice -n 19 python bench/soak.py --seeds $(SOAK_SEEDS) --state $(SOAK_STATE)
 
 clean:
 	rm -rf build install log .pytest_cache

@@ -1,0 +1,204 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""
+A seeded random campaign verifying plans from their samples: python bench/soak.py.
+
+Each seed draws one request: 2-50 waypoints, 1-6 axes or 6-D poses, per-axis
+limits differing up to 100x between axes, blend radii from 0 to beyond the
+segment lengths, and degenerate geometry (colinear runs, reversals,
+duplicates, 180-degree turns).  It is planned in every mode of MODES and
+each trajectory is checked with test/trajcheck.py from its samples (limits,
+continuity, endpoints, derivatives, geometry against the request's radii;
+check_pose_all for poses), and the motion times compared (fast <= stop,
+optimal <= fast when 'optimal' is a mode).
+
+Runs on all cores (multiprocessing), prints a progress line, appends each
+finished seed to a state file (JSON lines; a rerun skips those seeds) and
+prints a summary: trajectories, samples, the worst ratio per check (peak /
+limit, fast / stop, optimal / fast) and the seeds of any failure.
+
+    python bench/soak.py --seeds 0:100000 --state soak_state.jsonl [--processes N]
+"""
+
+import argparse
+import json
+import multiprocessing
+import os
+import sys
+import time
+import traceback
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test'))
+import trajcheck  # noqa: E402  (the test helpers: one copy of every check)
+from pickplace_ros.planner import MODES, plan, plan_poses  # noqa: E402, I100
+
+#: Slack on the motion-time comparisons (relative): rounding of the speed sweeps.
+TIME_SLACK = 1e-9
+#: Uniform sampling rate of the checks (Hz), plus every piece boundary.
+CHECK_RATE = 1000.0
+
+
+def draw_path(rng, n, dim):
+    """Return (n, dim) waypoints with degenerate geometry mixed in."""
+    pts = rng.uniform(-1.0, 1.0, size=(n, dim)) * rng.choice([0.01, 0.1, 1.0])
+    for i in range(1, n):
+        kind = rng.uniform()
+        if kind < 0.08:
+            pts[i] = pts[i - 1]                                   # duplicate
+        elif kind < 0.16 and i >= 2:
+            pts[i] = pts[i - 1] + rng.uniform(0.1, 2.0) * (pts[i - 1] - pts[i - 2])  # colinear
+        elif kind < 0.24 and i >= 2:
+            pts[i] = pts[i - 1] - rng.uniform(0.1, 2.0) * (pts[i - 1] - pts[i - 2])  # 180 turn
+        elif kind < 0.30 and i >= 2:
+            pts[i] = pts[i - 2]                                   # reversal onto the last
+    if np.abs(pts - pts[0]).max() <= 1e-6:
+        pts[-1] += 0.3
+    return pts
+
+
+def draw_case(seed):
+    """Return (kind, waypoints, quaternions or None, radii, angles or None, limits)."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 51))
+    pose = rng.uniform() < 0.25
+    dim = 6 if pose else int(rng.integers(1, 7))
+    pts = draw_path(rng, n, 3 if pose else dim)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    scale = float(np.median(seg[seg > 0])) if np.any(seg > 0) else 1.0
+    radii = rng.uniform(0.0, 1.0, n) * scale * rng.choice([0.0, 0.1, 0.5, 2.0])
+    limits = trajcheck.random_limits(rng, dim, rng.uniform(0.2, 2.0), 100.0)
+    if not pose:
+        return 'path', pts, None, radii, None, limits
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    turn = np.cumsum(rng.uniform(-1.0, 1.0, n)) * rng.choice([0.0, 0.3, 1.5])
+    quats = np.hstack([axes * np.sin(0.5 * turn)[:, None], np.cos(0.5 * turn)[:, None]])
+    angles = rng.uniform(0.0, 0.6, n) * rng.choice([0.0, 1.0])
+    return 'poses', pts, quats, radii, angles, limits
+
+
+def peak_ratio(traj, limits):
+    """Return the largest sampled peak / limit over v, a, j and every axis."""
+    t = np.union1d(trajcheck_times(traj), traj.piece_boundaries)
+    v, a, j = traj.rates(t)
+    return max(float((np.abs(x).max(axis=0) / lim).max())
+               for x, lim in ((v, limits.velocity), (a, limits.acceleration), (j, limits.jerk)))
+
+
+def trajcheck_times(traj):
+    """Return the uniform check times (K,) s of traj."""
+    return np.append(np.arange(0.0, traj.duration, 1.0 / CHECK_RATE), traj.duration)
+
+
+def run_seed(seed):
+    """Plan and check one seed in every mode; return its result dict (JSON-serialisable)."""
+    out = {'seed': seed, 'trajectories': 0, 'samples': 0, 'failures': [],
+           'limit': 0.0, 'fast_over_stop': 0.0, 'optimal_over_fast': 0.0}
+    kind, pts, quats, radii, angles, limits = draw_case(seed)
+    durations = {}
+    for mode in MODES:
+        try:
+            if kind == 'path':
+                traj = plan(pts, radii, limits, mode=mode)
+                trajcheck.check_all(traj, pts, radii, limits, rate=CHECK_RATE)
+            else:
+                traj = plan_poses(pts, quats, radii, angles, limits, mode=mode)
+                trajcheck.check_pose_all(traj, pts, quats, limits, rate=CHECK_RATE)
+            out['limit'] = max(out['limit'], peak_ratio(traj, limits))
+            out['trajectories'] += 1
+            out['samples'] += int(traj.duration * CHECK_RATE) + len(traj.piece_boundaries)
+            durations[mode] = traj.duration
+        except Exception as exc:  # a failure of any kind is a finding: keep the seed
+            out['failures'].append(f'{mode}: {type(exc).__name__}: {exc}'[:400])
+            out['traceback'] = traceback.format_exc()[-2000:]
+    for key, small, large in (('fast_over_stop', 'fast', 'stop'),
+                              ('optimal_over_fast', 'optimal', 'fast')):
+        if small in durations and large in durations and durations[large] > 0.0:
+            ratio = durations[small] / durations[large]
+            out[key] = ratio
+            if ratio > 1.0 + TIME_SLACK:
+                out['failures'].append(f'{small} slower than {large}: ratio {ratio:.12g}')
+    return out
+
+
+def summarise(results):
+    """Return the summary dict of result dicts."""
+    return {'seeds': len(results),
+            'trajectories': sum(r['trajectories'] for r in results),
+            'samples': sum(r['samples'] for r in results),
+            'worst': {key: max((r[key] for r in results), default=0.0)
+                      for key in ('limit', 'fast_over_stop', 'optimal_over_fast')},
+            'failed_seeds': sorted(r['seed'] for r in results if r['failures'])}
+
+
+def load_state(path):
+    """Return the result dicts already in the state file (none if it does not exist)."""
+    if not path or not os.path.exists(path):
+        return []
+    with open(path) as handle:
+        return [json.loads(line) for line in handle if line.strip()]
+
+
+def campaign(seeds, state=None, processes=None, progress=True):
+    """
+    Run the seeds not yet in the state file; return the summary of all of them.
+
+    seeds: iterable of ints; state: path of the JSON-lines state file (or
+    None: nothing kept); processes: worker count (default all cores).
+    """
+    done = load_state(state)
+    finished = {r['seed'] for r in done}
+    todo = [s for s in seeds if s not in finished]
+    start = time.monotonic()
+    handle = open(state, 'a') if state else None
+    try:
+        with multiprocessing.Pool(processes or os.cpu_count()) as pool:
+            for k, result in enumerate(pool.imap_unordered(run_seed, todo, chunksize=4), 1):
+                done.append(result)
+                if handle:
+                    handle.write(json.dumps(result) + '\n')
+                    handle.flush()
+                if progress and (k % 20 == 0 or k == len(todo)):
+                    rate = k / max(time.monotonic() - start, 1e-9)
+                    bad = sum(1 for r in done if r['failures'])
+                    print(f'\r{k}/{len(todo)} seeds, {rate:.1f}/s, {bad} failing, '
+                          f'eta {(len(todo) - k) / rate:.0f} s', end='', file=sys.stderr,
+                          flush=True)
+    finally:
+        if handle:
+            handle.close()
+    if progress and todo:
+        print(file=sys.stderr)
+    return summarise(done)
+
+
+def main():
+    """Parse the arguments, run the campaign, print the summary; exit 1 on any failure."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--seeds', default='0:1000', help='first:last (exclusive)')
+    parser.add_argument('--state', default='soak_state.jsonl')
+    parser.add_argument('--processes', type=int, default=None)
+    args = parser.parse_args()
+    first, last = (int(x) for x in args.seeds.split(':'))
+    summary = campaign(range(first, last), args.state, args.processes)
+    print(json.dumps(summary, indent=1))
+    return 1 if summary['failed_seeds'] else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

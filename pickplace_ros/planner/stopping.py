@@ -100,8 +100,9 @@ SEARCH_RATE = 1000.0
 MAX_SCALE = 8.0
 #: Braking starts tried (t_stop and the next plan boundaries): a plan whose every piece is
 #: at a jerk limit (dense blends) admits no braking start, and trying each of its 100,000
-#: boundaries would take hours.
-MAX_STARTS = 32
+#: boundaries would take hours.  Since the per-axis brake always exists, 8 (not 32): the
+#: search is most of a stop's cost, and a node computes the stop while the stream runs.
+MAX_STARTS = 8
 #: Longest braking considered (s); a stop that needs longer is none (see StopTrajectory.found).
 MAX_BRAKING = 3.0
 #: A stop along the path is kept if it rests within this many times the per-axis brake's

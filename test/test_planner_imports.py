@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The core planner imports numpy and the standard library only; no module imports in a circle.
+The core imports numpy, scipy (the optimal mode's LP) and the stdlib only; no import circles.
 
 Both read the sources (ast), so an import hidden inside a function counts as
 much as one at the top of a module.
@@ -38,12 +38,13 @@ def _imported_modules(path):
             yield node.module.split('.')[0]
 
 
-def test_planner_sources_import_numpy_and_stdlib_only():
+def test_planner_sources_import_numpy_scipy_and_stdlib_only():
     files = [f for f in os.listdir(PLANNER) if f.endswith('.py')]
     assert 'sequencing.py' in files and 'kernel.py' in files
     for name in files:
         for module in _imported_modules(os.path.join(PLANNER, name)):
-            assert module == 'numpy' or module in sys.stdlib_module_names, (name, module)
+            allowed = module in ('numpy', 'scipy') or module in sys.stdlib_module_names
+            assert allowed, (name, module)
 
 
 def test_planner_import_pulls_in_no_ros():

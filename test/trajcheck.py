@@ -153,12 +153,20 @@ def random_limits(rng, dim, base, spread):
                   50 * base * rng.uniform(1.0, spread, dim))
 
 
-def plan_every_mode(waypoints, radii, limits):
-    """Plan in every mode and run check_all on each; return {mode: Trajectory}."""
+def plan_every_mode(waypoints, radii, limits, modes=MODES):
+    """
+    Plan in every mode (or those given) and run check_all on each; return {mode: Trajectory}.
+
+    optimal is checked never to be slower than fast (relative 1e-9).
+    """
     out = {}
-    for mode in MODES:
+    for mode in modes:
         out[mode] = plan(waypoints, radii, limits, mode=mode)
         check_all(out[mode], waypoints, radii, limits)
+    if 'optimal' in out:
+        fast = out.get('fast') or plan(waypoints, radii, limits, mode='fast')
+        assert out['optimal'].duration <= fast.duration * (1 + 1e-9), (out['optimal'].duration,
+                                                                       fast.duration)
     return out
 
 

@@ -25,6 +25,8 @@ The laws are chosen by name at the API edge (:func:`law_for`, used by
 - ``normal``, ``special`` (:class:`LloydHaywardLaw`): the conventional
   Lloyd-Hayward blend, two variants.
 - ``stop`` (:class:`StopLaw`): rest at every waypoint.
+- ``optimal`` (:class:`OptimalLaw`): the minimum-time motion inside the
+  blend spheres (:mod:`~pickplace_ros.planner.optimal`).
 
 Adding a law is one new class and one registry entry:
 
@@ -50,6 +52,7 @@ import numpy as np
 from . import lloyd_hayward
 from .errors import PlanningError
 from .fast_blend import add_blend, Corner
+from .optimal import plan_optimal
 from .path import Path
 from .sequencing import assemble, Blend, speeds_equal, speeds_fast, stop_everywhere_time
 from .trajectory import Trajectory
@@ -200,12 +203,28 @@ class StopLaw(BlendLaw):
         return assemble(path, self.name, [0.0] * n, [0.0] * n, [None] * (n + 1))
 
 
+class OptimalLaw(FastLaw):
+    """
+    The minimum-time motion inside the blend spheres, seeded by and never slower than fast.
+
+    See :mod:`~pickplace_ros.planner.optimal`; the orientation bound is
+    fast's (the pose planner checks the true rates of the result too).
+    """
+
+    name = 'optimal'
+
+    def plan(self, path, balls=None, peaks=None):
+        """Return the optimal plan; balls and peaks as for optimal.plan_optimal."""
+        return plan_optimal(path, path.limits, super().plan(path), balls=balls, peaks=peaks)
+
+
 # The registry, in the order MODES lists the laws.
 _LAWS = {law.name: law for law in (
-    FastLaw(), LloydHaywardLaw('normal'), LloydHaywardLaw('special'), StopLaw())}
+    FastLaw(), LloydHaywardLaw('normal'), LloydHaywardLaw('special'), StopLaw(), OptimalLaw())}
 
 #: The blend modes: seed 000's time-optimal blend, the Lloyd-Hayward blend
-#: (two variants) and stopping at every waypoint.
+#: (two variants), stopping at every waypoint, and the minimum-time motion
+#: inside the blend spheres (:mod:`.optimal`).
 MODES = tuple(_LAWS)
 
 

@@ -107,6 +107,12 @@ PARALLEL_PRECISION).
 Modes: every law of :mod:`~pickplace_ros.planner.blend_laws`, in 6-D as
 :func:`~pickplace_ros.planner.api.plan` uses them; a blending law supplies
 the bound on the rotation inside its blends (``BlendLaw.rate_bounds``).
+``optimal`` (:mod:`~pickplace_ros.planner.optimal`) keeps each blend inside
+its position ball (the effective radius) and its rotation zone (the
+effective angle, a ball in the tangent coordinates) and plans in the plane
+of the two 6-D segments with the fast law's corner limits; the true angular
+rates are then checked on dense samples and the time scaled uniformly if
+one exceeds its limit.
 """
 
 from collections import namedtuple
@@ -121,12 +127,16 @@ from .interface import MotionTrajectory
 from .limits import Limits
 from .path import as_budgets, as_waypoints, clamp_radii, group_max, Path, per_input
 from .path import reduce_waypoints
-from .sampling import DENSE_PER_PIECE
+from .sampling import DENSE_PER_PIECE, peak_ratios
 from .stopping import stop_trajectory, StopTrajectory
 from .tolerances import PARALLEL_PRECISION
 
 #: The largest orientation zone used (rad); larger requests are clamped to it.
 MAX_BLEND_ANGLE = 0.5 * math.pi
+
+#: Samples per piece and relative margin of the optimal mode's check of the true angular rates.
+RATE_SAMPLES = 64
+RATE_SAMPLING_MARGIN = 1e-6
 
 #: One sample of a :class:`PoseTrajectory`; each field (K, 3) or (3,), orientation (K, 4).
 PoseSample = namedtuple('PoseSample', (
@@ -281,7 +291,12 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
         zone[1:-1] = np.maximum(eps_in[1:-1] * e_rot[:-1], eps_out[1:-1] * e_rot[1:])
     path = path.with_budgets(eps_in, eps_out, per_input(radius, members, n))
     corner_limits = _corner_limits(path, law)
-    plan6 = law.plan(path.with_budgets(eps_in, eps_out, path.input_radii, corner_limits))
+    path6 = path.with_budgets(eps_in, eps_out, path.input_radii, corner_limits)
+    if law.name == 'optimal':
+        plan6 = law.plan(path6, balls=_optimal_balls(radius, zone),
+                         peaks=_true_rates(signed[kept], kept, radius, zone))
+    else:
+        plan6 = law.plan(path6)
     # Where the speed planning chose to stop rather than blend there is no deviation.
     blended = np.zeros(m_count, dtype=bool)
     blended[[iv[1] for iv in plan6.intervals if iv[0] == 'blend']] = True
@@ -289,6 +304,23 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
     zone[~blended] = 0.0
     return PoseTrajectory(plan6, signed[kept], kept, per_input(radius, members, n),
                           per_input(zone, members, n))
+
+
+def _optimal_balls(radius, zone):
+    """Return per planned pose the optimal law's regions: position ball and rotation zone."""
+    return [[] if r <= 0.0 and z <= 0.0 else
+            [(np.arange(3), float(r)), (np.arange(3, 6), float(z))]
+            for r, z in zip(radius, zone)]
+
+
+def _true_rates(orientations, kept, radius, zone):
+    """Return the optimal law's check of a 6-D plan: peaks of the true angular rates."""
+    def peaks(plan6):
+        pose = PoseTrajectory(plan6, orientations, kept, radius, zone)
+        report = peak_ratios(*pose.rates(pose.dense_times(RATE_SAMPLES)), pose.limits)
+        # Sampled, not exact: a relative hair covers the peaks between the samples.
+        return {k: v * (1.0 + RATE_SAMPLING_MARGIN) for k, v in report.items()}
+    return peaks
 
 
 def _corner_limits(path, law):

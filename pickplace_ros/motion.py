@@ -28,6 +28,8 @@ from collections import deque
 import threading
 import time
 
+import numpy as np
+
 from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
@@ -101,11 +103,21 @@ def busy_message(stream, queued, now_ns):
             'streaming; plan-only requests (execute: false) are served meanwhile')
 
 
-def stopping_message(t_stop, end_ns, now_ns, count, dropped):
-    """Return the answer of a stop from t_stop s, at rest at end_ns, dropped goals aborted."""
-    return (f'stopping from t = {t_stop:.3f} s of the trajectory: at rest at '
-            f't = {end_ns * 1e-9:.3f} s on the node clock '
-            f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now), {count} setpoints in all'
+def stopping_message(stopped, t_stop, end_ns, now_ns, count, dropped):
+    """
+    Return the answer of a stop from t_stop s, at rest at end_ns, dropped goals aborted.
+
+    stopped: the StopTrajectory streamed; its method, rest pose and path_deviation (m) are
+    reported, so the caller knows whether and how far the brake left the planned path.
+    """
+    how = ('along the planned path' if stopped.path_deviation == 0.0 else
+           f'by the per-axis brake, at most {stopped.path_deviation:.2e} m off the planned '
+           'path (no time-scaling of the path stops soon enough there)')
+    rest = ', '.join(f'{x:.4f}' for x in np.ravel(stopped.end_position)[:3])
+    return (f'stopping from t = {t_stop:.3f} s of the trajectory {how}: at rest at '
+            f'({rest}) m, t = {end_ns * 1e-9:.3f} s on the node clock '
+            f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now, {stopped.rest_time:.3f} s '
+            f'of the trajectory), {count} setpoints in all'
             + (f'; {dropped} queued goal(s) aborted' if dropped else ''))
 
 
@@ -301,9 +313,7 @@ class Motion:
                 t_stop = stream.stop_time(self._streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()
-            stopped, times, sample, reason = streaming.brake(running, t_stop, stream.rate)
-            if reason:
-                return False, reason
+            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
             self._stop_cost = max(time.perf_counter() - start, 0.5 * self._stop_cost)
             with self._lock:
                 if self._streamer.stream is not stream or stream.done:
@@ -319,7 +329,7 @@ class Motion:
                     cancel is None) else 0
                 self._publish_views(stream)
                 end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
-            return True, stopping_message(t_stop, end_ns, now_ns, len(times), dropped)
+            return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
         return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
                        'the stream continues')
 

@@ -94,22 +94,17 @@ def same_pose(position_a, quaternion_a, position_b, quaternion_b):
 
 def brake(trajectory, t_stop, rate):
     """
-    Compute the stop of trajectory from t_stop (s); return (stopped, times, sample, '').
+    Compute the stop of trajectory from t_stop (s); return (stopped, times, sample).
 
     stopped: trajectory.stop_trajectory(t_stop), equal to trajectory up to
-    t_stop, then braking to rest along the same path within the limits;
-    times, sample: it sampled at rate Hz.  When there is no such stop,
-    return (None, None, None, the reason).
+    t_stop, then at rest within the limits: along the same path where a
+    time-scaling of it stops soon enough, else by the per-axis brake
+    (stopped.method, stopped.path_deviation say which and how far from the
+    path); times, sample: it sampled at rate Hz.
     """
     stopped = trajectory.stop_trajectory(t_stop)
-    if not stopped.found:
-        return None, None, None, (
-            f'no stop along the planned path within the limits near t = {t_stop:.3f} s of the '
-            'trajectory (the plan is at a jerk limit nearly all the time there, as on densely '
-            'blended paths); the stream continues to its next rest at '
-            f't = {stopped.duration:.3f} s of the trajectory')
     times, sample = stopped.sample_uniform(rate)
-    return stopped, times, sample, ''
+    return stopped, times, sample
 
 
 class Stream:

@@ -26,7 +26,7 @@ from pickplace_interfaces.action import ExecutePath
 from pickplace_ros.client import make_goal
 from pickplace_ros.client import make_request
 from pickplace_ros.motion import ABORTED, busy_message, CANCELED, Goal, GoalQueue, mismatch
-from pickplace_ros.motion import outcome, SUCCEEDED
+from pickplace_ros.motion import outcome, stopping_message, SUCCEEDED
 from pickplace_ros.parameters import check_parameter, check_set, Config, DECLARED_TYPES
 from pickplace_ros.parameters import PARAMETERS, reported_descriptor
 from pickplace_ros.planner import MODES
@@ -253,8 +253,10 @@ def test_replace_tail_keeps_what_is_out():
     stream.next_index = 30
     t_stop = stream.stop_time(seconds_to_ns(0.3), 0.05)
     assert t_stop == pytest.approx(0.35)
-    stopped, times, sample, why = brake(stream.trajectory, t_stop, stream.rate)
-    assert not why
+    stopped, times, sample = brake(stream.trajectory, t_stop, stream.rate)
+    assert stopped.method == 'time-scaling' and stopped.path_deviation == 0.0
+    message = stopping_message(stopped, t_stop, seconds_to_ns(1.0), 0, len(times), 0)
+    assert 'along the planned path' in message and f'{stopped.rest_time:.3f} s' in message
     before = list(stream.points[:30])
     assert stream.replace_tail(stopped, times, sample, t_stop) == ''
     assert stream.points[:30] == before and len(stream.points) == len(times)

@@ -177,6 +177,9 @@ def test_stop_at_cruise_is_as_fast_as_the_limits(client, recorder, limits, rate_
     assert recorder.wait_for_count(250, 10.0), 'the stream runs for 1 s'
     stopped = client.stop()
     assert stopped.success, stopped.message
+    # The answer says how it stops and where: on the path, or off it by how much.
+    assert 'at rest at (' in stopped.message
+    assert 'along the planned path' in stopped.message or 'm off the planned' in stopped.message
     recorder.wait_until_quiet(0.5, timeout=first.motion_time + 10.0)
     rec = recorder.arrays()
     stamp = messages.duration_from_msg(first.trajectory.header.stamp)

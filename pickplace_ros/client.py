@@ -346,23 +346,23 @@ class ParameterCalls:
         return {name: Parameter.from_parameter_msg(_named(name, value)).value
                 for name, value in zip(names, response.values)}
 
+    def _per_name(self, service, names, timeout, field):
+        """Call the parameter service named service on names; return name -> response.field."""
+        names = list(names)
+        response = _wait(getattr(self.parameters, service)(names), timeout, service)
+        return dict(zip(names, getattr(response, field)))
+
     def get_parameter_types(self, names: Sequence[str], timeout: float = 10.0) -> Dict[str, int]:
         """Return a dict name -> rcl_interfaces ParameterType value of the planner's parameters."""
-        response = _wait(self.parameters.get_parameter_types(list(names)), timeout,
-                         'get_parameter_types')
-        return dict(zip(names, response.types))
+        return self._per_name('get_parameter_types', names, timeout, 'types')
 
     def delete_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
         """Ask the planner to delete (undeclare) parameters; return name -> SetParametersResult."""
-        response = _wait(self.parameters.delete_parameters(list(names)), timeout,
-                         'delete_parameters')
-        return dict(zip(names, response.results))
+        return self._per_name('delete_parameters', names, timeout, 'results')
 
     def describe_parameters(self, names: Sequence[str], timeout: float = 10.0) -> Dict:
         """Return a dict name -> rcl_interfaces ParameterDescriptor of the planner's parameters."""
-        response = _wait(self.parameters.describe_parameters(list(names)), timeout,
-                         'describe_parameters')
-        return dict(zip(names, response.descriptors))
+        return self._per_name('describe_parameters', names, timeout, 'descriptors')
 
 
 class PlannerClient(ParameterCalls):

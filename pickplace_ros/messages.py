@@ -152,6 +152,15 @@ def _vectors(values, count):
 # --------------------------------------------------------------------------- trajectories
 
 
+def _twist(linear, angular):
+    """Return a Twist of two 3-sequences of Python floats (linear, angular)."""
+    twist = Twist()
+    lin, ang = twist.linear, twist.angular
+    lin.x, lin.y, lin.z = linear
+    ang.x, ang.y, ang.z = angular
+    return twist
+
+
 def trajectory_points(times, position, velocity, acceleration, orientation=None,
                       angular_velocity=None,
                       angular_acceleration=None) -> List[MultiDOFJointTrajectoryPoint]:
@@ -181,20 +190,10 @@ def trajectory_points(times, position, velocity, acceleration, orientation=None,
         tr.x, tr.y, tr.z = pos[i]
         rot = transform.rotation
         rot.x, rot.y, rot.z, rot.w = quat[i]
-        twist = Twist()
-        lin = twist.linear
-        lin.x, lin.y, lin.z = vel[i]
-        ang = twist.angular
-        ang.x, ang.y, ang.z = omega[i]
-        accel = Twist()
-        lin = accel.linear
-        lin.x, lin.y, lin.z = acc[i]
-        ang = accel.angular
-        ang.x, ang.y, ang.z = alpha[i]
         point = MultiDOFJointTrajectoryPoint()
         point.transforms = [transform]
-        point.velocities = [twist]
-        point.accelerations = [accel]
+        point.velocities = [_twist(vel[i], omega[i])]
+        point.accelerations = [_twist(acc[i], alpha[i])]
         dur = point.time_from_start
         dur.sec, dur.nanosec = divmod(nanoseconds[i], _NS_PER_S)
         points.append(point)

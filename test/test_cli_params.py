@@ -20,6 +20,8 @@ the parameters as it found them. `ros2 param set` exits 0 even when the node ref
 so every check reads its output.
 """
 
+import time
+
 from cli_tools import needs_ros2
 from cli_tools import PLANNER
 from cli_tools import ROOT
@@ -80,6 +82,10 @@ def env(ros_domain_id):
         stop_daemon(env)
 
 
+#: Times a `ros2 param` command that found no node is asked again (1 s apart).
+NOT_FOUND_RETRIES = 5
+
+
 def _param_command(args):
     """Return the `ros2 param <verb> [--timeout 10] <node> <args...>` argument list."""
     verb, rest = args[0], list(args[1:])
@@ -90,6 +96,17 @@ def _param_command(args):
 def params(env, *commands):
     """Run `ros2 param` commands (tuples of verb and arguments) at once; return their outputs."""
     results = run_many([_param_command(c) for c in commands], env, workers=10)
+    for _ in range(NOT_FOUND_RETRIES):
+        # `list` and `dump` ask the daemon's graph cache, which on a fresh domain can miss a
+        # node that is up (the upstream README's "ask again"); they take no --timeout.
+        again = [i for i, (status, out) in enumerate(results)
+                 if status != 0 and 'Node not found' in out]
+        if not again:
+            break
+        time.sleep(1.0)
+        for i, result in zip(again, run_many([_param_command(commands[i]) for i in again],
+                                             env, workers=10)):
+            results[i] = result
     for args, (status, out) in zip(commands, results):
         assert status == 0 and 'Traceback' not in out, f'ros2 param {" ".join(args)}: {out}'
     return [out for _, out in results]

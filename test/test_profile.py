@@ -557,3 +557,14 @@ def test_profile_properties(vm, a, j, f0, f1, fl):
         t_lower = float(ref_ramp_time(lower - v0, a, j) + ref_ramp_time(lower - v1, a, j)) + (
             length - ramps) / lower
         assert prof.duration <= t_lower * (1 + 1e-12)
+
+
+def test_rounding_short_segment_between_blends():
+    # CI seed (normal mode, 28 waypoints in 5-D): the segment left between two blends was
+    # 1.6e-15 m shorter than the ramp between its boundary speeds, 3.3e-12 m/s apart.
+    v0, v1 = 0.08472298460191659, 0.08472298459865696
+    direct = ramp_distance(v1, v0, 5.0, 50.0)
+    prof = segment_profile(direct - 1.6e-15, v0, v1, 1.0, 5.0, 50.0)
+    assert prof.duration > 0.0
+    with pytest.raises(ValueError, match='segment too short'):
+        segment_profile(direct - 1e-11, v0, v1, 1.0, 5.0, 50.0)

@@ -33,6 +33,11 @@ Units are stated per entry; "relative" ones multiply the quantity compared.
 #: Relative slack on a segment length below the ramp distance before the segment counts as
 #: too short (profile.segment_profile then raises).
 LENGTH_SLACK = 1e-9
+#: Absolute slack (m) on the same: a segment left between two blends is a difference of
+#: metre-scale lengths, so it carries ~1e-15 m of rounding that its own ramp distance (a few
+#: 1e-8 m between speeds 3e-12 m/s apart) does not; a picometre is far below any robot's
+#: resolution and far above that rounding.
+LENGTH_SLACK_ABS = 1e-12
 #: Relative slack on boundary speeds outside [0, v_max] treated as rounding (profile).
 SPEED_SLACK = 1e-12
 #: Relative and absolute (m) slack on a ramp that fits a length "exactly" (speed sweeps).

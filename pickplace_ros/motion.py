@@ -317,7 +317,9 @@ class Motion:
             self._stop_cost = max(time.perf_counter() - start, 0.5 * self._stop_cost)
             with self._lock:
                 if self._streamer.stream is not stream or stream.done:
-                    return False, 'nothing is streaming (the stream ended meanwhile)'
+                    if cancel is None and self._running() is not None:
+                        continue  # the next goal started meanwhile: stop means stop
+                    return True, self._ended_first(stream, cancel)
                 if stream.trajectory is not running:
                     continue  # another stop came first: brake from its plan
                 reason = stream.replace_tail(stopped, times, sample, t_stop)
@@ -329,9 +331,25 @@ class Motion:
                     cancel is None) else 0
                 self._publish_views(stream)
                 end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
-            return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
+            # A t_stop past the end (the margin) stops at the end: say so.
+            return True, stopping_message(stopped, min(t_stop, stopped.duration), end_ns, now_ns,
+                                          len(times), dropped)
         return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
                        'the stream continues')
+
+    def _ended_first(self, stream, cancel):
+        """
+        Answer a stop whose stream came to rest by itself while the stop was computed.
+
+        The motion is at rest where the stream's last setpoint put it (its
+        place, or an earlier stop's rest): that is the answer (lock held).
+        """
+        end = float(stream.times[-1])
+        rested = stream.trajectory.stop_trajectory(end)
+        dropped = self.queue.abort_all('dropped from the queue by ~/stop') if (
+            cancel is None) else 0
+        return stopping_message(rested, end, stream.end_ns, self._streamer.now_ns(),
+                                len(stream.times), dropped)
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""

@@ -70,12 +70,13 @@ def check_taylor(t, p, v, a, vmax, amax, jmax):
     Bounds from Taylor's theorem with |jerk| <= jmax over a step dt:
     |dp/dt - v - a dt/2| <= jmax dt^2 / 6 and |dv/dt - a| <= jmax dt / 2;
     time_from_start has 1 ns resolution, allowed for as relative error in dt.
+    p None: the rates only (angular velocity and acceleration have no position).
     """
     assert np.all(np.abs(v) <= vmax * (1 + 1e-9))
     assert np.all(np.abs(a) <= amax * (1 + 1e-9))
     dt = np.diff(t)[:, None]
     slack = 2e-9 / dt
-    assert np.all(np.abs(np.diff(p, axis=0) / dt - v[:-1] - a[:-1] * dt / 2)
-                  <= jmax * dt ** 2 / 6 + vmax * slack + 1e-12)
+    assert p is None or np.all(np.abs(np.diff(p, axis=0) / dt - v[:-1] - a[:-1] * dt / 2)
+                               <= jmax * dt ** 2 / 6 + vmax * slack + 1e-12)
     assert np.all(np.abs(np.diff(v, axis=0) / dt - a[:-1]) <= jmax * dt / 2 + amax * slack)
     assert np.all(np.abs(np.diff(a, axis=0)) / dt <= jmax * (1 + slack + 1e-9))

@@ -112,6 +112,11 @@ PATH_PREFERENCE = 10.0
 DEVIATION_SAMPLES = 801
 #: The part of the remaining plan the brake is compared with, in brake durations from t_stop.
 DEVIATION_WINDOW = 3.0
+#: Every DEVIATION_STRIDE-th brake sample is compared with the whole of that part, the
+#: others with DEVIATION_BAND segments either side of their coarse neighbours' nearest ones
+#: (see _distance_to_polyline): 801 x 800 point-segment distances took ~0.4 s of a stop.
+DEVIATION_STRIDE = 16
+DEVIATION_BAND = 8
 #: Points of the S-curve's sigma(tau) table that locate where sigma crosses a plan boundary
 #: (linear interpolation; 2^11 + 1 points: crossing times to ~1e-7 of the braking time).
 CROSSING_GRID = 2049
@@ -335,21 +340,45 @@ def _with_configuration(sample, position, orientation):
     return sample._replace(position=position, orientation=orientation)
 
 
-def _distance_to_polyline(points, vertices, chunk=256):
-    """Return the distance (K,) of points (K, L) to the polyline through vertices (M, L)."""
-    q0, q1 = vertices[:-1], vertices[1:]
-    if not len(q0):
+def _segment_distances(points, q0, d, dd):
+    """
+    Return the distances (K, S) of points (K, L) to segments q0 + lam d, lam in [0, 1].
+
+    q0, d: (S, L) or (K, S, L) (each point its own S segments); dd: |d|^2, (S,) or (K, S).
+    """
+    rel = points[:, None, :] - q0
+    lam = np.clip(np.sum(rel * d, axis=-1) / dd, 0.0, 1.0)
+    gap = rel - lam[..., None] * d
+    return np.sqrt(np.sum(gap * gap, axis=-1))
+
+
+def _distance_to_polyline(points, vertices, stride=DEVIATION_STRIDE, band=DEVIATION_BAND):
+    """
+    Return an upper bound of the distance (K,) of points (K, L) to the polyline of vertices.
+
+    points: consecutive samples of a motion, vertices (M, L) those of the
+    plan.  Every stride-th point (and the last) is measured against every
+    segment; the others only against the segments from band before the
+    nearest segment of the coarse point before them to band after that of
+    the coarse point after them.  A distance to some of the segments is at
+    least the distance to all of them, so the result bounds it from above
+    (and equals it wherever the nearest segment lies in that range, as it
+    does along a motion that follows the path).
+    """
+    if len(vertices) < 2:
         return np.linalg.norm(points - vertices[0], axis=1)
-    d = q1 - q0
+    q0 = vertices[:-1]
+    d = vertices[1:] - q0
     dd = np.maximum(np.sum(d * d, axis=1), DIVISOR_FLOOR)
-    out = np.empty(len(points))
-    for k in range(0, len(points), chunk):
-        p = points[k:k + chunk]
-        rel = p[:, None, :] - q0[None, :, :]
-        lam = np.clip(np.sum(rel * d[None], axis=2) / dd[None], 0.0, 1.0)
-        gap = rel - lam[:, :, None] * d[None]
-        out[k:k + chunk] = np.sqrt(np.sum(gap * gap, axis=2).min(axis=1))
-    return out
+    coarse = np.unique(np.append(np.arange(0, len(points), stride), len(points) - 1))
+    nearest = np.argmin(_segment_distances(points[coarse], q0, d, dd), axis=1)
+    # For each point, the coarse points on either side and the range of segments between.
+    after = np.clip(np.searchsorted(coarse, np.arange(len(points))), 0, len(coarse) - 1)
+    before = np.clip(after - 1, 0, len(coarse) - 1)
+    lo = np.maximum(np.minimum(nearest[before], nearest[after]) - band, 0)
+    hi = np.minimum(np.maximum(nearest[before], nearest[after]) + band, len(q0) - 1)
+    idx = np.minimum(lo[:, None] + np.arange(int((hi - lo).max()) + 1)[None, :], hi[:, None])
+    return _segment_distances(points, q0[idx], d[idx], dd[idx]).min(axis=1)
 
 
 def path_deviation(traj, t_stop, brake, limits):

@@ -1,0 +1,425 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+~/stop through a real node process at random instants over random dense paths (issue 12).
+
+One node streams many short motions at RATE Hz: helices, zig-zags with
+2-10 mm between waypoints (every piece near a jerk limit, where no
+time-scaling of the plan may exist and the per-axis brake takes over) and
+6-D poses along either.  Each is stopped at a seeded random instant and
+checked on the setpoints a subscriber received, never on the planner's
+bookkeeping:
+
+- every k once, in order, one stamp, the last setpoint at rest, as many
+  setpoints as the answer says;
+- nothing already published changed: every setpoint up to the answer's
+  t_stop (and every one received before the stop was asked for) is the
+  response's;
+- every axis within its limits, linear and angular, by finite differences
+  (streamcheck.check_taylor: Taylor bounds with |jerk| <= J on the
+  differences of p and v, and of omega; the angular rates against the
+  quaternions' own differences, trajcheck.check_angular_rates);
+- the answer's rest position and rest time are the last setpoint's (to the
+  digits it prints), and its rest time on the node clock is stamp + t;
+- the stream is within the deviation the answer reports of the planned path
+  (the response's samples, a polyline: plus its chord error); a stop 'along
+  the planned path' of a pose plan also stays in the orientation zones.
+
+CI runs CI_STOPS of the STOPS seeded stops; ``-m soak`` runs the other ones
+(the same draws, seeds CI_STOPS..STOPS-1).  Also: a stop during the first
+and during the last period, a stop twice, a stop while a plan-only call
+plans.  With -s each test prints a line starting with 'reliability:'.
+"""
+
+import re
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+from pickplace_ros import messages
+from pickplace_ros.client import make_request
+from pickplace_ros.planner import Limits
+from pickplace_ros.planner.poses import MAX_BLEND_ANGLE
+import pytest
+from streamcheck import check_sequence, check_taylor, receive_all
+import trajcheck
+
+#: Update rate of the random stops (Hz): many setpoints per stop, short motions.
+RATE = 500.0
+#: Seeded random stops in all; CI runs the first CI_STOPS, ``-m soak`` the rest.  A stop
+#: costs ~3 s here (2-core machine shared with other work): the stream runs in real time to
+#: the instant, the node's margin is twice its stop computation (0.1-0.5 s), then braking.
+STOPS = 200
+CI_STOPS = 24
+#: The answer prints t and positions to these many decimals (s, m).
+TIME_DIGITS, POSITION_DIGITS = 3, 4
+
+_ANSWER = re.compile(
+    r'stopping from t = (?P<t_stop>[-0-9.]+) s of the trajectory (?P<how>.*?): at rest at '
+    r'\((?P<rest>[^)]*)\) m, t = (?P<node>[-0-9.]+) s on the node clock \([-0-9.]+ s from '
+    r'now, (?P<rest_time>[-0-9.]+) s of the trajectory\), (?P<count>\d+) setpoints in all')
+_DEVIATION = re.compile(r'at most (?P<d>[-0-9.e+]+) m off the planned path')
+
+
+def parse_answer(message):
+    """Return the stop answer's fields: t_stop, rest (3,), node, rest_time, count, deviation."""
+    found = _ANSWER.search(message)
+    assert found, f'not a stop answer: {message!r}'
+    how = found['how']
+    if how == 'along the planned path':
+        deviation = 0.0
+    else:
+        off = _DEVIATION.search(how)
+        assert off, f'the answer says neither on the path nor how far off: {message!r}'
+        deviation = float(off['d'])
+    return SimpleNamespace(t_stop=float(found['t_stop']), node=float(found['node']),
+                           rest=np.array([float(x) for x in found['rest'].split(',')]),
+                           rest_time=float(found['rest_time']), count=int(found['count']),
+                           deviation=deviation, message=message)
+
+
+def about(axis, angle):
+    """Return the quaternion (4,) of a rotation by angle (rad) about axis (3,)."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return np.append(np.sin(0.5 * angle) * axis, np.cos(0.5 * angle))
+
+
+def unit(rng):
+    """Return a random unit vector (3,)."""
+    x = rng.normal(size=3)
+    return x / np.linalg.norm(x)
+
+
+def dense_path(rng):
+    """
+    Return (kind, positions (N, 3) m, quaternions (N, 4) or None, blend radii (N,) m or ()).
+
+    kind: 'helix' (radius 2-30 cm, 2-10 mm between waypoints), 'zigzag'
+    (2-10 mm steps, alternating sideways by as much) or 'poses' (either,
+    the orientation turning about a random axis by up to 0.05 rad per
+    waypoint).  Radii: the node's default (clamped to the short segments)
+    or random up to 1.5 times the spacing.
+    """
+    kind = ('helix', 'zigzag', 'poses')[int(rng.integers(3))]
+    n = int(rng.integers(16, 41))
+    step = rng.uniform(0.002, 0.010)
+    shape = kind if kind != 'poses' else ('helix', 'zigzag')[int(rng.integers(2))]
+    if shape == 'helix':
+        radius = rng.uniform(0.02, 0.3)
+        angle = np.arange(n) * step / radius
+        pts = np.column_stack([radius * np.cos(angle), radius * np.sin(angle),
+                               rng.uniform(-1e-3, 1e-3) * np.arange(n)])
+    else:
+        ahead = unit(rng)
+        side = np.cross(ahead, unit(rng))
+        side /= np.linalg.norm(side)
+        pts = (np.arange(n)[:, None] * step * ahead
+               + (np.arange(n) % 2)[:, None] * step * side)
+    pts = pts + rng.uniform(-0.2, 0.2, 3)
+    radii = () if rng.uniform() < 0.5 else rng.uniform(0.0, 1.5 * step, n)
+    quats = None
+    if kind == 'poses':
+        axis = unit(rng)
+        turn = np.cumsum(rng.uniform(0.0, 0.05, n))
+        quats = np.array([about(axis, a) for a in turn])
+    return kind, pts, quats, radii
+
+
+@pytest.fixture(scope='module')
+def config(client):
+    """Set update_rate to RATE for the module; return the node's Limits (6 axes)."""
+    values = client.get_parameters(['max_velocity', 'max_acceleration', 'max_jerk'])
+    assert client.set_parameters({'update_rate': RATE})['update_rate'].successful
+    yield Limits(values['max_velocity'], values['max_acceleration'], values['max_jerk'])
+    client.set_parameters({'update_rate': 100.0})
+
+
+def request_of(positions, quats, radii, angles=(), execute=True):
+    """Return the PlanPath request of a drawn path (quats None: the identity throughout)."""
+    orientation = (0.0, 0.0, 0.0, 1.0) if quats is None else quats
+    return make_request(positions, radii, orientation=orientation, blend_angles=angles,
+                        execute=execute)
+
+
+def wait_until(node_seconds):
+    """Sleep until the system (node) clock reads node_seconds."""
+    left = node_seconds - time.time()
+    if left > 0.0:
+        time.sleep(left)
+
+
+def chord_error(limits, rate):
+    """Return the largest distance (m) of the plan's curve from its samples' polyline."""
+    amax = float(np.linalg.norm(limits.acceleration[:3]))
+    return 0.125 * amax / rate ** 2
+
+
+def check_limits_by_differences(rec, limits):
+    """Assert every axis, linear and angular, keeps its limits on the received setpoints."""
+    vmax, amax, jmax = (np.asarray(x, dtype=float)
+                        for x in (limits.velocity, limits.acceleration, limits.jerk))
+    t = rec['t']
+    check_taylor(t, rec['position'], rec['velocity'], rec['acceleration'],
+                 vmax[:3], amax[:3], jmax[:3])
+    check_taylor(t, None, rec['angular_velocity'], rec['angular_acceleration'],
+                 vmax[3:], amax[3:], jmax[3:])
+    trajcheck.check_unit_quaternions(rec['orientation'])
+    if len(t) > 4:
+        u = slice(0, -1)   # the last setpoint is the exact rest, off the uniform grid
+        trajcheck.check_angular_rates(t[u], rec['orientation'][u], rec['angular_velocity'][u],
+                                      rec['angular_acceleration'][u], vmax[3:], amax[3:],
+                                      jmax[3:])
+
+
+def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=None):
+    """
+    Check a stopped stream rec against the response that started it and the stop's answer.
+
+    before: how many setpoints had arrived when the stop was asked for;
+    t_stop: the plan is unchanged up to here (s; default the answer's).
+    """
+    stamp = messages.duration_from_msg(response.trajectory.header.stamp)
+    k = check_sequence(rec, rate, stamp)
+    assert k[0] == 0
+    t = rec['t']
+    assert len(t) == answer.count, (len(t), answer.message)
+    # Where and when it rests: the answer's figures, to the digits printed.
+    assert abs(t[-1] - answer.rest_time) <= 0.5 * 10.0 ** -TIME_DIGITS + 1e-9, answer.message
+    assert abs(stamp + t[-1] - answer.node) <= 0.5 * 10.0 ** -TIME_DIGITS + 1e-6, answer.message
+    np.testing.assert_allclose(rec['position'][-1], answer.rest, rtol=0,
+                               atol=0.5 * 10.0 ** -POSITION_DIGITS + 1e-12)
+    # Nothing already published is changed.
+    plan = messages.trajectory_to_arrays(response.trajectory)
+    t_stop = answer.t_stop if t_stop is None else t_stop
+    kept = max(before, int(np.sum(t < t_stop - 0.5 * 10.0 ** -TIME_DIGITS)))
+    assert kept <= len(plan['t'])
+    for key in ('t', 'position', 'orientation', 'velocity', 'acceleration', 'angular_velocity',
+                'angular_acceleration'):
+        np.testing.assert_array_equal(rec[key][:kept], plan[key][:kept], err_msg=key)
+    check_limits_by_differences(rec, limits)
+    # Within the reported deviation of the planned path (its samples' polyline).
+    gap = trajcheck.distance_to_polyline(rec['position'], plan['position'])
+    bound = answer.deviation * (1.0 + 5e-3) + chord_error(limits, rate) + 1e-9
+    assert gap.max() <= bound, (f'{gap.max():.3g} m off the planned path, the answer says at '
+                                f'most {answer.deviation:.3g} m: {answer.message}')
+
+
+def stop_at(client, recorder, request, fraction, limits, rate=RATE):
+    """
+    Execute request, ask ~/stop at fraction of its motion time, check what was received.
+
+    The instant is fraction * motion_time after the stream's start (a
+    negative fraction: during the lead, before the first setpoint).
+
+    Returns (response, parsed answer, received arrays).
+    """
+    recorder.clear()
+    response = client.plan(request)
+    assert response.success, response.message
+    stamp = messages.duration_from_msg(response.trajectory.header.stamp)
+    wait_until(stamp + fraction * response.motion_time)
+    before = len(recorder.snapshot()[0])
+    stopped = client.stop(timeout=30.0)
+    if not stopped.success and stopped.message == 'nothing is streaming':
+        # Asked at the very end: the stream had ended when the request arrived.  Then it is
+        # whole, as planned.
+        rec = receive_all(recorder, response)
+        check_stream_as_planned(rec, response, rate)
+        return response, None, rec
+    assert stopped.success, stopped.message
+    answer = parse_answer(stopped.message)
+    assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0), \
+        f'{len(recorder.messages)} of {answer.count} setpoints arrived'
+    rec = recorder.arrays()
+    check_stopped_stream(rec, response, answer, before, limits, rate)
+    return response, answer, rec
+
+
+def check_stream_as_planned(rec, response, rate):
+    """Assert a stream that was not stopped is the response's trajectory, whole."""
+    check_sequence(rec, rate, messages.duration_from_msg(response.trajectory.header.stamp))
+    plan = messages.trajectory_to_arrays(response.trajectory)
+    for key in plan:
+        np.testing.assert_array_equal(rec[key], plan[key], err_msg=key)
+
+
+def check_pose_zones(rec, quats, positions, response, angles):
+    """Assert a stop along the planned path of a pose plan keeps the pose zones."""
+    trajcheck.check_pose_geometry(rec['position'], rec['orientation'], positions, quats,
+                                  response.effective_blend_radii,
+                                  np.minimum(angles, MAX_BLEND_ANGLE))
+
+
+def random_stop(client, recorder, limits, seed, tally):
+    """Draw path and instant of seed, stop there, check; count the outcome in tally."""
+    rng = np.random.default_rng(seed)
+    kind, positions, quats, radii = dense_path(rng)
+    angles = np.full(len(positions), 0.2) if quats is not None else ()
+    request = request_of(positions, quats, radii, angles)
+    response, answer, rec = stop_at(client, recorder, request, rng.uniform(-0.02, 0.5), limits)
+    if answer is None:
+        tally['ended first'] = tally.get('ended first', 0) + 1
+        return
+    if answer.deviation == 0.0 and quats is not None:
+        check_pose_zones(rec, quats, positions, response, angles)
+    ended = answer.rest_time >= response.motion_time - 1e-9
+    key = 'at the end' if ended else ('on the path' if answer.deviation == 0.0 else 'brake')
+    tally[key] = tally.get(key, 0) + 1
+    tally['worst deviation'] = max(tally.get('worst deviation', 0.0), answer.deviation)
+    tally['setpoints'] = tally.get('setpoints', 0) + len(rec['t'])
+    tally.setdefault('kinds', set()).add(kind)
+
+
+def report(text):
+    """Print a figure line for the record (visible with -s)."""
+    print(f'\nreliability: {text}')
+
+
+def run_random_stops(client, recorder, limits, seeds):
+    """Run random_stop for each seed; report and return the tally."""
+    tally = {}
+    start = time.monotonic()
+    for seed in seeds:
+        random_stop(client, recorder, limits, seed, tally)
+    assert tally['kinds'] == {'helix', 'zigzag', 'poses'}
+    report(f'{len(seeds)} random stops (seeds {seeds[0]}..{seeds[-1]}) at {RATE:g} Hz: '
+           f'{tally.get("on the path", 0)} along the path, {tally.get("brake", 0)} by the '
+           f'brake (worst reported deviation {tally["worst deviation"]:.3g} m), '
+           f'{tally.get("at the end", 0)} at the plan\'s end, {tally.get("ended first", 0)} '
+           f'asked after the end; {tally["setpoints"]} setpoints '
+           f'checked, {time.monotonic() - start:.1f} s')
+    return tally
+
+
+def test_random_stops(client, recorder, config):
+    """The first CI_STOPS seeded stops over dense paths pass every check on the stream."""
+    tally = run_random_stops(client, recorder, config, list(range(CI_STOPS)))
+    assert tally.get('brake', 0) > 0 and tally.get('on the path', 0) > 0
+
+
+@pytest.mark.soak
+def test_soak_random_stops(client, recorder, config):
+    """The other STOPS - CI_STOPS seeded stops (-m soak)."""
+    run_random_stops(client, recorder, config, list(range(CI_STOPS, STOPS)))
+
+
+def test_stop_during_the_lead_and_the_first_period(client, recorder, config):
+    """A stop asked before the first setpoint, or just after it, stops from the start."""
+    positions = dense_path(np.random.default_rng(1000))[1]
+    for fraction in (-1.0, 0.0):
+        _, answer, rec = stop_at(client, recorder, request_of(positions, None, ()), fraction,
+                                 config)
+        assert answer is not None and answer.rest_time < rec['t'][-1] + 1e-3
+        report(f'stop asked at {fraction:g} x the motion time: braking from t = '
+               f'{answer.t_stop:.3f} s, at rest at t = {answer.rest_time:.3f} s, '
+               f'{len(rec["t"])} setpoints')
+
+
+def quiet_rate(motion_time, low=10, high=40):
+    """Return an update rate (Hz) whose last period (before motion_time) is at least half one."""
+    for rate in range(low, high):
+        if (motion_time * rate) % 1.0 >= 0.5:
+            return float(rate)
+    return float(low)
+
+
+def test_stop_during_the_last_period(client, recorder, config):
+    """A stop asked once the last full-period setpoint is out leaves the stream as planned."""
+    positions = dense_path(np.random.default_rng(1001))[1]
+    plan_only = client.plan(request_of(positions, None, (), execute=False))
+    rate = quiet_rate(plan_only.motion_time)
+    assert client.set_parameters({'update_rate': rate})['update_rate'].successful
+    try:
+        recorder.clear()
+        response = client.plan(request_of(positions, None, ()))
+        assert response.success, response.message
+        count = len(response.trajectory.points)
+        assert recorder.wait_for_count(count - 1, response.motion_time + 10.0)
+        stopped = client.stop()
+        rec = receive_all(recorder, response)
+    finally:
+        client.set_parameters({'update_rate': RATE})
+    # It rests at the place, at the planned end: either the stop came in time and says so,
+    # or the stream had ended when it arrived.
+    check_stream_as_planned(rec, response, rate)
+    if stopped.success:
+        answer = parse_answer(stopped.message)
+        check_stopped_stream(rec, response, answer, count - 1, config, rate)
+        np.testing.assert_allclose(answer.rest, positions[-1], atol=1e-4)
+    else:
+        assert stopped.message == 'nothing is streaming', stopped.message
+    report(f'stop in the last period ({rate:g} Hz): {stopped.message}')
+
+
+def test_stop_twice(client, recorder, config):
+    """A second stop while the first one brakes keeps the first's stream (or one from later)."""
+    positions = dense_path(np.random.default_rng(1002))[1]
+    response = client.plan(request_of(positions, None, ()))
+    assert response.success, response.message
+    stamp = messages.duration_from_msg(response.trajectory.header.stamp)
+    wait_until(stamp + 0.3 * response.motion_time)
+    before = len(recorder.snapshot()[0])
+    first, second = client.stop(timeout=30.0), client.stop(timeout=30.0)
+    assert first.success and second.success, (first.message, second.message)
+    answers = parse_answer(first.message), parse_answer(second.message)
+    assert recorder.wait_for_count(answers[1].count, answers[1].rest_time + 10.0)
+    rec = recorder.arrays()
+    check_stopped_stream(rec, response, answers[1], before, config, RATE,
+                         t_stop=answers[0].t_stop)
+    assert answers[1].t_stop >= answers[0].t_stop
+    report(f'stop twice: first from t = {answers[0].t_stop:.3f} s to rest at '
+           f'{answers[0].rest_time:.3f} s, second from {answers[1].t_stop:.3f} s to rest at '
+           f'{answers[1].rest_time:.3f} s')
+
+
+def test_stop_while_a_plan_only_call_runs(client, recorder, config):
+    """A stop while a large plan-only request is planned: both answered, both right."""
+    rng = np.random.default_rng(1003)
+    positions = dense_path(rng)[1]
+    # A helix of 1,000 waypoints 5 mm apart (radius 0.3 m): seconds of planning.
+    angle = np.arange(1000) * 0.005 / 0.3
+    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(1000)])
+    out = {}
+
+    def plan_big():
+        out['response'] = client.plan(make_request(big), timeout=300.0)
+        out['answered'] = time.monotonic()
+
+    response = client.plan(request_of(positions, None, ()))
+    assert response.success, response.message
+    worker = threading.Thread(target=plan_big)
+    worker.start()
+    try:
+        stamp = messages.duration_from_msg(response.trajectory.header.stamp)
+        wait_until(stamp + 0.2 * response.motion_time)
+        before = len(recorder.snapshot()[0])
+        asked = time.monotonic()
+        stopped = client.stop(timeout=30.0)
+        assert stopped.success, stopped.message
+        answer = parse_answer(stopped.message)
+        assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0)
+        check_stopped_stream(recorder.arrays(), response, answer, before, config, RATE)
+    finally:
+        worker.join(300.0)
+    assert out['answered'] > asked, 'the plan-only call was still running when stop was asked'
+    planned = out['response']
+    assert planned.success, planned.message
+    arr = messages.trajectory_to_arrays(planned.trajectory)
+    np.testing.assert_allclose(arr['position'][[0, -1]], big[[0, -1]], atol=1e-12)
+    assert int(messages.duration_from_msg(planned.trajectory.header.stamp)) == 0
+    report(f'stop while a {len(big)}-waypoint plan-only call ran: stop answered, the plan '
+           f'{out["answered"] - asked:.2f} s after the stop was asked (planning '
+           f'{planned.planning_time:.2f} s)')

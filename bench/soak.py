@@ -19,11 +19,17 @@ A seeded random campaign verifying plans from their samples: python bench/soak.p
 Each seed draws one request: 2-50 waypoints, 1-6 axes or 6-D poses, per-axis
 limits differing up to 100x between axes, blend radii from 0 to beyond the
 segment lengths, and degenerate geometry (colinear runs, reversals,
-duplicates, 180-degree turns).  It is planned in every mode of MODES and
-each trajectory is checked with test/trajcheck.py from its samples (limits,
-continuity, endpoints, derivatives, geometry against the request's radii;
-check_pose_all for poses), and the motion times compared (fast <= stop,
-optimal <= fast when 'optimal' is a mode).
+duplicates, 180-degree turns).  It is planned in every mode of MODES
+('optimal' only on every OPTIMAL_EVERY-th seed: its LPs take ~95 % of a
+seed's time) and each trajectory is checked with test/trajcheck.py from its
+samples (limits, continuity, endpoints, derivatives, geometry against the
+request's radii; check_pose_all for poses), and the motion times compared
+(fast <= stop, optimal <= fast).
+
+The limits, continuity and derivatives are checked at CHECK_RATE and at
+every piece boundary, the geometry (cost: samples x waypoints, most of the
+checking time) at every GEOMETRY_EVERY-th uniform sample, the last and
+every piece boundary.
 
 Runs on all cores (multiprocessing), prints a progress line, appends each
 finished seed to a state file (JSON lines; a rerun skips those seeds) and
@@ -31,9 +37,11 @@ prints a summary: trajectories, samples, the worst ratio per check (peak /
 limit, fast / stop, optimal / fast) and the seeds of any failure.
 
     python bench/soak.py --seeds 0:100000 --state soak_state.jsonl [--processes N]
+        [--optimal-every K]
 """
 
 import argparse
+import functools
 import json
 import multiprocessing
 import os
@@ -51,6 +59,11 @@ from pickplace_ros.planner import MODES, plan, plan_poses  # noqa: E402, I100
 TIME_SLACK = 1e-9
 #: Uniform sampling rate of the checks (Hz), plus every piece boundary.
 CHECK_RATE = 1000.0
+#: The geometry is checked at every GEOMETRY_EVERY-th uniform sample (250 Hz) and every
+#: boundary: a blend or segment spans at least one piece, whose ends are checked exactly.
+GEOMETRY_EVERY = 4
+#: 'optimal' is planned and checked on the seeds divisible by this (1: every seed).
+OPTIMAL_EVERY = 20
 
 
 def draw_path(rng, n, dim):
@@ -92,34 +105,29 @@ def draw_case(seed):
     return 'poses', pts, quats, radii, angles, limits
 
 
-def peak_ratio(traj, limits):
-    """Return the largest sampled peak / limit over v, a, j and every axis."""
-    t = np.union1d(trajcheck_times(traj), traj.piece_boundaries)
-    v, a, j = traj.rates(t)
-    return max(float((np.abs(x).max(axis=0) / lim).max())
-               for x, lim in ((v, limits.velocity), (a, limits.acceleration), (j, limits.jerk)))
+def run_seed(seed, optimal_every=OPTIMAL_EVERY):
+    """
+    Plan and check one seed in every mode; return its result dict (JSON-serialisable).
 
-
-def trajcheck_times(traj):
-    """Return the uniform check times (K,) s of traj."""
-    return np.append(np.arange(0.0, traj.duration, 1.0 / CHECK_RATE), traj.duration)
-
-
-def run_seed(seed):
-    """Plan and check one seed in every mode; return its result dict (JSON-serialisable)."""
+    'optimal' only if seed % optimal_every == 0 (result key 'optimal').
+    """
     out = {'seed': seed, 'trajectories': 0, 'samples': 0, 'failures': [],
-           'limit': 0.0, 'fast_over_stop': 0.0, 'optimal_over_fast': 0.0}
+           'limit': 0.0, 'fast_over_stop': 0.0, 'optimal_over_fast': 0.0,
+           'optimal': seed % optimal_every == 0}
     kind, pts, quats, radii, angles, limits = draw_case(seed)
     durations = {}
     for mode in MODES:
+        if mode == 'optimal' and not out['optimal']:
+            continue
         try:
             if kind == 'path':
                 traj = plan(pts, radii, limits, mode=mode)
-                trajcheck.check_all(traj, pts, radii, limits, rate=CHECK_RATE)
+                worst = trajcheck.check_all(traj, pts, radii, limits, CHECK_RATE, GEOMETRY_EVERY)
             else:
                 traj = plan_poses(pts, quats, radii, angles, limits, mode=mode)
-                trajcheck.check_pose_all(traj, pts, quats, limits, rate=CHECK_RATE)
-            out['limit'] = max(out['limit'], peak_ratio(traj, limits))
+                worst = trajcheck.check_pose_all(traj, pts, quats, limits, CHECK_RATE,
+                                                 GEOMETRY_EVERY)
+            out['limit'] = max(out['limit'], worst)
             out['trajectories'] += 1
             out['samples'] += int(traj.duration * CHECK_RATE) + len(traj.piece_boundaries)
             durations[mode] = traj.duration
@@ -139,6 +147,7 @@ def run_seed(seed):
 def summarise(results):
     """Return the summary dict of result dicts."""
     return {'seeds': len(results),
+            'optimal_seeds': sum(1 for r in results if r.get('optimal', True)),
             'trajectories': sum(r['trajectories'] for r in results),
             'samples': sum(r['samples'] for r in results),
             'worst': {key: max((r[key] for r in results), default=0.0)
@@ -154,30 +163,35 @@ def load_state(path):
         return [json.loads(line) for line in handle if line.strip()]
 
 
-def campaign(seeds, state=None, processes=None, progress=True):
+def campaign(seeds, state=None, processes=None, progress=True, optimal_every=OPTIMAL_EVERY):
     """
     Run the seeds not yet in the state file; return the summary of all of them.
 
     seeds: iterable of ints; state: path of the JSON-lines state file (or
-    None: nothing kept); processes: worker count (default all cores).
+    None: nothing kept); processes: worker count (default all cores);
+    optimal_every: 'optimal' on the seeds divisible by it.
     """
     done = load_state(state)
     finished = {r['seed'] for r in done}
     todo = [s for s in seeds if s not in finished]
     start = time.monotonic()
     handle = open(state, 'a') if state else None
+    work = functools.partial(run_seed, optimal_every=optimal_every)
+    trajectories = 0
     try:
         with multiprocessing.Pool(processes or os.cpu_count()) as pool:
-            for k, result in enumerate(pool.imap_unordered(run_seed, todo, chunksize=4), 1):
+            for k, result in enumerate(pool.imap_unordered(work, todo, chunksize=4), 1):
                 done.append(result)
+                trajectories += result['trajectories']
                 if handle:
                     handle.write(json.dumps(result) + '\n')
                     handle.flush()
                 if progress and (k % 20 == 0 or k == len(todo)):
-                    rate = k / max(time.monotonic() - start, 1e-9)
+                    elapsed = max(time.monotonic() - start, 1e-9)
                     bad = sum(1 for r in done if r['failures'])
-                    print(f'\r{k}/{len(todo)} seeds, {rate:.1f}/s, {bad} failing, '
-                          f'eta {(len(todo) - k) / rate:.0f} s', end='', file=sys.stderr,
+                    print(f'\r{k}/{len(todo)} seeds, {k / elapsed:.2f} seeds/s, '
+                          f'{trajectories / elapsed:.2f} trajectories/s, {bad} failing, '
+                          f'eta {(len(todo) - k) * elapsed / k:.0f} s', end='', file=sys.stderr,
                           flush=True)
     finally:
         if handle:
@@ -193,9 +207,12 @@ def main():
     parser.add_argument('--seeds', default='0:1000', help='first:last (exclusive)')
     parser.add_argument('--state', default='soak_state.jsonl')
     parser.add_argument('--processes', type=int, default=None)
+    parser.add_argument('--optimal-every', type=int, default=OPTIMAL_EVERY)
     args = parser.parse_args()
     first, last = (int(x) for x in args.seeds.split(':'))
-    summary = campaign(range(first, last), args.state, args.processes)
+    summary = campaign(range(first, last), args.state, args.processes,
+                       optimal_every=args.optimal_every)
+    summary['optimal_every'] = args.optimal_every
     print(json.dumps(summary, indent=1))
     return 1 if summary['failed_seeds'] else 0
 

@@ -30,14 +30,15 @@ def test_short_soak_passes_and_resumes(tmp_path):
     """Two seeds in every mode pass every check; a rerun from the state file redoes none."""
     assert soak.draw_case(3)[0] == 'poses' and soak.draw_case(11)[0] == 'path'
     state = str(tmp_path / 'state.jsonl')
-    summary = soak.campaign(SEEDS, state, processes=1, progress=False)
+    summary = soak.campaign(SEEDS, state, processes=1, progress=False, optimal_every=1)
     assert summary['failed_seeds'] == [], soak.load_state(state)
     assert summary['seeds'] == 2 and summary['trajectories'] == 2 * len(MODES)
+    assert summary['optimal_seeds'] == 2
     assert 0.99 <= summary['worst']['limit'] <= 1.0 + 1e-6
     assert 0.0 < summary['worst']['fast_over_stop'] <= 1.0
     with open(state) as handle:
         assert len(handle.readlines()) == 2
-    again = soak.campaign(SEEDS, state, processes=1, progress=False)
+    again = soak.campaign(SEEDS, state, processes=1, progress=False, optimal_every=1)
     assert again == summary
     with open(state) as handle:
         assert len(handle.readlines()) == 2
@@ -52,3 +53,11 @@ def test_a_failing_check_is_reported_with_its_seed(monkeypatch):
     assert result['failures'] and all('velocity limit exceeded' in f
                                       for f in result['failures'][:len(MODES)])
     assert soak.summarise([result])['failed_seeds'] == [11]
+
+
+def test_optimal_runs_on_every_kth_seed():
+    """By default seed 11 skips 'optimal' and says so (seed 20 would plan it)."""
+    assert soak.OPTIMAL_EVERY == 20
+    skipped = soak.run_seed(11)
+    assert not skipped['optimal'] and skipped['trajectories'] == len(MODES) - 1
+    assert skipped['optimal_over_fast'] == 0.0 and not skipped['failures']

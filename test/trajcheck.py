@@ -33,12 +33,19 @@ REL = 1e-6
 
 
 def check_limits(v, a, j, vmax, amax, jmax, rel=REL):
-    """Assert no axis exceeds its velocity, acceleration or jerk limit (relative rel)."""
+    """
+    Assert no axis exceeds its velocity, acceleration or jerk limit (relative rel).
+
+    Returns the largest peak / limit over the rates given and every axis.
+    """
+    worst = 0.0
     for name, x, lim in (('velocity', v, vmax), ('acceleration', a, amax), ('jerk', j, jmax)):
         if x is None:
             continue
         ratio = np.abs(x).max(axis=0) / np.asarray(lim)
         assert (ratio <= 1.0 + rel).all(), f'{name} limit exceeded: peak/limit = {ratio}'
+        worst = max(worst, float(ratio.max()))
+    return worst
 
 
 def check_endpoints(p, v, a, waypoints, atol=0.0):
@@ -170,23 +177,28 @@ def plan_every_mode(waypoints, radii, limits, modes=MODES):
     return out
 
 
-def check_all(traj, waypoints, radii, limits, rate=1000.0):
+def check_all(traj, waypoints, radii, limits, rate=1000.0, geometry_every=1):
     """
     Run every check on a planner Trajectory sampled at rate and at its piece boundaries.
 
-    waypoints (N, D), radii (N,): the request; limits: its Limits.
+    waypoints (N, D), radii (N,): the request; limits: its Limits.  The
+    geometry (its cost grows with samples x waypoints) is checked at every
+    geometry_every-th uniform sample and at every piece boundary.  Returns
+    the largest sampled peak / limit (check_limits).
     """
     t, p, v, a, j = traj.sample_uniform(rate)
     tb = traj.piece_boundaries
     pb, vb, ab, jb = traj.sample(tb)
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
-    check_limits(np.vstack([v, vb]), np.vstack([a, ab]), np.vstack([j, jb]), vmax, amax, jmax)
+    worst = check_limits(np.vstack([v, vb]), np.vstack([a, ab]), np.vstack([j, jb]),
+                         vmax, amax, jmax)
     check_endpoints(p, v, a, np.asarray(waypoints, dtype=float))
     check_continuity(traj.sample, tb[1:-1], vmax, amax, jmax)
     if len(t) > 3:
         check_derivatives(t[:-1], p[:-1], v[:-1], a[:-1], jmax, amax)
     check_effective_radii(traj.effective_blend_radii, waypoints, radii)
-    check_geometry(np.vstack([p, pb]), waypoints, radii)
+    check_geometry(np.vstack([p[::geometry_every], p[-1:], pb]), waypoints, radii)
+    return worst
 
 
 # --------------------------------------------------------------------------- orientation
@@ -322,13 +334,14 @@ def check_pose_geometry(p, q, positions, quaternions, radii, angles, tol=1e-9):
                            f'{dist[np.argmax(bad)]:.3g} m, angle {ang[np.argmax(bad)]:.3g} rad)')
 
 
-def check_pose_samples(t, s, positions, quaternions, radii, angles, limits):
+def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geometry_every=1):
     """
     Run the orientation and position checks on sampled poses (e.g. received setpoints).
 
     t: (K,) times, uniform but for the last; s: a PoseSample-like object
     with position, orientation, linear_velocity, linear_acceleration,
     angular_velocity, angular_acceleration (K, ...) (jerks optional).
+    The geometry is checked at every geometry_every-th sample and the last.
     """
     vmax, amax, jmax = (np.asarray(x, dtype=float)
                         for x in (limits.velocity, limits.acceleration, limits.jerk))
@@ -344,18 +357,25 @@ def check_pose_samples(t, s, positions, quaternions, radii, angles, limits):
                             s.angular_acceleration[u], vmax[3:], amax[3:], jmax[3:])
         check_derivatives(t[u], s.position[u], s.linear_velocity[u],
                           s.linear_acceleration[u], jmax[:3], amax[:3])
-    check_pose_geometry(s.position, s.orientation, positions, quaternions, radii, angles)
+    every = np.unique(np.append(np.arange(0, len(t), geometry_every), len(t) - 1))
+    check_pose_geometry(s.position[every], s.orientation[every], positions, quaternions, radii,
+                        angles)
 
 
-def check_pose_all(traj, positions, quaternions, limits, rate=1000.0):
-    """Run every check on a PoseTrajectory sampled at rate and at its piece boundaries."""
+def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_every=1):
+    """
+    Run every check on a PoseTrajectory sampled at rate and at its piece boundaries.
+
+    geometry_every: as check_pose_samples's.  Returns the largest sampled
+    peak / limit (check_limits).
+    """
     t, s = traj.sample_uniform(rate)
     check_pose_samples(t, s, positions, quaternions, traj.effective_blend_radii,
-                       traj.effective_blend_angles, limits)
+                       traj.effective_blend_angles, limits, geometry_every)
     tb = traj.piece_boundaries
     sb = traj.sample(tb)
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
-    check_limits(np.hstack([np.vstack([s.linear_velocity, sb.linear_velocity]),
+    worst = check_limits(np.hstack([np.vstack([s.linear_velocity, sb.linear_velocity]),
                             np.vstack([s.angular_velocity, sb.angular_velocity])]),
                  np.hstack([np.vstack([s.linear_acceleration, sb.linear_acceleration]),
                             np.vstack([s.angular_acceleration, sb.angular_acceleration])]),
@@ -376,3 +396,4 @@ def check_pose_all(traj, positions, quaternions, limits, rate=1000.0):
     qrate = 0.5 * float(np.linalg.norm(vmax[3:]))
     check_continuity(sample6, tb[1:-1], np.concatenate([vmax[:3], np.full(4, qrate)]),
                      amax, jmax)
+    return worst

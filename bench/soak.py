@@ -60,7 +60,10 @@ TIME_SLACK = 1e-9
 #: Uniform sampling rate of the checks (Hz), plus every piece boundary.
 CHECK_RATE = 1000.0
 #: The geometry is checked at every GEOMETRY_EVERY-th uniform sample (250 Hz) and every
-#: boundary: a blend or segment spans at least one piece, whose ends are checked exactly.
+#: piece boundary (where each blend starts and ends).  No sampling rate bounds the geometry
+#: between samples (1 kHz did not either); this one keeps every piece's ends and a sample
+#: every 4 ms, at most 4 mm of travel at 1 m/s.  The limits keep CHECK_RATE: a coarser grid
+#: would not bound them (v is quadratic in a piece, the angular rates are not polynomial).
 GEOMETRY_EVERY = 4
 #: 'optimal' is planned and checked on the seeds divisible by this (1: every seed).
 OPTIMAL_EVERY = 20

@@ -45,7 +45,8 @@ import numpy as np
 from .kernel import phase_cubics, ramp_phases, ramp_time
 from .kernel import ramp_distance as _ramp_distance
 from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, LENGTH_SLACK_ABS,
-                         PEAK_NEWTON_MAX_STEPS, PEAK_NEWTON_PRECISION, SPEED_SLACK)
+                         PEAK_NEWTON_MAX_STEPS, PEAK_NEWTON_PRECISION, SPEED_ROUNDING,
+                         SPEED_SLACK)
 
 
 def _check_limits(a_max, j_max):
@@ -218,6 +219,8 @@ def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     delta = vh - vl
     direct = _ramp_distance(vl, vh, a_max, j_max)
     if length < direct * (1.0 - LENGTH_SLACK) - LENGTH_SLACK_ABS:
+        if delta <= SPEED_ROUNDING * vh:
+            return _PeakSolution(vh, 0.0, 0.0)  # one speed: no ramp (see SPEED_ROUNDING)
         raise ValueError(
             f'segment too short: length {length} m < {direct} m needed to ramp '
             f'{v0} -> {v1} m/s; change a boundary speed')

@@ -40,6 +40,10 @@ LENGTH_SLACK = 1e-9
 LENGTH_SLACK_ABS = 1e-12
 #: Relative slack on boundary speeds outside [0, v_max] treated as rounding (profile).
 SPEED_SLACK = 1e-12
+#: Boundary speeds of a segment this close (relative) are one speed when the segment is too
+#: short to ramp between them: the ramp of a rounding-level difference needs the square
+#: root of it (speeds 3e-17 m/s apart, 2e-10 m; test_found_seeds.py), no length slack does.
+SPEED_ROUNDING = 1e-14
 #: Relative and absolute (m) slack on a ramp that fits a length "exactly" (speed sweeps).
 FIT_SLACK = 1e-12
 FIT_SLACK_ABS = 1e-15

@@ -375,13 +375,11 @@ def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_e
     tb = traj.piece_boundaries
     sb = traj.sample(tb)
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
-    worst = check_limits(np.hstack([np.vstack([s.linear_velocity, sb.linear_velocity]),
-                            np.vstack([s.angular_velocity, sb.angular_velocity])]),
-                 np.hstack([np.vstack([s.linear_acceleration, sb.linear_acceleration]),
-                            np.vstack([s.angular_acceleration, sb.angular_acceleration])]),
-                 np.hstack([np.vstack([s.linear_jerk, sb.linear_jerk]),
-                            np.vstack([s.angular_jerk, sb.angular_jerk])]),
-                 vmax, amax, jmax)
+    # The 6 rates (linear, then angular) of the uniform and the boundary samples together.
+    rates = (np.hstack([np.vstack([getattr(s, f'{kind}_{x}'), getattr(sb, f'{kind}_{x}')])
+                        for kind in ('linear', 'angular')])
+             for x in ('velocity', 'acceleration', 'jerk'))
+    worst = check_limits(*rates, vmax, amax, jmax)
     check_pose_geometry(sb.position, sb.orientation, positions, quaternions,
                         traj.effective_blend_radii, traj.effective_blend_angles)
 

@@ -384,9 +384,9 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
     """A stop while a large plan-only request is planned: both answered, both right."""
     rng = np.random.default_rng(1003)
     positions = dense_path(rng)[1]
-    # A helix of 1,000 waypoints 5 mm apart (radius 0.3 m): seconds of planning.
-    angle = np.arange(1000) * 0.005 / 0.3
-    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(1000)])
+    # A helix of 600 waypoints 5 mm apart (radius 0.3 m): seconds of planning and sampling.
+    angle = np.arange(600) * 0.005 / 0.3
+    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(600)])
     out = {}
 
     def plan_big():

@@ -304,12 +304,16 @@ class Motion:
         cancel: the goal being cancelled (it must be the running one), or
         None for ~/stop, which also aborts every queued goal.
         """
-        for attempt in range(STOP_ATTEMPTS):
+        margin = 0.0
+        for _ in range(STOP_ATTEMPTS):
             with self._lock:
                 stream = self._running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * 2 ** attempt
+                # Twice the cost last measured (a retry has just measured it), and at least
+                # twice the margin that was too short: not both compounded (a cold first
+                # stop took 0.5 s, and 2 x 0.5 x 2 s let a 3.3 s motion run to its end).
+                margin = max(2.0 * self._stop_cost + 1.0 / stream.rate, 2.0 * margin)
                 t_stop = stream.stop_time(self._streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()

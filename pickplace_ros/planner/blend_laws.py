@@ -45,16 +45,15 @@ Adding a law is one new class and one registry entry:
 """
 
 import abc
-import functools
 
 import numpy as np
 
 from . import lloyd_hayward
 from .errors import PlanningError
-from .fast_blend import add_blend, Corner
+from .fast_blend import blend_pieces, Corner
 from .optimal import plan_optimal
 from .path import Path
-from .sequencing import assemble, Blend, speeds_equal, speeds_fast, stop_everywhere_time
+from .sequencing import assemble, Blends, speeds_equal, speeds_fast, stop_everywhere_time
 from .trajectory import Trajectory
 
 
@@ -110,22 +109,20 @@ class FastLaw(BlendLaw):
             corners[m] = Corner(path.directions[m - 1], path.directions[m], a_max, j_max,
                                 path.eps_in[m], path.eps_out[m])
         start, end = speeds_fast(path, corners)
-        traj = self._assemble(path, corners, start, end)
+        traj = self._assemble(path, start, end)
         # The local choices are greedy; stopping everywhere is always
         # feasible, so never return anything slower than that.
         if traj.duration > stop_everywhere_time(path):
-            traj = self._assemble(path, corners, [0.0] * n, [0.0] * n)
+            traj = self._assemble(path, [0.0] * n, [0.0] * n)
         return traj
 
-    def _assemble(self, path, corners, start, end):
-        n = path.segment_count
-        blends = [None] * (n + 1)
-        for m in range(1, n):
-            v_in, v_out = end[m - 1], start[m]
-            t_blend = corners[m].exact_time(v_in, v_out)
-            blends[m] = Blend(0.5 * v_in * t_blend, 0.5 * v_out * t_blend, functools.partial(
-                add_blend, index=m, p=path.points[m], corner=corners[m], v_in=v_in,
-                v_out=v_out))
+    def _assemble(self, path, start, end):
+        """Assemble the segments and the exact blends at every inner corner (all at once)."""
+        _, a_max, j_max = path.corner_limit_stack()
+        d_in, d_out, durations, coeffs, owner = blend_pieces(
+            path.points[1:-1], path.directions[:-1], path.directions[1:], 1.0 / a_max,
+            1.0 / j_max, np.asarray(end[:-1], dtype=float), np.asarray(start[1:], dtype=float))
+        blends = Blends(np.arange(1, path.segment_count), d_in, d_out, durations, coeffs, owner)
         return assemble(path, self.name, start, end, blends)
 
     def rate_bounds(self, path):
@@ -169,15 +166,13 @@ class LloydHaywardLaw(BlendLaw):
             if caps[m] > 0.0:
                 tail[m - 1], head[m] = c_halt * eps[m], c_start * eps[m]
         v = speeds_equal(path, caps, head, tail)
-        blends = [None] * (n + 1)
-        rows = [m for m in range(1, n) if v[m] > 0.0]
-        if rows:
-            total, c = lloyd_hayward.coefficients_many(
-                path.points[rows], path.directions[[m - 1 for m in rows]], path.directions[rows],
-                np.array([v[m] for m in rows]), np.array([eps[m] for m in rows]), self.name)
-            for m, duration, coeffs in zip(rows, total.tolist(), c):
-                blends[m] = Blend(tail[m - 1], head[m], functools.partial(
-                    _add_block, index=m, durations=[duration], coeffs=coeffs[None]))
+        rows = np.array([m for m in range(1, n) if v[m] > 0.0], dtype=int)
+        total, c = lloyd_hayward.coefficients_many(
+            path.points[rows], path.directions[rows - 1], path.directions[rows],
+            np.array(v)[rows], np.array(eps)[rows], self.name)
+        # One polynomial piece per blend.
+        blends = Blends(rows, np.array(tail)[rows - 1], np.array(head)[rows], total, c,
+                        np.arange(rows.size))
         return assemble(path, self.name, v[:-1], v[1:], blends)
 
     def rate_bounds(self, path):
@@ -187,10 +182,6 @@ class LloydHaywardLaw(BlendLaw):
         theta = inner * np.maximum(n1, n2)
         speed = np.full(len(theta), float(np.linalg.norm(path.limits.velocity[3:])))
         return theta, speed, speed
-
-
-def _add_block(builder, index, durations, coeffs):
-    builder.add_block('blend', index, durations, coeffs)
 
 
 class StopLaw(BlendLaw):
@@ -205,7 +196,7 @@ class StopLaw(BlendLaw):
         zeros = np.zeros(len(path.points))
         path = path.with_budgets(zeros, zeros, np.zeros_like(path.input_radii))
         n = path.segment_count
-        return assemble(path, self.name, [0.0] * n, [0.0] * n, [None] * (n + 1))
+        return assemble(path, self.name, [0.0] * n, [0.0] * n, Blends.none(path.points.shape[1]))
 
 
 class OptimalLaw(FastLaw):

@@ -54,9 +54,10 @@ import math
 
 import numpy as np
 
-from .kernel import phase_cubics, ramp_duration, ramp_phases, ramp_shape
+from .kernel import phase_cubics_many, ramp_duration, ramp_shape, ramp_shape_many
 from .tolerances import (BLEND_BACKOFF_SLACK, BLEND_SCALE_SLACK, BLEND_SPEED_MAX_STEPS,
                          BLEND_SPEED_PRECISION)
+from .trajectory import N_COEFFS
 
 
 class Corner:
@@ -256,24 +257,42 @@ def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
     return max(fixed * half - eps_fixed, x * half - eps_free)
 
 
-def add_blend(builder, index, p, corner, v_in, v_out):
+def blend_pieces(points, e1, e2, inv_a, inv_j, v_in, v_out):
     """
-    Add the exact blend at corner point p (D,) between the given speeds.
+    Return the exact blends at C corners: (d_in, d_out (C,), durations, coeffs, owner).
 
-    builder: a :class:`~pickplace_ros.planner.trajectory.PieceBuilder`.
-    The position is ``start + e1 v_in t + dv sigma(t)``, sigma the integral
-    of the scalar shape s (a 1-D constant-jerk motion), from the blend start
-    ``p - e1 d_in`` to its end ``p + e2 d_out``.
+    points, e1, e2: (C, D) corners and unit directions in and out; inv_a,
+    inv_j: (C, D) reciprocal per-axis limits (s^2 / unit, s^3 / unit) in
+    force there; v_in, v_out: (C,) blend speeds (units/s).  d_in, d_out are
+    the lengths each blend takes along e1 and e2 (Corner.exact_time's);
+    durations (Q,) s, coeffs (Q, 7, D) the pieces, owner (Q,) their corner
+    (0..C-1).  Per blend the position is ``start + e1 v_in t + dv sigma(t)``,
+    sigma the integral of the scalar shape s (a 1-D constant-jerk motion),
+    from ``p - e1 d_in`` to ``p + e2 d_out``; a corner whose speeds need no
+    blend has no pieces.
     """
-    t_jerk, t_const = ramp_phases(*corner.ratios(v_in, v_out))
-    if t_jerk <= 0.0:
-        return
-    t = 2.0 * t_jerk + t_const
-    dv = v_out * corner.e2 - v_in * corner.e1
+    count, dim = e1.shape
+    v_in = np.asarray(v_in, dtype=float)
+    v_out = np.asarray(v_out, dtype=float)
+    dv = v_out[:, None] * e2 - v_in[:, None] * e1
+    size = np.abs(dv)
+    alpha = np.maximum(0.0, np.max(size * inv_a, axis=1, initial=0.0))
+    beta = np.maximum(0.0, np.max(size * inv_j, axis=1, initial=0.0))
+    t_jerk, t_edge = ramp_shape_many(alpha, beta)
+    t_blend = t_jerk + t_edge
+    d_in, d_out = 0.5 * v_in * t_blend, 0.5 * v_out * t_blend
+    rows = np.flatnonzero(t_jerk > 0.0)
+    t_jerk, t_const, v0 = t_jerk[rows], (t_edge - t_jerk)[rows], v_in[rows]
     # The shape's jerk: s rises by 1 over the ramp, 1 = jerk t_jerk (t_jerk + t_const).
     jerk = 1.0 / (t_jerk * (t_jerk + t_const))
-    durations = (t_jerk, t_const, t_jerk)
-    dur, shape, _ = phase_cubics(durations, (jerk, 0.0, -jerk), 0.0)
-    _, cruise, _ = phase_cubics(durations, (0.0, 0.0, 0.0), v_in)
-    builder.add_track('blend', index, p - corner.e1 * (0.5 * v_in * t), dur, corner.e1, cruise,
-                      dv, shape)
+    durations = np.stack([t_jerk, t_const, t_jerk], axis=1)
+    zeros = np.zeros(rows.size)
+    shape, kept = phase_cubics_many(durations, np.stack([jerk, zeros, -jerk], axis=1), zeros)
+    cruise, _ = phase_cubics_many(durations, np.zeros_like(durations), v0)
+    x0 = points[rows] - e1[rows] * (0.5 * v0 * (2.0 * t_jerk + t_const))[:, None]
+    coeffs = np.zeros((rows.size, 3, N_COEFFS, dim))
+    coeffs[:, :, :4] = cruise[:, :, :, None] * e1[rows][:, None, None, :]
+    coeffs[:, :, :4] += shape[:, :, :, None] * dv[rows][:, None, None, :]
+    coeffs[:, :, 0] += x0[:, None, :]
+    owner = np.broadcast_to(rows[:, None], kept.shape)[kept]
+    return d_in, d_out, durations[kept], coeffs[kept], owner

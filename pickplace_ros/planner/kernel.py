@@ -30,10 +30,15 @@ them live here:
 
 Units are those of the caller's track (m, rad, or dimensionless for the
 normalised shapes); times in s.  Scalar arithmetic: these run inside the
-planner's sequential sweeps, where numpy on tiny arrays costs more.
+planner's sequential sweeps, where numpy on tiny arrays costs more.  The
+``*_many`` twins do the same arithmetic elementwise on arrays, operation for
+operation, so they give the scalar results bit for bit (where whole batches
+of segments or blends are known at once).
 """
 
 import math
+
+import numpy as np
 
 
 def ramp_shape(alpha, beta):
@@ -119,3 +124,59 @@ def phase_cubics(durations, jerks, v0, keep_empty=False):
         v += d * (a + 0.5 * d * j)
         a += d * j
     return kept, rows, (s, v, a)
+
+
+def ramp_shape_many(alpha, beta):
+    """Return (t_jerk, t_edge) arrays in s: :func:`ramp_shape` of arrays alpha (s), beta (s^2)."""
+    alpha = np.asarray(alpha, dtype=float)
+    beta = np.asarray(beta, dtype=float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        acc = beta <= alpha * alpha
+        root = np.sqrt(beta)
+        t_jerk = np.where(acc, beta / alpha, root)
+        t_edge = np.where(acc, alpha, root)
+    rest = alpha <= 0.0
+    return np.where(rest, 0.0, t_jerk), np.where(rest, 0.0, t_edge)
+
+
+def ramp_time_many(dv, a_max, j_max):
+    """Return :func:`ramp_time` of arrays: the ramp times (s) of speed changes dv (units/s)."""
+    dv = np.abs(dv)
+    t_jerk, t_edge = ramp_shape_many(dv / a_max, dv / j_max)
+    return t_jerk + t_edge
+
+
+def ramp_distance_many(v_from, v_to, a_max, j_max):
+    """Return :func:`ramp_distance` of arrays: distances (units) of the ramps v_from -> v_to."""
+    return 0.5 * (v_from + v_to) * ramp_time_many(v_to - v_from, a_max, j_max)
+
+
+def phase_cubics_many(durations, jerks, v0):
+    """
+    Integrate C phase tables at once: :func:`phase_cubics` with keep_empty, vectorised.
+
+    durations, jerks: (C, P) in s and units/s^3; v0: (C,) start speeds
+    (units/s).  Returns (rows (C, P, 4), kept (C, P) bool): the cubic
+    (s0, v0, a0 / 2, j / 6) of every phase, and which phases have a
+    non-zero length (phase_cubics keeps only those; a phase of length <= 0
+    does not advance the state, as there).
+    """
+    durations = np.asarray(durations, dtype=float)
+    jerks = np.asarray(jerks, dtype=float)
+    kept = durations > 0.0
+    d_all = np.where(kept, durations, 0.0)
+    count, phases = durations.shape
+    rows = np.empty((count, phases, 4))
+    s = np.zeros(count)
+    v = np.array(v0, dtype=float).reshape(count)
+    a = np.zeros(count)
+    for q in range(phases):
+        d, j = d_all[:, q], jerks[:, q]
+        rows[:, q, 0] = s
+        rows[:, q, 1] = v
+        rows[:, q, 2] = 0.5 * a
+        rows[:, q, 3] = j / 6.0
+        s = s + d * (v + d * (0.5 * a + d * j / 6.0))
+        v = v + d * (a + 0.5 * d * j)
+        a = a + d * j
+    return rows, kept

@@ -42,13 +42,19 @@ planners use):
    leaves every segment feasible.  Cost O(n).
 """
 
-from .kernel import phase_cubics, ramp_distance
+import numpy as np
+
+from . import segment_batch
+from .kernel import phase_cubics_many, ramp_distance
 from .profile import max_reachable_speed, segment_duration, segment_profile
 from .tolerances import FIT_SLACK, FIT_SLACK_ABS
-from .trajectory import PieceBuilder, Trajectory
+from .trajectory import N_COEFFS, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
 STOP_SWITCH_PASSES = 4
+#: A segment's seven constant-jerk phases: their jerks in units of the track's j_max.
+_SEGMENT_JERK_SIGNS = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+_SEGMENT_PHASES = _SEGMENT_JERK_SIGNS.size
 
 
 def fits(v0, v1, length, a_max, j_max):
@@ -185,49 +191,84 @@ def speeds_equal(path, caps, head, tail):
     return v
 
 
-class Blend:
+class Blends:
     """
-    One blend to lay down between two segments.
+    The blends of one plan, all laid down at once.
 
-    d_in, d_out: the lengths it takes from the end of the incoming and the
-    start of the outgoing segment (axes' units); add: callable(builder)
-    that adds its pieces to a :class:`~pickplace_ros.planner.trajectory.PieceBuilder`.
+    corners: (B,) the waypoint of each blend, increasing; d_in, d_out: (B,)
+    the lengths each takes from the end of its incoming and the start of its
+    outgoing segment (axes' units); durations (Q,) s and coeffs (Q, 7, D):
+    every blend piece, a blend's pieces consecutive and in time order;
+    owner (Q,): the position in corners of each piece's blend.  A blend may
+    have no pieces (speeds that need no blend).
     """
 
-    __slots__ = ('d_in', 'd_out', 'add')
+    __slots__ = ('corners', 'd_in', 'd_out', 'durations', 'coeffs', 'owner')
 
-    def __init__(self, d_in, d_out, add):
-        self.d_in = d_in
-        self.d_out = d_out
-        self.add = add
+    def __init__(self, corners, d_in, d_out, durations, coeffs, owner):
+        self.corners = np.asarray(corners, dtype=int).reshape(-1)
+        self.d_in = np.asarray(d_in, dtype=float).reshape(-1)
+        self.d_out = np.asarray(d_out, dtype=float).reshape(-1)
+        self.durations = np.asarray(durations, dtype=float).reshape(-1)
+        self.coeffs = np.asarray(coeffs, dtype=float)
+        self.owner = np.asarray(owner, dtype=int).reshape(-1)
+
+    @classmethod
+    def none(cls, dim):
+        """Return no blends at all (D = dim axes): the motion rests at every waypoint."""
+        return cls([], [], [], [], np.zeros((0, N_COEFFS, dim)), [])
+
+
+def _segment_tables(path, start, end, length):
+    """Return the phase durations (S, 7) of every segment; RuntimeError names a bad one."""
+    v_track, a_track, j_track = (np.asarray(x, dtype=float)
+                                 for x in (path.v_track, path.a_track, path.j_track))
+    try:
+        return segment_batch.phase_durations(length, start, end, v_track, a_track, j_track)[3]
+    except ValueError:
+        pass
+    # A planner defect, not bad input: say where (the first segment the scalar solver rejects).
+    for k in range(path.segment_count):
+        try:
+            segment_profile(length[k], start[k], end[k], v_track[k], a_track[k], j_track[k])
+        except ValueError as exc:
+            raise RuntimeError(f'segment {k}: {exc}') from exc
+    raise RuntimeError('segment profiles: rejected in a batch, accepted one by one')
 
 
 def assemble(path, mode, start, end, blends):
     """
     Turn chosen speeds and blends into polynomial pieces and a Trajectory.
 
-    start, end: lists (M - 1) of segment boundary speeds; blends: list (M)
-    of None (no blend: the ends, or a stop) or a :class:`Blend` per
-    waypoint; mode: the law's name, stored on the Trajectory.
+    start, end: (M - 1) segment boundary speeds (m/s or units/s);
+    blends: the :class:`Blends` of the plan (waypoints without one are
+    passed at rest: the ends, or a stop); mode: the law's name, stored on
+    the Trajectory.  Every segment's profile and piece is computed at once.
     """
     n = path.segment_count
-    builder = PieceBuilder(path.points.shape[1])
-    head = 0.0
-    for k in range(n):
-        blend = blends[k + 1] if k + 1 < n else None
-        tail = 0.0 if blend is None else blend.d_in
-        e = path.directions[k]
-        length = path.lengths[k] - head - tail
-        try:
-            prof = segment_profile(max(0.0, length), start[k], end[k], path.v_track[k],
-                                   path.a_track[k], path.j_track[k])
-        except ValueError as exc:  # a planner defect, not bad input: say where
-            raise RuntimeError(f'segment {k}: {exc}') from exc
-        dur, rows, _ = phase_cubics(prof.durations, prof.jerks, start[k])
-        builder.add_track('segment', k, path.points[k] + e * head, dur, e, rows)
-        if blend is not None:
-            blend.add(builder)
-        head = 0.0 if blend is None else blend.d_out
-    durations, coeffs, kinds, indices = builder.build()
+    dim = path.points.shape[1]
+    start = np.asarray(start, dtype=float)
+    end = np.asarray(end, dtype=float)
+    head = np.zeros(n)
+    tail = np.zeros(n)
+    tail[blends.corners - 1] = blends.d_in
+    head[blends.corners] = blends.d_out
+    length = np.maximum(0.0, np.asarray(path.lengths) - head - tail)
+    table = _segment_tables(path, start, end, length)
+    jerks = np.asarray(path.j_track)[:, None] * _SEGMENT_JERK_SIGNS
+    rows, kept = phase_cubics_many(table, jerks, start)
+    e = path.directions
+    seg = np.zeros((n, _SEGMENT_PHASES, N_COEFFS, dim))
+    seg[:, :, :4] = rows[:, :, :, None] * e[:, None, None, :]
+    seg[:, :, 0] += (path.points[:-1] + e * head[:, None])[:, None, :]
+    seg_index = np.broadcast_to(np.arange(n)[:, None], kept.shape)[kept]
+    # Segment k is slot 2k, the blend at waypoint m slot 2m - 1: the order of the motion.
+    slots = np.concatenate((2 * seg_index, 2 * blends.corners[blends.owner] - 1))
+    order = np.argsort(slots, kind='stable')
+    durations = np.concatenate((table[kept], blends.durations))[order]
+    coeffs = np.concatenate((seg[kept], blends.coeffs))[order]
+    is_blend = order >= seg_index.size
+    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order].tolist()
+    kinds = ['blend' if b else 'segment' for b in is_blend.tolist()]
     return Trajectory(durations, coeffs, kinds, indices, path.points, path.input_radii,
                       path.limits, mode)

@@ -50,7 +50,7 @@ import numpy as np
 
 from . import lloyd_hayward
 from .errors import PlanningError
-from .fast_blend import blend_pieces, Corner
+from .fast_blend import Corners
 from .optimal import plan_optimal
 from .path import Path
 from .sequencing import assemble, Blends, speeds_equal, speeds_fast, stop_everywhere_time
@@ -103,26 +103,18 @@ class FastLaw(BlendLaw):
     def plan(self, path):
         """Return the fast plan: never slower than stopping at every waypoint."""
         n = path.segment_count
-        corners = [None] * (n + 1)
-        for m in range(1, n):
-            _, a_max, j_max = path.corner_limit_arrays(m)
-            corners[m] = Corner(path.directions[m - 1], path.directions[m], a_max, j_max,
-                                path.eps_in[m], path.eps_out[m])
+        corners = Corners(path)
         start, end = speeds_fast(path, corners)
-        traj = self._assemble(path, start, end)
+        traj = self._assemble(path, corners, start, end)
         # The local choices are greedy; stopping everywhere is always
         # feasible, so never return anything slower than that.
         if traj.duration > stop_everywhere_time(path):
-            traj = self._assemble(path, [0.0] * n, [0.0] * n)
+            traj = self._assemble(path, corners, [0.0] * n, [0.0] * n)
         return traj
 
-    def _assemble(self, path, start, end):
+    def _assemble(self, path, corners, start, end):
         """Assemble the segments and the exact blends at every inner corner (all at once)."""
-        _, a_max, j_max = path.corner_limit_stack()
-        d_in, d_out, durations, coeffs, owner = blend_pieces(
-            path.points[1:-1], path.directions[:-1], path.directions[1:], 1.0 / a_max,
-            1.0 / j_max, np.asarray(end[:-1], dtype=float), np.asarray(start[1:], dtype=float))
-        blends = Blends(np.arange(1, path.segment_count), d_in, d_out, durations, coeffs, owner)
+        blends = Blends(np.arange(1, path.segment_count), *corners.pieces(end[:-1], start[1:]))
         return assemble(path, self.name, start, end, blends)
 
     def rate_bounds(self, path):

@@ -101,7 +101,7 @@ class Corner:
         the rectangle [0, v_in] x [0, v_out] (a convex function peaks at a
         vertex), so the result never decreases when a speed grows.
         """
-        return _free_time(v_out, *self._fixed_terms(v_in, True))
+        return _free_time(v_out, *_fixed_terms(self._axes, v_in, True))
 
     def reach(self, v_in, v_out):
         """Reserved distances (d_in, d_out) along e1 and e2 under the bound time."""
@@ -157,76 +157,158 @@ class Corner:
             lam *= 1.0 - BLEND_BACKOFF_SLACK
         return lam
 
-    def _fixed_terms(self, fixed, out):
-        """
-        Split bound_time's per-axis terms for one fixed speed: (axes, alpha0, beta0).
-
-        With the free speed x, axis i's bound is ``max(|x y_i - c_i|, x b_i,
-        k_i)`` (k_i the fixed speed's own term); axes holds (y_i, c_i, b_i,
-        1 / A_i, 1 / J_i), and alpha0, beta0 are the largest k_i / A_i and
-        k_i / J_i, so each evaluation in the speed search loops over fewer
-        terms and gives bound_time's value bit for bit (rounding is monotone,
-        so the max of the scaled terms is the scaled max).
-        """
-        axes = []
-        alpha0 = beta0 = 0.0
-        for x1, x2, a1, a2, ia, ij in self._axes:
-            if out:
-                axes.append((x2, fixed * x1, a2, ia, ij))
-                k = fixed * a1
-            else:
-                axes.append((x1, fixed * x2, a1, ia, ij))
-                k = fixed * a2
-            if k * ia > alpha0:
-                alpha0 = k * ia
-            if k * ij > beta0:
-                beta0 = k * ij
-        return axes, alpha0, beta0
-
     def max_speed(self, fixed, cap, side):
         """
         Largest free speed in [0, cap] that fits with the other speed fixed.
 
         side 'out': v_in = fixed, find v_out; side 'in': v_out = fixed, find
         v_in.  Returns None when even 0 does not fit (the fixed speed alone
-        is too fast for the sphere).  The admissible set is an interval
-        [0, v*] (the bound is monotone); regula falsi with the Illinois
-        correction brackets v* and returns the admissible end, to
-        BLEND_SPEED_PRECISION relative to cap.
+        is too fast for the sphere); see :func:`search_speed`.
         """
-        axes, alpha0, beta0 = self._fixed_terms(fixed, side == 'out')
         eps_fixed, eps_free = ((self.eps_in, self.eps_out) if side == 'out'
                                else (self.eps_out, self.eps_in))
-        f_hi = _free_excess(cap, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
-        if f_hi <= 0.0:
-            return cap
-        f_lo = _free_excess(0.0, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
-        if f_lo > 0.0:
-            return None
-        lo, hi = 0.0, cap
-        side_kept = 0
+        return search_speed(self._axes, fixed, cap, side == 'out', eps_fixed, eps_free)
+
+
+class Corners:
+    """
+    Every inner corner of a path: arrays for the queries made on all at once.
+
+    Built from a :class:`~pickplace_ros.planner.path.Path` with M
+    waypoints: points, e1, e2 (M - 2, D), the per-axis reciprocal limits
+    inv_a, inv_j (M - 2, D) in force in each blend (the corner limits where
+    there are some), and ``each``, a list (M) of None (the ends) or the
+    scalar :class:`Corner` at each waypoint, for the sequential sweeps.
+    Row r holds the corner at waypoint r + 1.
+    """
+
+    def __init__(self, path):
+        _, a_max, j_max = path.corner_limit_stack()
+        self.points = path.points[1:-1]
+        self.e1 = path.directions[:-1]
+        self.e2 = path.directions[1:]
+        self.inv_a = 1.0 / a_max
+        self.inv_j = 1.0 / j_max
+        self.each = [None] * len(path.points)
+        for m, (e1, e2, a, j, eps_in, eps_out) in enumerate(zip(
+                self.e1, self.e2, a_max, j_max, path.eps_in[1:-1], path.eps_out[1:-1]), 1):
+            self.each[m] = Corner(e1, e2, a, j, eps_in, eps_out)
+
+    def ratios(self, rows, v_in, v_out):
+        """Return (alpha, beta) (R,): Corner.ratios of the corners in rows (R,) at once."""
+        size = np.abs(v_out[:, None] * self.e2[rows] - v_in[:, None] * self.e1[rows])
+        return (np.maximum(0.0, np.max(size * self.inv_a[rows], axis=1, initial=0.0)),
+                np.maximum(0.0, np.max(size * self.inv_j[rows], axis=1, initial=0.0)))
+
+    def exact_time(self, rows, v_in, v_out):
+        """Return (R,) Corner.exact_time of the corners in rows (R,), speeds (R,), in s."""
+        t_jerk, t_edge = ramp_shape_many(*self.ratios(rows, v_in, v_out))
+        return t_jerk + t_edge
+
+    def pieces(self, v_in, v_out):
+        """
+        Return the exact blends at every corner: (d_in, d_out (M - 2,), durations, coeffs, owner).
+
+        v_in, v_out: (M - 2,) blend speeds (units/s).  d_in, d_out are the
+        lengths each blend takes along e1 and e2 (Corner.exact_time's);
+        durations (Q,) s, coeffs (Q, 7, D) the pieces, owner (Q,) their
+        row.  Per blend the position is ``start + e1 v_in t + dv sigma(t)``,
+        sigma the integral of the scalar shape s (a 1-D constant-jerk
+        motion), from ``p - e1 d_in`` to ``p + e2 d_out``; a corner whose
+        speeds need no blend has no pieces.
+        """
+        count, dim = self.e1.shape
+        v_in = np.asarray(v_in, dtype=float)
+        v_out = np.asarray(v_out, dtype=float)
+        t_jerk, t_edge = ramp_shape_many(*self.ratios(np.arange(count), v_in, v_out))
+        t_blend = t_jerk + t_edge
+        d_in, d_out = 0.5 * v_in * t_blend, 0.5 * v_out * t_blend
+        rows = np.flatnonzero(t_jerk > 0.0)
+        t_jerk, t_const, v0 = t_jerk[rows], (t_edge - t_jerk)[rows], v_in[rows]
+        e1 = self.e1[rows]
+        dv = v_out[rows, None] * self.e2[rows] - v0[:, None] * e1
+        # The shape's jerk: s rises by 1 over the ramp, 1 = jerk t_jerk (t_jerk + t_const).
+        jerk = 1.0 / (t_jerk * (t_jerk + t_const))
+        durations = np.stack([t_jerk, t_const, t_jerk], axis=1)
+        zeros = np.zeros(rows.size)
+        shape, kept = phase_cubics_many(durations, np.stack([jerk, zeros, -jerk], axis=1),
+                                        zeros)
+        cruise, _ = phase_cubics_many(durations, np.zeros_like(durations), v0)
+        x0 = self.points[rows] - e1 * (0.5 * v0 * (2.0 * t_jerk + t_const))[:, None]
+        coeffs = np.zeros((rows.size, 3, N_COEFFS, dim))
+        coeffs[:, :, :4] = cruise[:, :, :, None] * e1[:, None, None, :]
+        coeffs[:, :, :4] += shape[:, :, :, None] * dv[:, None, None, :]
+        coeffs[:, :, 0] += x0[:, None, :]
+        owner = np.broadcast_to(rows[:, None], kept.shape)[kept]
+        return d_in, d_out, durations[kept], coeffs[kept], owner
+
+
+def _fixed_terms(table, fixed, out):
+    """
+    Split Corner.bound_time's per-axis terms for one fixed speed: (axes, alpha0, beta0).
+
+    table: a Corner's axis table.  With the free speed x, axis i's bound is
+    ``max(|x y_i - c_i|, x b_i, k_i)`` (k_i the fixed speed's own term);
+    axes holds (y_i, c_i, b_i, 1 / A_i, 1 / J_i), and alpha0, beta0 are the
+    largest k_i / A_i and k_i / J_i, so each evaluation in the speed search
+    loops over fewer terms and gives bound_time's value bit for bit
+    (rounding is monotone, so the max of the scaled terms is the scaled max).
+    """
+    axes = []
+    alpha0 = beta0 = 0.0
+    for x1, x2, a1, a2, ia, ij in table:
+        if out:
+            axes.append((x2, fixed * x1, a2, ia, ij))
+            k = fixed * a1
+        else:
+            axes.append((x1, fixed * x2, a1, ia, ij))
+            k = fixed * a2
+        alpha0 = max(alpha0, k * ia)
+        beta0 = max(beta0, k * ij)
+    return axes, alpha0, beta0
+
+
+def search_speed(table, fixed, cap, out, eps_fixed, eps_free):
+    """
+    Return Corner.max_speed: the largest admissible free speed in [0, cap], or None.
+
+    table: the Corner's axis table; out: whether the free speed is v_out;
+    eps_fixed, eps_free: the budgets of the fixed and the free side.  The
+    admissible set is an interval [0, v*] (the bound is monotone); regula
+    falsi with the Illinois correction brackets v* and returns the
+    admissible end, to BLEND_SPEED_PRECISION relative to cap.
+    """
+    axes, alpha0, beta0 = _fixed_terms(table, fixed, out)
+    f_hi = _free_excess(cap, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
+    if f_hi <= 0.0:
+        return cap
+    f_lo = _free_excess(0.0, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
+    if f_lo > 0.0:
+        return None
+    lo, hi = 0.0, cap
+    side_kept = 0
+    width = hi - lo
+    for _ in range(BLEND_SPEED_MAX_STEPS):
+        if hi - lo <= BLEND_SPEED_PRECISION * cap:
+            break
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        # Where the excess is flat (the fixed speed dominates), false
+        # position crawls: bisect whenever the bracket did not halve.
+        if not lo < x < hi or hi - lo > 0.5 * width:
+            x = 0.5 * (lo + hi)
         width = hi - lo
-        for _ in range(BLEND_SPEED_MAX_STEPS):
-            if hi - lo <= BLEND_SPEED_PRECISION * cap:
-                break
-            x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            # Where the excess is flat (the fixed speed dominates), false
-            # position crawls: bisect whenever the bracket did not halve.
-            if not lo < x < hi or hi - lo > 0.5 * width:
-                x = 0.5 * (lo + hi)
-            width = hi - lo
-            fx = _free_excess(x, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
-            if fx <= 0.0:
-                lo, f_lo = x, fx
-                if side_kept == -1:
-                    f_hi *= 0.5
-                side_kept = -1
-            else:
-                hi, f_hi = x, fx
-                if side_kept == 1:
-                    f_lo *= 0.5
-                side_kept = 1
-        return lo
+        fx = _free_excess(x, axes, alpha0, beta0, fixed, eps_fixed, eps_free)
+        if fx <= 0.0:
+            lo, f_lo = x, fx
+            if side_kept == -1:
+                f_hi *= 0.5
+            side_kept = -1
+        else:
+            hi, f_hi = x, fx
+            if side_kept == 1:
+                f_lo *= 0.5
+            side_kept = 1
+    return lo
 
 
 def _free_time(x, axes, alpha, beta):
@@ -255,44 +337,3 @@ def _free_excess(x, axes, alpha, beta, fixed, eps_fixed, eps_free):
     """Return Corner._excess with the free speed x (see _free_time)."""
     half = 0.5 * _free_time(x, axes, alpha, beta)
     return max(fixed * half - eps_fixed, x * half - eps_free)
-
-
-def blend_pieces(points, e1, e2, inv_a, inv_j, v_in, v_out):
-    """
-    Return the exact blends at C corners: (d_in, d_out (C,), durations, coeffs, owner).
-
-    points, e1, e2: (C, D) corners and unit directions in and out; inv_a,
-    inv_j: (C, D) reciprocal per-axis limits (s^2 / unit, s^3 / unit) in
-    force there; v_in, v_out: (C,) blend speeds (units/s).  d_in, d_out are
-    the lengths each blend takes along e1 and e2 (Corner.exact_time's);
-    durations (Q,) s, coeffs (Q, 7, D) the pieces, owner (Q,) their corner
-    (0..C-1).  Per blend the position is ``start + e1 v_in t + dv sigma(t)``,
-    sigma the integral of the scalar shape s (a 1-D constant-jerk motion),
-    from ``p - e1 d_in`` to ``p + e2 d_out``; a corner whose speeds need no
-    blend has no pieces.
-    """
-    count, dim = e1.shape
-    v_in = np.asarray(v_in, dtype=float)
-    v_out = np.asarray(v_out, dtype=float)
-    dv = v_out[:, None] * e2 - v_in[:, None] * e1
-    size = np.abs(dv)
-    alpha = np.maximum(0.0, np.max(size * inv_a, axis=1, initial=0.0))
-    beta = np.maximum(0.0, np.max(size * inv_j, axis=1, initial=0.0))
-    t_jerk, t_edge = ramp_shape_many(alpha, beta)
-    t_blend = t_jerk + t_edge
-    d_in, d_out = 0.5 * v_in * t_blend, 0.5 * v_out * t_blend
-    rows = np.flatnonzero(t_jerk > 0.0)
-    t_jerk, t_const, v0 = t_jerk[rows], (t_edge - t_jerk)[rows], v_in[rows]
-    # The shape's jerk: s rises by 1 over the ramp, 1 = jerk t_jerk (t_jerk + t_const).
-    jerk = 1.0 / (t_jerk * (t_jerk + t_const))
-    durations = np.stack([t_jerk, t_const, t_jerk], axis=1)
-    zeros = np.zeros(rows.size)
-    shape, kept = phase_cubics_many(durations, np.stack([jerk, zeros, -jerk], axis=1), zeros)
-    cruise, _ = phase_cubics_many(durations, np.zeros_like(durations), v0)
-    x0 = points[rows] - e1[rows] * (0.5 * v0 * (2.0 * t_jerk + t_const))[:, None]
-    coeffs = np.zeros((rows.size, 3, N_COEFFS, dim))
-    coeffs[:, :, :4] = cruise[:, :, :, None] * e1[rows][:, None, None, :]
-    coeffs[:, :, :4] += shape[:, :, :, None] * dv[rows][:, None, None, :]
-    coeffs[:, :, 0] += x0[:, None, :]
-    owner = np.broadcast_to(rows[:, None], kept.shape)[kept]
-    return d_in, d_out, durations[kept], coeffs[kept], owner

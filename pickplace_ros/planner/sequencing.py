@@ -45,8 +45,8 @@ planners use):
 import numpy as np
 
 from . import segment_batch
-from .kernel import phase_cubics_many, ramp_distance
-from .profile import max_reachable_speed, segment_duration, segment_profile
+from .kernel import phase_cubics_many, ramp_distance, ramp_distance_many
+from .profile import max_reachable_speed, segment_profile
 from .tolerances import FIT_SLACK, FIT_SLACK_ABS
 from .trajectory import N_COEFFS, Trajectory
 
@@ -67,24 +67,31 @@ def _reach(path, k, v_from, length):
                                path.j_track[k])
 
 
-def segment_time(path, k, v0, v1, length):
-    """Return the time in s of segment k's profile from v0 to v1 (m/s) over length (m)."""
-    return segment_duration(max(0.0, length), v0, v1, path.v_track[k], path.a_track[k],
-                            path.j_track[k])
+def _fits_many(v0, v1, length, a_max, j_max):
+    """Return fits elementwise: (K,) bool for arrays (K,) of speeds, lengths and limits."""
+    return (ramp_distance_many(v0, v1, a_max, j_max)
+            <= length * (1.0 + FIT_SLACK) + FIT_SLACK_ABS)
+
+
+def _track_arrays(path):
+    """Return (lengths, v_track, a_track, j_track) of path as arrays (M - 1,)."""
+    return tuple(np.asarray(x, dtype=float)
+                 for x in (path.lengths, path.v_track, path.a_track, path.j_track))
 
 
 def stop_everywhere_time(path):
     """Return the motion time in s of stopping at every waypoint of path."""
-    return sum(segment_time(path, k, 0.0, 0.0, path.lengths[k])
-               for k in range(path.segment_count))
+    lengths, v_track, a_track, j_track = _track_arrays(path)
+    zeros = np.zeros(path.segment_count)
+    return sum(segment_batch.durations(lengths, zeros, zeros, v_track, a_track,
+                                       j_track).tolist())
 
 
 def speeds_fast(path, corners):
     """
     Choose blend speeds for the time-optimal blend; see the module docstring.
 
-    corners: list (M) of None (the ends) or the
-    :class:`~pickplace_ros.planner.fast_blend.Corner` at each waypoint.
+    corners: the path's :class:`~pickplace_ros.planner.fast_blend.Corners`.
     Returns (start, end): lists (M - 1) of each segment's boundary speeds.
     """
     n = path.segment_count
@@ -94,7 +101,7 @@ def speeds_fast(path, corners):
     tail = [0.0] * n
     caps_in, caps_out = path.corner_caps_all()
     for m in range(1, n):
-        corner = corners[m]
+        corner = corners.each[m]
         if corner.blocked:
             continue
         k = m - 1
@@ -120,11 +127,11 @@ def speeds_fast(path, corners):
             continue
         if end[k] > start[k]:
             end[k] = _reach(path, k, start[k], avail)
-            tail[k], head[k + 1] = corners[k + 1].reach(end[k], start[k + 1])
+            tail[k], head[k + 1] = corners.each[k + 1].reach(end[k], start[k + 1])
         else:
             start[k] = _reach(path, k, end[k], avail)
             if k > 0:
-                tail[k - 1], head[k] = corners[k].reach(end[k - 1], start[k])
+                tail[k - 1], head[k] = corners.each[k].reach(end[k - 1], start[k])
     # A switch changes the neighbours' comparisons: revisit those until none changes.
     todo = range(1, n)
     for _ in range(STOP_SWITCH_PASSES):
@@ -145,29 +152,65 @@ def _stop_where_faster(path, corners, start, end, head, tail, todo):
     stopping is therefore faster: compare both locally, with the outer
     speeds of the two adjacent segments fixed, and keep the faster.
     todo: the corners to examine, in order.  Returns the switched corners.
+
+    Of what a switch changes, corner m reads only what a switch at m - 1
+    sets to 0 (its out-speed start[m - 1] and reserved length head[m - 1]),
+    so both outcomes of every comparison are computed at once, and the pass
+    in order picks the one its predecessor's choice calls for.
     """
+    todo = list(todo)
+    arrays = _track_arrays(path) + tuple(np.asarray(x, dtype=float)
+                                         for x in (start, end, head, tail))
+    faster = _stop_faster_many(corners, arrays, todo, False).tolist()
+    faster_after = _stop_faster_many(corners, arrays, todo, True).tolist()
     switched = []
-    for m in todo:
-        a, b = end[m - 1], start[m]
-        if a <= 0.0 and b <= 0.0:
-            continue
-        k0, k1 = m - 1, m
-        len0 = path.lengths[k0] - head[k0]
-        len1 = path.lengths[k1] - tail[k1]
-        if not (fits(start[k0], 0.0, len0, path.a_track[k0], path.j_track[k0])
-                and fits(0.0, end[k1], len1, path.a_track[k1], path.j_track[k1])):
-            continue
-        t_blend = corners[m].exact_time(a, b)
-        d_in, d_out = 0.5 * a * t_blend, 0.5 * b * t_blend
-        blended = (t_blend + segment_time(path, k0, start[k0], a, len0 - d_in)
-                   + segment_time(path, k1, b, end[k1], len1 - d_out))
-        stopped = (segment_time(path, k0, start[k0], 0.0, len0)
-                   + segment_time(path, k1, 0.0, end[k1], len1))
-        if stopped < blended:
+    for m, stop, stop_after in zip(todo, faster, faster_after):
+        if switched and switched[-1] == m - 1:
+            stop = stop_after
+        if stop:
             end[m - 1] = start[m] = 0.0
-            tail[k0] = head[k1] = 0.0
+            tail[m - 1] = head[m] = 0.0
             switched.append(m)
     return switched
+
+
+def _stop_faster_many(corners, arrays, todo, after_switch):
+    """
+    Return (T,) bool: whether stopping at each corner of todo (T,) beats its blend.
+
+    arrays: (lengths, v_track, a_track, j_track, start, end, head, tail) as
+    arrays; after_switch: compare as if the previous corner had switched to
+    a stop (its out-speed and reserved length 0).
+    """
+    m = np.asarray(todo, dtype=int)
+    lengths, v_track, a_track, j_track, start, end, head, tail = arrays
+    k0, k1 = m - 1, m
+    a, b = end[k0], start[k1]
+    zeros = np.zeros(m.size)
+    v_from = zeros if after_switch else start[k0]
+    len0 = lengths[k0] - (zeros if after_switch else head[k0])
+    len1 = lengths[k1] - tail[k1]
+    # Blending where stopping does not fit either is kept, as is a corner already at rest.
+    ok = (~((a <= 0.0) & (b <= 0.0))
+          & _fits_many(v_from, zeros, len0, a_track[k0], j_track[k0])
+          & _fits_many(zeros, end[k1], len1, a_track[k1], j_track[k1]))
+    out = np.zeros(m.size, dtype=bool)
+    rows = np.flatnonzero(ok)
+    if rows.size == 0:
+        return out
+    k0, k1, a, b, len0, len1, zeros, v_from = (
+        x[rows] for x in (k0, k1, a, b, len0, len1, zeros, v_from))
+    t_blend = corners.exact_time(k0, a, b)
+    d_in, d_out = 0.5 * a * t_blend, 0.5 * b * t_blend
+    # Four segment times per corner: blended in and out, stopped in and out.
+    ks = np.concatenate((k0, k1, k0, k1))
+    times = segment_batch.durations(
+        np.maximum(0.0, np.concatenate((len0 - d_in, len1 - d_out, len0, len1))),
+        np.concatenate((v_from, b, v_from, zeros)),
+        np.concatenate((a, end[k1], zeros, end[k1])), v_track[ks], a_track[ks], j_track[ks])
+    t_in, t_out, s_in, s_out = times.reshape(4, rows.size)
+    out[rows] = s_in + s_out < t_blend + t_in + t_out
+    return out
 
 
 def speeds_equal(path, caps, head, tail):

@@ -189,6 +189,8 @@ class Corners:
         self.e2 = path.directions[1:]
         self.inv_a = 1.0 / a_max
         self.inv_j = 1.0 / j_max
+        self.eps_in = np.asarray(path.eps_in[1:-1], dtype=float)
+        self.eps_out = np.asarray(path.eps_out[1:-1], dtype=float)
         self.each = [None] * len(path.points)
         for m, (e1, e2, a, j, eps_in, eps_out) in enumerate(zip(
                 self.e1, self.e2, a_max, j_max, path.eps_in[1:-1], path.eps_out[1:-1]), 1):
@@ -204,6 +206,25 @@ class Corners:
         """Return (R,) Corner.exact_time of the corners in rows (R,), speeds (R,), in s."""
         t_jerk, t_edge = ramp_shape_many(*self.ratios(rows, v_in, v_out))
         return t_jerk + t_edge
+
+    def max_speeds_out(self, rows, v_in, cap):
+        """
+        Return (R,) Corner.max_speed(v_in, cap, 'out') of the corners in rows, NaN for None.
+
+        rows, v_in, cap: (R,).  The same regula falsi, step for step on
+        every corner until its own bracket is narrow enough, so each result
+        is the scalar search's bit for bit.
+        """
+        e1, e2 = self.e1[rows], self.e2[rows]
+        v_in = np.asarray(v_in, dtype=float)
+        cap = np.asarray(cap, dtype=float)
+        # _fixed_terms with v_in fixed: per axis (y, c, b) = (e2, v_in e1, |e2|), k = v_in |e1|.
+        terms = (e2, v_in[:, None] * e1, np.abs(e2), self.inv_a[rows], self.inv_j[rows])
+        k = v_in[:, None] * np.abs(e1)
+        alpha0 = np.maximum(0.0, np.max(k * terms[3], axis=1, initial=0.0))
+        beta0 = np.maximum(0.0, np.max(k * terms[4], axis=1, initial=0.0))
+        search = _SpeedSearch(terms, alpha0, beta0, v_in, self.eps_in[rows], self.eps_out[rows])
+        return search.run(cap)
 
     def pieces(self, v_in, v_out):
         """
@@ -241,6 +262,59 @@ class Corners:
         coeffs[:, :, 0] += x0[:, None, :]
         owner = np.broadcast_to(rows[:, None], kept.shape)[kept]
         return d_in, d_out, durations[kept], coeffs[kept], owner
+
+
+class _SpeedSearch:
+    """search_speed on many corners at once (see Corners.max_speeds_out); arrays (R, D), (R,)."""
+
+    def __init__(self, terms, alpha0, beta0, fixed, eps_fixed, eps_free):
+        self.terms = terms
+        self.alpha0, self.beta0 = alpha0, beta0
+        self.fixed, self.eps_fixed, self.eps_free = fixed, eps_fixed, eps_free
+
+    def excess(self, x, rows):
+        """Return _free_excess elementwise at free speeds x for the corners in rows."""
+        y, c, b, ia, ij = (t[rows] for t in self.terms)
+        dv = np.maximum(np.abs(x[:, None] * y - c), x[:, None] * b)
+        alpha = np.maximum(self.alpha0[rows], np.max(dv * ia, axis=1, initial=0.0))
+        beta = np.maximum(self.beta0[rows], np.max(dv * ij, axis=1, initial=0.0))
+        t_jerk, t_edge = ramp_shape_many(alpha, beta)
+        half = 0.5 * (t_jerk + t_edge)
+        return np.maximum(self.fixed[rows] * half - self.eps_fixed[rows],
+                          x * half - self.eps_free[rows])
+
+    def run(self, cap):
+        """Return the largest admissible free speed in [0, cap] (R,) per corner, NaN for None."""
+        count = cap.size
+        everyone = np.arange(count)
+        f_hi = self.excess(cap, everyone)
+        f_lo = self.excess(np.zeros(count), everyone)
+        out = np.where(f_hi <= 0.0, cap, np.where(f_lo > 0.0, np.nan, 0.0))
+        act = np.flatnonzero((f_hi > 0.0) & ~(f_lo > 0.0))
+        lo, hi = np.zeros(act.size), cap[act].copy()
+        f_lo, f_hi = f_lo[act], f_hi[act]
+        side = np.zeros(act.size)
+        width = hi - lo
+        for _ in range(BLEND_SPEED_MAX_STEPS):
+            going = ~(hi - lo <= BLEND_SPEED_PRECISION * cap[act])
+            out[act[~going]] = lo[~going]
+            act, lo, hi, f_lo, f_hi, side, width = (
+                z[going] for z in (act, lo, hi, f_lo, f_hi, side, width))
+            if act.size == 0:
+                break
+            with np.errstate(divide='ignore', invalid='ignore'):
+                x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            x = np.where(~((lo < x) & (x < hi)) | (hi - lo > 0.5 * width), 0.5 * (lo + hi), x)
+            width = hi - lo
+            fx = self.excess(x, act)
+            ok = fx <= 0.0
+            f_hi = np.where(ok & (side == -1.0), f_hi * 0.5, f_hi)
+            f_lo = np.where(~ok & (side == 1.0), f_lo * 0.5, f_lo)
+            lo, f_lo = np.where(ok, x, lo), np.where(ok, fx, f_lo)
+            hi, f_hi = np.where(ok, hi, x), np.where(ok, f_hi, fx)
+            side = np.where(ok, -1.0, 1.0)
+        out[act] = lo
+        return out
 
 
 def _fixed_terms(table, fixed, out):

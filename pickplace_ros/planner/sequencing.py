@@ -42,6 +42,8 @@ planners use):
    leaves every segment feasible.  Cost O(n).
 """
 
+import math
+
 import numpy as np
 
 from . import segment_batch
@@ -100,17 +102,23 @@ def speeds_fast(path, corners):
     head = [0.0] * n
     tail = [0.0] * n
     caps_in, caps_out = path.corner_caps_all()
+    scaled = [0.0] * (n + 1)
+    for m in range(1, n):
+        scaled[m] = corners.each[m].joint_scale(caps_in[m], caps_out[m]) * caps_in[m]
+    # Where the segment before is long enough, v_in is the scaled cap: search v_out for all
+    # those corners at once and use the result where the sweep finds that v_in.
+    guess = [math.nan] + corners.max_speeds_out(np.arange(n - 1), np.array(scaled[1:n]),
+                                                np.array(caps_out[1:n])).tolist()
     for m in range(1, n):
         corner = corners.each[m]
         if corner.blocked:
             continue
         k = m - 1
-        cap_in, cap_out = caps_in[m], caps_out[m]
-        lam = corner.joint_scale(cap_in, cap_out)
+        cap_out = caps_out[m]
         avail = path.lengths[k] - head[k]
-        v_in = min(lam * cap_in, _reach(path, k, start[k], avail))
-        v_out = corner.max_speed(v_in, cap_out, 'out')
-        if v_out is None:
+        v_in = min(scaled[m], _reach(path, k, start[k], avail))
+        v_out = guess[m] if v_in == scaled[m] else corner.max_speed(v_in, cap_out, 'out')
+        if v_out is None or v_out != v_out:  # None, or NaN from the batch: 0 does not fit
             v_in = corner.max_speed(0.0, v_in, 'in')
             v_out = corner.max_speed(v_in, cap_out, 'out')
         d_in, d_out = corner.reach(v_in, v_out)

@@ -17,21 +17,41 @@ Planning-time benchmark of the core planner (not a test: prints figures).
 
 Plans random 3-D paths of 10 to 10,000 waypoints in "fast" mode and samples a
 60 s trajectory at 1 kHz.  Run with ``python bench/planning.py``.
+
+``python bench/planning.py --modes [--base ROOT]`` times instead 3-D paths and
+6-D poses of 1,000 and 10,000 waypoints in every mode but ``optimal``
+(:func:`mode_times`): per mode and size the 3-D and the pose time, their
+ratio, and with ``--base`` the same for the tree at ROOT (an older checkout
+of the repository), timed in alternation with this one in a worker process,
+and new / old.  Times are CPU seconds of the planning process, best of
+--rounds, so a shared machine's load weighs less.
 """
 
 import argparse
+import json
 import os
+import subprocess
 import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+# A worker times another tree's planner: its root goes first on the path.
+_ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+if __name__ == '__main__' and '--worker' in sys.argv:
+    _ROOT = sys.argv[sys.argv.index('--worker') + 1]
+sys.path.insert(0, _ROOT)
 
-from pickplace_ros.planner import Limits, plan  # noqa: E402
+from pickplace_ros.planner import Limits, plan, plan_poses  # noqa: E402, I202
 
 #: The limits of every path here: x, y in m/s, m/s^2, m/s^3; z half as fast.
 LIMITS = Limits([1.0, 1.0, 0.5], [5.0, 5.0, 2.5], [50.0, 50.0, 25.0])
+#: The pose limits: LIMITS, then rx, ry, rz in rad/s, rad/s^2, rad/s^3.
+POSE_LIMITS = Limits([1.0, 1.0, 0.5, 1.5, 1.2, 2.0], [5.0, 5.0, 2.5, 8.0, 6.0, 9.0],
+                     [50.0, 50.0, 25.0, 80.0, 70.0, 90.0])
+#: The modes and sizes of mode_times: every mode but optimal (bench/nlp.py times that one).
+TIMED_MODES = ('fast', 'normal', 'special', 'stop')
+TIMED_SIZES = (1000, 10000)
 
 
 def random_path(n, rng):
@@ -40,6 +60,98 @@ def random_path(n, rng):
     steps *= (rng.uniform(0.05, 0.5, n) / np.linalg.norm(steps, axis=1))[:, None]
     pts = np.cumsum(steps, axis=0)
     return pts, rng.uniform(0.0, 0.1, n)
+
+
+def random_poses(n, rng):
+    """
+    Return (positions (n, 3) m, quaternions (n, 4), radii (n,) m, angles (n,) rad).
+
+    The positions and radii of random_path; the orientation turns about a
+    random axis per pose by a random walk of angles (steps up to 0.5 rad).
+    """
+    pts, radii = random_path(n, rng)
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    turn = np.cumsum(rng.uniform(-0.5, 0.5, n))
+    quats = np.hstack([axes * np.sin(0.5 * turn)[:, None], np.cos(0.5 * turn)[:, None]])
+    return pts, quats, radii, rng.uniform(0.0, 0.4, n)
+
+
+def mode_cases(sizes=TIMED_SIZES, seed=11):
+    """Return {(kind, n): (planner, arguments)}: one 3-D path and one pose path per size."""
+    cases = {}
+    for n in sizes:
+        pts, radii = random_path(n, np.random.default_rng(seed + n))
+        cases[('3-D', n)] = (plan, (pts, radii, LIMITS))
+        cases[('poses', n)] = (plan_poses,
+                               random_poses(n, np.random.default_rng(seed + n)) + (POSE_LIMITS,))
+    return cases
+
+
+def mode_times(sizes=TIMED_SIZES, modes=TIMED_MODES, rounds=1):
+    """
+    Return {'kind mode n': best CPU time in s} of plan (3-D) and plan_poses per mode and size.
+
+    One call per case and round (two for paths below 1,000 waypoints), best
+    of rounds; CPU time (time.process_time) of this process.
+    """
+    out = {}
+    cases = mode_cases(sizes)
+    for _ in range(rounds):
+        for (kind, n), (fn, args) in cases.items():
+            for mode in modes:
+                best = np.inf
+                for _ in range(1 if n >= 1000 else 2):
+                    t0 = time.process_time()
+                    fn(*args, mode)
+                    best = min(best, time.process_time() - t0)
+                key = f'{kind} {mode} {n}'
+                out[key] = min(out.get(key, np.inf), best)
+    return out
+
+
+def _worker_times(root, sizes, modes):
+    """Return mode_times of the tree at root, from a worker process (one round)."""
+    cmd = [sys.executable, os.path.abspath(__file__), '--worker', root,
+           '--sizes', ','.join(map(str, sizes)), '--modes', ','.join(modes)]
+    return json.loads(subprocess.run(cmd, check=True, capture_output=True,
+                                     text=True).stdout.splitlines()[-1])
+
+
+def compare_modes(sizes=TIMED_SIZES, modes=TIMED_MODES, rounds=3, base=None):
+    """
+    Time every mode on 3-D and pose paths (and the tree at base, alternating); print a table.
+
+    Returns {'new': mode_times, 'old': the base tree's or None}, best of rounds.
+    """
+    new, old = {}, ({} if base else None)
+    for r in range(rounds):
+        # Alternate which tree goes first, so a slow spell of a shared machine hits both.
+        order = ('new', 'old') if r % 2 == 0 else ('old', 'new')
+        for side in order:
+            if side == 'old' and base:
+                got, into = _worker_times(base, sizes, modes), old
+            elif side == 'new':
+                got, into = mode_times(sizes, modes), new
+            else:
+                continue
+            for key, value in got.items():
+                into[key] = min(into.get(key, np.inf), value)
+    head = f'{"mode":>8s} {"waypoints":>9s} {"3-D [s]":>9s} {"poses [s]":>9s} {"poses/3-D":>9s}'
+    if base:
+        head += f' {"old 3-D":>9s} {"old poses":>9s} {"old p/3-D":>9s} {"3-D new/old":>11s}'
+        head += f' {"poses new/old":>13s}'
+    print(head)
+    for mode in modes:
+        for n in sizes:
+            t3, t6 = new[f'3-D {mode} {n}'], new[f'poses {mode} {n}']
+            line = f'{mode:>8s} {n:9d} {t3:9.4f} {t6:9.4f} {t6 / t3:9.2f}'
+            if base:
+                o3, o6 = old[f'3-D {mode} {n}'], old[f'poses {mode} {n}']
+                line += (f' {o3:9.4f} {o6:9.4f} {o6 / o3:9.2f} {t3 / o3:11.2f}'
+                         f' {t6 / o6:13.2f}')
+            print(line, flush=True)
+    return {'new': new, 'old': old}
 
 
 def best_of(fn, repeat):
@@ -150,7 +262,20 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--sizes', default='10,100,1000,10000')
     parser.add_argument('--mode', default='fast')
+    parser.add_argument('--modes', nargs='?', const=','.join(TIMED_MODES), default=None,
+                        help='time these modes (3-D and poses, --sizes default 1000,10000)')
+    parser.add_argument('--base', default=None, help='with --modes: also time the tree here')
+    parser.add_argument('--rounds', type=int, default=3)
+    parser.add_argument('--worker', default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.modes is not None:
+        modes = tuple(args.modes.split(','))
+        sizes = (TIMED_SIZES if '--sizes' not in (argv or sys.argv)
+                 else tuple(int(x) for x in args.sizes.split(',')))
+        if args.worker:
+            print(json.dumps(mode_times(sizes, modes)))
+            return None
+        return compare_modes(sizes, modes, args.rounds, args.base)
     rng = np.random.default_rng(7)
     limits = LIMITS
     results = {}

@@ -192,9 +192,58 @@ class Corners:
         self.eps_in = np.asarray(path.eps_in[1:-1], dtype=float)
         self.eps_out = np.asarray(path.eps_out[1:-1], dtype=float)
         self.each = [None] * len(path.points)
-        for m, (e1, e2, a, j, eps_in, eps_out) in enumerate(zip(
-                self.e1, self.e2, a_max, j_max, path.eps_in[1:-1], path.eps_out[1:-1]), 1):
-            self.each[m] = Corner(e1, e2, a, j, eps_in, eps_out)
+        # Corner's axis tables from lists (the same values as Corner() computes, built faster).
+        columns = (self.e1, self.e2, np.abs(self.e1), np.abs(self.e2), self.inv_a, self.inv_j)
+        for m, (e1, e2, row, eps_in, eps_out) in enumerate(zip(
+                self.e1, self.e2, zip(*(c.tolist() for c in columns)), path.eps_in[1:-1],
+                path.eps_out[1:-1]), 1):
+            corner = self.each[m] = Corner.__new__(Corner)
+            corner.e1, corner.e2, corner.eps_in, corner.eps_out = e1, e2, eps_in, eps_out
+            corner._axes = list(zip(*row))
+
+    def _search_out(self, rows, v_in):
+        """Return the _SpeedSearch of v_out at the corners in rows (R,), v_in (R,) fixed."""
+        e1, e2 = self.e1[rows], self.e2[rows]
+        # _fixed_terms with v_in fixed: per axis (y, c, b) = (e2, v_in e1, |e2|), k = v_in |e1|.
+        terms = (e2, v_in[:, None] * e1, np.abs(e2), self.inv_a[rows], self.inv_j[rows])
+        k = v_in[:, None] * np.abs(e1)
+        alpha0 = np.maximum(0.0, np.max(k * terms[3], axis=1, initial=0.0))
+        beta0 = np.maximum(0.0, np.max(k * terms[4], axis=1, initial=0.0))
+        return _SpeedSearch(terms, alpha0, beta0, v_in, self.eps_in[rows], self.eps_out[rows])
+
+    def joint_scales(self, cap_in, cap_out):
+        """Return (M - 2,) Corner.joint_scale of every corner; caps (M - 2,) in units/s."""
+        count = cap_in.size
+        eps_in, eps_out = self.eps_in, self.eps_out
+        with np.errstate(divide='ignore', invalid='ignore'):
+            zero = ((cap_in > 0.0) & (eps_in <= 0.0)) | ((cap_out > 0.0) & (eps_out <= 0.0))
+            m = np.maximum(np.where(cap_in > 0.0, cap_in / eps_in, 0.0),
+                           np.where(cap_out > 0.0, cap_out / eps_out, 0.0))
+            dv = np.maximum(np.maximum(np.abs(cap_out[:, None] * self.e2
+                                              - cap_in[:, None] * self.e1),
+                                       cap_in[:, None] * np.abs(self.e1)),
+                            cap_out[:, None] * np.abs(self.e2))
+            a0 = np.maximum(0.0, np.max(dv * self.inv_a, axis=1, initial=0.0))
+            b0 = np.maximum(0.0, np.max(dv * self.inv_j, axis=1, initial=0.0))
+            lam_switch = b0 / (a0 * a0)
+            quad = (lam_switch < 1.0) & (m * lam_switch * (lam_switch * a0 + b0 / a0) <= 2.0)
+            q = b0 * m / a0
+            lam_quad = (-q + np.sqrt(q * q + 8.0 * a0 * m)) / (2.0 * a0 * m)
+            # The power as Corner.joint_scale takes it (Python's float power, not numpy's).
+            base = (1.0 / (m * np.sqrt(b0))).tolist()
+            lam_pow = np.array([x ** (2.0 / 3.0) if x == x else x for x in base])
+        lam = np.minimum(1.0, np.where(quad, lam_quad, lam_pow) * (1.0 - BLEND_SCALE_SLACK))
+        lam = np.where(zero, 0.0, np.where((m <= 0.0) | (a0 <= 0.0), 1.0, lam))
+        # Guard the closed form against rounding: the result must fit.
+        rows = np.flatnonzero(~zero & (m > 0.0) & (a0 > 0.0) & (lam > 0.0))
+        while rows.size:
+            v_in = lam[rows] * cap_in[rows]
+            over = self._search_out(rows, v_in).excess(lam[rows] * cap_out[rows],
+                                                       np.arange(rows.size)) > 0.0
+            rows = rows[over]
+            lam[rows] *= 1.0 - BLEND_BACKOFF_SLACK
+            rows = rows[lam[rows] > 0.0]
+        return lam[:count]
 
     def ratios(self, rows, v_in, v_out):
         """Return (alpha, beta) (R,): Corner.ratios of the corners in rows (R,) at once."""
@@ -215,16 +264,8 @@ class Corners:
         every corner until its own bracket is narrow enough, so each result
         is the scalar search's bit for bit.
         """
-        e1, e2 = self.e1[rows], self.e2[rows]
         v_in = np.asarray(v_in, dtype=float)
-        cap = np.asarray(cap, dtype=float)
-        # _fixed_terms with v_in fixed: per axis (y, c, b) = (e2, v_in e1, |e2|), k = v_in |e1|.
-        terms = (e2, v_in[:, None] * e1, np.abs(e2), self.inv_a[rows], self.inv_j[rows])
-        k = v_in[:, None] * np.abs(e1)
-        alpha0 = np.maximum(0.0, np.max(k * terms[3], axis=1, initial=0.0))
-        beta0 = np.maximum(0.0, np.max(k * terms[4], axis=1, initial=0.0))
-        search = _SpeedSearch(terms, alpha0, beta0, v_in, self.eps_in[rows], self.eps_out[rows])
-        return search.run(cap)
+        return self._search_out(rows, v_in).run(np.asarray(cap, dtype=float))
 
     def pieces(self, v_in, v_out):
         """

@@ -374,15 +374,13 @@ class PoseTrajectory(MotionTrajectory):
 
     def __init__(self, path, orientations, input_index, radii, angles):
         self.path = path
-        self.duration = path.duration
-        self.limits = path.limits
-        self.mode = path.mode
-        self.intervals = path.intervals
+        # The 6-D plan's own timing and bookkeeping are this trajectory's.
+        self.duration, self.limits, self.mode, self.intervals = (
+            path.duration, path.limits, path.mode, path.intervals)
         self.positions = path.waypoints[:, :3]
-        self.orientations = np.asarray(orientations, dtype=float)
         self.input_index = np.asarray(input_index)
-        self.effective_blend_radii = np.asarray(radii, dtype=float)
-        self.effective_blend_angles = np.asarray(angles, dtype=float)
+        self.orientations, self.effective_blend_radii, self.effective_blend_angles = (
+            np.asarray(x, dtype=float) for x in (orientations, radii, angles))
         self._rot = path.waypoints[:, 3:]
         self._starts = np.array([iv[2] for iv in self.intervals])
         self._refs = np.array([iv[1] for iv in self.intervals], dtype=int)

@@ -212,6 +212,19 @@ def _two_ramp_distance(y, vh, vl, delta, a_max, j_max, c, sj):
     return f, df
 
 
+def peak_bounds(vh, v_max, a_max, j_max, sqrt):
+    """
+    Return (c, sqrt(j_max), y_hi, y_b) of the peak-speed solve, y = sqrt(vp - vh).
+
+    c = a_max^2 / j_max (m/s) is the speed change at which a ramp reaches
+    a_max; y_hi = sqrt(v_max - vh) bounds y, y_b = sqrt(c) is where the
+    higher ramp becomes acceleration-limited.  sqrt: math.sqrt for floats,
+    numpy.sqrt for arrays (the batch solver shares this).
+    """
+    c = a_max * a_max / j_max
+    return c, sqrt(j_max), sqrt(v_max - vh), sqrt(c)
+
+
 def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     """Return the _PeakSolution of the time-optimal profile (inputs already validated)."""
     vh, vl = (v0, v1) if v0 >= v1 else (v1, v0)
@@ -226,10 +239,7 @@ def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     if (_ramp_distance(v0, v_max, a_max, j_max)
             + _ramp_distance(v_max, v1, a_max, j_max) <= length):
         return _PeakSolution(v_max, v_max - v0, v_max - v1)
-    c = a_max * a_max / j_max
-    sj = math.sqrt(j_max)
-    y_hi = math.sqrt(v_max - vh)
-    yb = math.sqrt(c)
+    c, sj, y_hi, yb = peak_bounds(vh, v_max, a_max, j_max, math.sqrt)
     if yb < y_hi and _two_ramp_distance(yb, vh, vl, delta, a_max, j_max, c, sj)[0] <= length:
         # Both ramps acceleration-limited: vp^2 + c*vp + k = 0 with vp >= vh + c >= c.
         k = 0.5 * (vh + vl) * c - 0.5 * (vh * vh + vl * vl) - a_max * length

@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from .kernel import ramp_distance_many, ramp_shape_many
-from .profile import segment_profile
+from .profile import peak_bounds, segment_profile
 from .tolerances import (LENGTH_SLACK, LENGTH_SLACK_ABS, PEAK_NEWTON_MAX_STEPS,
                          PEAK_NEWTON_PRECISION, SPEED_SLACK)
 
@@ -111,10 +111,7 @@ def _peaks(length, v0, v1, v_max, a_max, j_max):
         return vp, dv_up, dv_down
     r_len, r_vh, r_vl, r_delta, r_vmax, r_a, r_j, r_direct = (
         x[rest] for x in (length, vh, vl, delta, v_max, a_max, j_max, direct))
-    c = r_a * r_a / r_j
-    sj = np.sqrt(r_j)
-    y_hi = np.sqrt(r_vmax - r_vh)
-    yb = np.sqrt(c)
+    c, sj, y_hi, yb = peak_bounds(r_vh, r_vmax, r_a, r_j, np.sqrt)
     both = (yb < y_hi) & (_two_ramp_distance(yb, r_vh, r_vl, r_delta, r_a, r_j, c, sj)[0]
                           <= r_len)
     # Both ramps acceleration-limited: the quadratic's closed form.

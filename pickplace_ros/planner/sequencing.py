@@ -102,9 +102,9 @@ def speeds_fast(path, corners):
     head = [0.0] * n
     tail = [0.0] * n
     caps_in, caps_out = path.corner_caps_all()
-    scaled = [0.0] * (n + 1)
-    for m in range(1, n):
-        scaled[m] = corners.each[m].joint_scale(caps_in[m], caps_out[m]) * caps_in[m]
+    inner_in = np.array(caps_in[1:n])
+    scaled = [0.0] + (corners.joint_scales(inner_in, np.array(caps_out[1:n]))
+                      * inner_in).tolist() + [0.0]
     # Where the segment before is long enough, v_in is the scaled cap: search v_out for all
     # those corners at once and use the result where the sweep finds that v_in.
     guess = [math.nan] + corners.max_speeds_out(np.arange(n - 1), np.array(scaled[1:n]),

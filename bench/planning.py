@@ -154,6 +154,25 @@ def compare_modes(sizes=TIMED_SIZES, modes=TIMED_MODES, rounds=3, base=None):
     return {'new': new, 'old': old}
 
 
+def modes_section(times, sizes=TIMED_SIZES, modes=TIMED_MODES):
+    """Return the Markdown lines of the per-mode planning times (times: mode_times' dict)."""
+    lines = [
+        '### Planning time per mode, 3-D paths and poses',
+        '',
+        'Random 3-D walks and 6-D pose walks (`bench/planning.py --modes`, '
+        '`random_poses`: the 3-D walk plus an orientation turning up to 0.5 rad per pose), '
+        'CPU time of one `plan()` / `plan_poses()` call, best of 3 rounds.',
+        '',
+        '| mode | waypoints | 3-D [s] | poses [s] | poses / 3-D |',
+        '|---|---:|---:|---:|---:|',
+    ]
+    for mode in modes:
+        for n in sizes:
+            t3, t6 = times[f'3-D {mode} {n}'], times[f'poses {mode} {n}']
+            lines.append(f'| {mode} | {n} | {t3:.4f} | {t6:.4f} | {t6 / t3:.2f} |')
+    return lines
+
+
 def best_of(fn, repeat):
     """Return the smallest wall time of repeat calls of fn(), in s."""
     best = np.inf

@@ -417,8 +417,8 @@ def optimum_section(rows, refs):
 
 
 def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
-                 filename):
-    """Write docs/benchmarks.md."""
+                 filename, mode_times=None):
+    """Write docs/benchmarks.md (mode_times: bench/planning.py's per-mode times, if any)."""
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     load = ', '.join(f'{x:.2f}' for x in info['load'])
     load_end = ', '.join(f'{x:.2f}' for x in os.getloadavg())
@@ -449,6 +449,8 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
     lines += motion_section(rows) + ['']
     lines += optimum_section(rows, refs) + ['']
     lines += planning_section(times, sample_time, seg) + ['']
+    if mode_times:
+        lines += planning.modes_section(mode_times) + ['']
     lines += node_section(trips, conversions, streams) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines))
@@ -482,6 +484,8 @@ def main(argv=None):
     results = planning.main(['--sizes', ','.join(str(n) for n in SIZES)])
     times = {n: results[n] for n in SIZES}
     plot_planning(times, os.path.join(DOCS, 'planning_time.png'))
+    progress('planning time per mode, 3-D paths and poses')
+    mode_times = planning.compare_modes()['new']
     progress('per-segment cost against Ruckig')
     seg = planning.segment_cost(repeat=5)
     progress(f'  segment_profile {seg["ours_us"]:.2f} us, Ruckig {seg["ruckig_us"]:.2f} us '
@@ -493,7 +497,7 @@ def main(argv=None):
 
     report = os.path.join(DOCS, 'benchmarks.md')
     write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
-                 time.monotonic() - progress.start, report)
+                 time.monotonic() - progress.start, report, mode_times)
     print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')
     return 0

@@ -339,14 +339,12 @@ def _corner_limits(path, law):
     lam = np.stack(rate_scales(theta[rows], normal[rows], limits.velocity[3:],
                                limits.acceleration[3:], limits.jerk[3:], v0[rows], w[rows]),
                    axis=1)
-    for row, (lv, la, lj) in zip(rows.tolist(), lam.tolist()):
-        limited = []
-        for full, factor in zip((limits.velocity, limits.acceleration, limits.jerk),
-                                (lv, la, lj)):
-            arr = full.copy()
-            arr[3:] *= factor
-            limited.append(arr)
-        out[row + 1] = tuple(limited)
+    # Every scaled limit at once (R, 3 kinds, 6 axes): the rotation axes times their factor.
+    full = np.stack([limits.velocity, limits.acceleration, limits.jerk])
+    scaled = np.broadcast_to(full, (rows.size,) + full.shape).copy()
+    scaled[:, :, 3:] *= lam[:, :, None]
+    for row, (v, a, j) in zip(rows.tolist(), scaled):
+        out[row + 1] = (v, a, j)
     return out
 
 

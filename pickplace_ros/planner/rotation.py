@@ -79,16 +79,21 @@ def normalize(quaternions, what='waypoint'):
         q = q[None]
     if q.ndim != 2 or q.shape[1] != 4:
         raise PlanningError(f'quaternions must have shape (N, 4) as x, y, z, w, got {q.shape}')
-    for i, row in enumerate(q):
-        if not np.isfinite(row).all():
+    finite = np.isfinite(q).all(axis=1)
+    with np.errstate(invalid='ignore', over='ignore'):
+        norms = np.linalg.norm(q, axis=1)
+    # Checked all at once (10,000 poses a plan), reported for the first bad one.
+    bad = np.flatnonzero(~finite | ~(norms >= MIN_QUATERNION_NORM))
+    if bad.size:
+        i = int(bad[0])
+        row = q[i]
+        if not finite[i]:
             raise PlanningError(f'{what} {i}: quaternion (x, y, z, w) = {tuple(row.tolist())} '
                                 'is not finite', index=i, value=row.tolist())
         norm = float(np.linalg.norm(row))
-        if norm < MIN_QUATERNION_NORM:
-            raise PlanningError(f'{what} {i}: quaternion (x, y, z, w) = {tuple(row.tolist())} '
-                                f'has norm {norm:g}, not a rotation', index=i,
-                                value=row.tolist())
-    return q / np.linalg.norm(q, axis=1)[:, None]
+        raise PlanningError(f'{what} {i}: quaternion (x, y, z, w) = {tuple(row.tolist())} '
+                            f'has norm {norm:g}, not a rotation', index=i, value=row.tolist())
+    return q / norms[:, None]
 
 
 def multiply(q1, q2):

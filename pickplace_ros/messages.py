@@ -25,13 +25,22 @@ shares its point with the trajectory it comes from): treat built messages as
 read-only.
 """
 
+from collections import deque
+from itertools import compress
+from itertools import repeat
+from operator import attrgetter
+from operator import itemgetter
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from builtin_interfaces.msg import Duration
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
 from geometry_msgs.msg import Pose
 from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Quaternion
 from geometry_msgs.msg import Transform
 from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Path
 import numpy as np
 from std_msgs.msg import Header
@@ -40,6 +49,58 @@ from trajectory_msgs.msg import MultiDOFJointTrajectoryPoint
 
 _NS_PER_S = 1_000_000_000
 Arrays = Dict[str, np.ndarray]
+
+
+# --------------------------------------------------------------------------- bulk building
+
+# A large trajectory is ~11 messages a point.  Built through the generated constructors
+# (keyword handling, an import and a default sub-message per nested field, then the
+# property setters) that costs ~12 us a point; here every message of one class is created
+# empty at once and each field column is stored straight into its slot by map(), so the
+# per-field loop runs in C (measured by bench/node.py, stage "build").  The messages are the
+# same to rclpy's conversion and to ==; _check_fields keeps the constructor's value.
+_NEW = object.__new__
+_CHECK_FIELDS: Dict[type, bool] = {}
+
+
+def _bulk(cls, count: int, **columns) -> list:
+    """
+    Return count new messages of class cls, each field set from its column.
+
+    columns: every field of cls by name, each an iterable of count values
+    (a list, or itertools.repeat for one shared value).  A field left out
+    raises ValueError (its slot would be unset).
+    """
+    fields = {slot[1:] for slot in cls.__slots__} - {'check_fields'}
+    if fields != set(columns):
+        raise ValueError(f'{cls.__name__}: columns {sorted(columns)} are not its fields '
+                         f'{sorted(fields)}')
+    if cls not in _CHECK_FIELDS:
+        _CHECK_FIELDS[cls] = cls()._check_fields
+    msgs = list(map(_NEW, repeat(cls, count)))
+    slots = cls.__dict__
+    for name, values in columns.items():
+        deque(map(slots['_' + name].__set__, msgs, values), maxlen=0)
+    deque(map(slots['_check_fields'].__set__, msgs, repeat(_CHECK_FIELDS[cls])), maxlen=0)
+    return msgs
+
+
+def _xyz(cls, values) -> list:
+    """Return one cls (Vector3, Point: x, y, z; Quaternion: x, y, z, w) per row of values."""
+    values = np.asarray(values, dtype=float)
+    names = 'xyzw'[:values.shape[1]]
+    return _bulk(cls, len(values), **{name: values[:, j].tolist()
+                                      for j, name in enumerate(names)})
+
+
+def _listed(items) -> list:
+    """Return [[item] for item in items] (a sequence field of one message each), at C speed."""
+    return list(map(list, zip(items)))
+
+
+def point_messages(positions) -> List[Point]:
+    """Return one geometry_msgs/Point per row of positions (K, 3) in m."""
+    return _xyz(Point, np.asarray(positions, dtype=float).reshape(-1, 3))
 
 
 # --------------------------------------------------------------------------- time
@@ -56,13 +117,29 @@ def duration_from_msg(msg) -> float:
     return msg.sec + msg.nanosec * 1e-9
 
 
+# The readers below take the slots behind the generated properties (one C lookup each
+# instead of a Python getter call): the same values, read ~2x faster.
+_SEC_NANOSEC = attrgetter('_sec', '_nanosec')
+
+
 def durations_from_msgs(msgs: Sequence) -> np.ndarray:
     """Return the times in s of a sequence of Duration/Time messages, shape (K,)."""
-    return np.array([m.sec for m in msgs], dtype=float) + \
-        np.array([m.nanosec for m in msgs], dtype=float) * 1e-9
+    both = np.array(list(map(_SEC_NANOSEC, msgs)), dtype=float).reshape(-1, 2)
+    return both[:, 0] + both[:, 1] * 1e-9
+
+
+
+def _durations(times) -> List[Duration]:
+    """Return one builtin_interfaces/Duration per time (K,) in s, rounded to whole ns."""
+    nanoseconds = np.round(np.asarray(times, dtype=float) * _NS_PER_S).astype(np.int64)
+    sec, nanosec = np.divmod(nanoseconds, _NS_PER_S)
+    return _bulk(Duration, nanoseconds.size, sec=sec.tolist(), nanosec=nanosec.tolist())
 
 
 # --------------------------------------------------------------------------- paths
+
+_POSE_FIELDS = attrgetter(*(f'_pose._{part}._{axis}' for part, axes in (
+    ('position', 'xyz'), ('orientation', 'xyzw')) for axis in axes))
 
 
 def path_to_arrays(path: Path) -> Tuple[np.ndarray, np.ndarray, List[str]]:
@@ -73,16 +150,9 @@ def path_to_arrays(path: Path) -> Tuple[np.ndarray, np.ndarray, List[str]]:
     normalised, frame_ids: list of the N per-pose header.frame_id strings).
     """
     poses = path.poses
-    positions = np.empty((len(poses), 3))
-    quaternions = np.empty((len(poses), 4))
-    frame_ids = []
-    for i, stamped in enumerate(poses):
-        p = stamped.pose.position
-        q = stamped.pose.orientation
-        positions[i] = (p.x, p.y, p.z)
-        quaternions[i] = (q.x, q.y, q.z, q.w)
-        frame_ids.append(stamped.header.frame_id)
-    return positions, quaternions, frame_ids
+    values = np.array(list(map(_POSE_FIELDS, poses)), dtype=float).reshape(-1, 7)
+    frame_ids = list(map(attrgetter('_header._frame_id'), poses))
+    return values[:, :3].copy(), values[:, 3:].copy(), frame_ids
 
 
 def arrays_to_path(positions, quaternions=None, frame_id: str = '', stamp: Optional[Time] = None,
@@ -94,42 +164,38 @@ def arrays_to_path(positions, quaternions=None, frame_id: str = '', stamp: Optio
     (N, 4) one per pose, x, y, z, w (default identity); frame_id: the path's
     header.frame_id; stamp: builtin_interfaces/Time or None (zero);
     pose_frame_ids: None (per-pose frame ids left empty) or N strings.
+    Every pose has sub-messages of its own (a caller may edit one pose).
     """
     positions = np.asarray(positions, dtype=float).reshape(-1, 3)
-    quats = _orientations(quaternions, len(positions))
+    count = len(positions)
+    poses = _bulk(Pose, count, position=point_messages(positions),
+                  orientation=_xyz(Quaternion, _orientations(quaternions, count)))
+    stamps = _bulk(Time, count, sec=repeat(0), nanosec=repeat(0))
+    frames = repeat('') if pose_frame_ids is None else list(pose_frame_ids)
+    headers = _bulk(Header, count, stamp=stamps, frame_id=frames)
     msg = Path()
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
-    poses = []
-    for i, (p, q) in enumerate(zip(positions.tolist(), quats.tolist())):
-        stamped = PoseStamped()
-        if pose_frame_ids is not None:
-            stamped.header.frame_id = pose_frame_ids[i]
-        pos = stamped.pose.position
-        pos.x, pos.y, pos.z = p
-        ori = stamped.pose.orientation
-        ori.x, ori.y, ori.z, ori.w = q
-        poses.append(stamped)
-    msg.poses = poses
+    msg.poses = _bulk(PoseStamped, count, header=headers, pose=poses)
     return msg
 
 
 def pose_message(position, quaternion) -> Pose:
     """Build a geometry_msgs/Pose from a position (3,) m and a quaternion (4,) x, y, z, w."""
-    pose = Pose()
-    pos, ori = pose.position, pose.orientation
-    pos.x, pos.y, pos.z = (float(x) for x in position)
-    ori.x, ori.y, ori.z, ori.w = (float(x) for x in quaternion)
-    return pose
+    return _bulk(Pose, 1, position=point_messages(position),
+                 orientation=_xyz(Quaternion, np.reshape(quaternion, (1, 4))))[0]
 
 
 def twist_message(linear, angular) -> Twist:
     """Build a geometry_msgs/Twist from linear (3,) m/s and angular (3,) rad/s velocities."""
-    twist = Twist()
-    twist.linear.x, twist.linear.y, twist.linear.z = (float(x) for x in linear)
-    twist.angular.x, twist.angular.y, twist.angular.z = (float(x) for x in angular)
-    return twist
+    return _twists(np.reshape(linear, (1, 3)), np.reshape(angular, (1, 3)))[0]
+
+
+def _twists(linear, angular) -> List[Twist]:
+    """Return one geometry_msgs/Twist per row of linear and angular (K, 3)."""
+    return _bulk(Twist, len(linear), linear=_xyz(Vector3, linear),
+                 angular=_xyz(Vector3, angular))
 
 
 def _orientations(quaternions, count):
@@ -152,15 +218,6 @@ def _vectors(values, count):
 # --------------------------------------------------------------------------- trajectories
 
 
-def _twist(linear, angular):
-    """Return a Twist of two 3-sequences of Python floats (linear, angular)."""
-    twist = Twist()
-    lin, ang = twist.linear, twist.angular
-    lin.x, lin.y, lin.z = linear
-    ang.x, ang.y, ang.z = angular
-    return twist
-
-
 def trajectory_points(times, position, velocity, acceleration, orientation=None,
                       angular_velocity=None,
                       angular_acceleration=None) -> List[MultiDOFJointTrajectoryPoint]:
@@ -170,34 +227,19 @@ def trajectory_points(times, position, velocity, acceleration, orientation=None,
     times: (K,) time_from_start in s; position, velocity, acceleration:
     (K, 3) in m, m/s, m/s^2; orientation: None (identity), (4,) for every
     sample or (K, 4), x, y, z, w; angular_velocity, angular_acceleration:
-    None (zero) or (K, 3) in rad/s, rad/s^2.  Returns a list of K points.
+    None (zero) or (K, 3) in rad/s, rad/s^2.  Returns a list of K points,
+    each with sub-messages of its own.
     """
     times = np.asarray(times, dtype=float).reshape(-1)
     count = times.size
-    # Plain Python floats and ints: the message setters check types, and
-    # tolist() converts the whole array at C speed instead of per element.
-    pos = _vectors(position, count).tolist()
-    vel = _vectors(velocity, count).tolist()
-    acc = _vectors(acceleration, count).tolist()
-    quat = _orientations(orientation, count).tolist()
-    omega = _vectors(angular_velocity, count).tolist()
-    alpha = _vectors(angular_acceleration, count).tolist()
-    nanoseconds = np.round(times * _NS_PER_S).astype(np.int64).tolist()
-    points = []
-    for i in range(count):
-        transform = Transform()
-        tr = transform.translation
-        tr.x, tr.y, tr.z = pos[i]
-        rot = transform.rotation
-        rot.x, rot.y, rot.z, rot.w = quat[i]
-        point = MultiDOFJointTrajectoryPoint()
-        point.transforms = [transform]
-        point.velocities = [_twist(vel[i], omega[i])]
-        point.accelerations = [_twist(acc[i], alpha[i])]
-        dur = point.time_from_start
-        dur.sec, dur.nanosec = divmod(nanoseconds[i], _NS_PER_S)
-        points.append(point)
-    return points
+    transforms = _bulk(Transform, count, translation=_xyz(Vector3, _vectors(position, count)),
+                       rotation=_xyz(Quaternion, _orientations(orientation, count)))
+    velocities = _twists(_vectors(velocity, count), _vectors(angular_velocity, count))
+    accelerations = _twists(_vectors(acceleration, count),
+                            _vectors(angular_acceleration, count))
+    return _bulk(MultiDOFJointTrajectoryPoint, count, transforms=_listed(transforms),
+                 velocities=_listed(velocities), accelerations=_listed(accelerations),
+                 time_from_start=_durations(times))
 
 
 def pose_trajectory_points(times, sample,
@@ -266,36 +308,42 @@ def trajectory_to_arrays(msg: MultiDOFJointTrajectory) -> Arrays:
     return points_to_arrays(msg.points)
 
 
+def _fields(*names):
+    """Return an attrgetter of x, y, z of each named Vector3 (w too for 'rotation')."""
+    return attrgetter(*(f'_{name}._{axis}' for name in names
+                        for axis in ('xyzw' if name == 'rotation' else 'xyz')))
+
+
+#: Per sequence field of a point: the getter of its first entry's numbers, and the array
+#: keys those numbers fill, in order (with their widths).
+_POINT_FIELDS = (
+    ('transforms', _fields('translation', 'rotation'), (('position', 3), ('orientation', 4))),
+    ('velocities', _fields('linear', 'angular'), (('velocity', 3), ('angular_velocity', 3))),
+    ('accelerations', _fields('linear', 'angular'),
+     (('acceleration', 3), ('angular_acceleration', 3))),
+)
+
+
 def points_to_arrays(points: Sequence[MultiDOFJointTrajectoryPoint]) -> Arrays:
     """
     Convert MultiDOFJointTrajectoryPoints (first joint of each) into arrays.
 
-    Same keys and shapes as trajectory_to_arrays.
+    Same keys and shapes as trajectory_to_arrays.  One pass per field, the
+    attribute reads in C (operator.attrgetter), no per-point Python code.
     """
     count = len(points)
-    out = {
-        't': durations_from_msgs([p.time_from_start for p in points]),
-        'position': np.full((count, 3), np.nan),
-        'orientation': np.full((count, 4), np.nan),
-        'velocity': np.full((count, 3), np.nan),
-        'angular_velocity': np.full((count, 3), np.nan),
-        'acceleration': np.full((count, 3), np.nan),
-        'angular_acceleration': np.full((count, 3), np.nan),
-    }
-    for i, point in enumerate(points):
-        if point.transforms:
-            tr = point.transforms[0]
-            out['position'][i] = (tr.translation.x, tr.translation.y, tr.translation.z)
-            out['orientation'][i] = (tr.rotation.x, tr.rotation.y, tr.rotation.z,
-                                     tr.rotation.w)
-        if point.velocities:
-            tw = point.velocities[0]
-            out['velocity'][i] = (tw.linear.x, tw.linear.y, tw.linear.z)
-            out['angular_velocity'][i] = (tw.angular.x, tw.angular.y, tw.angular.z)
-        if point.accelerations:
-            tw = point.accelerations[0]
-            out['acceleration'][i] = (tw.linear.x, tw.linear.y, tw.linear.z)
-            out['angular_acceleration'][i] = (tw.angular.x, tw.angular.y, tw.angular.z)
+    out = {'t': durations_from_msgs(list(map(attrgetter('_time_from_start'), points)))}
+    for field, getter, keys in _POINT_FIELDS:
+        seqs = list(map(attrgetter('_' + field), points))
+        have = np.fromiter(map(bool, seqs), dtype=bool, count=count)
+        firsts = map(itemgetter(0), compress(seqs, have.tolist()))
+        width = sum(size for _, size in keys)
+        values = np.array(list(map(getter, firsts)), dtype=float).reshape(-1, width)
+        column = 0
+        for key, size in keys:
+            out[key] = np.full((count, size), np.nan)
+            out[key][have] = values[:, column:column + size]
+            column += size
     return out
 
 

@@ -43,11 +43,6 @@ _BLEND_COLOR = (0.2, 0.5, 1.0, 0.25)
 _PATH_COLOR = (0.1, 0.8, 0.2, 1.0)
 
 
-def _points(positions):
-    return [Point(x=x, y=y, z=z)
-            for x, y, z in np.asarray(positions, dtype=float).reshape(-1, 3).tolist()]
-
-
 def _marker(header, namespace, marker_id, marker_type, scale, rgba):
     """Return an ADD Marker at the identity pose, scale (m) on all three axes, colour rgba."""
     marker = Marker(header=header, ns=namespace, id=marker_id, type=marker_type,
@@ -79,7 +74,7 @@ def marker_array(waypoints, blend_radii, path_positions, frame_id, stamp=None,
     markers = [Marker(header=header, action=Marker.DELETEALL)]
     spheres = _marker(header, MARKER_NAMESPACES[0], 0, Marker.SPHERE_LIST,
                       waypoint_diameter, _WAYPOINT_COLOR)
-    spheres.points = _points(waypoints)
+    spheres.points = messages.point_messages(waypoints)
     markers.append(spheres)
     for i, ((x, y, z), r) in enumerate(zip(waypoints.tolist(), radii.tolist())):
         if r > 0.0:
@@ -88,7 +83,7 @@ def marker_array(waypoints, blend_radii, path_positions, frame_id, stamp=None,
             zone.pose.position = Point(x=x, y=y, z=z)
             markers.append(zone)
     line = _marker(header, MARKER_NAMESPACES[2], 0, Marker.LINE_STRIP, line_width, _PATH_COLOR)
-    line.points = _points(path_positions)
+    line.points = messages.point_messages(path_positions)
     markers.append(line)
     return MarkerArray(markers=markers)
 

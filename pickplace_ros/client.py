@@ -17,8 +17,9 @@ Client-side helpers shared by the demo, the tests and the benchmarks.
 
 - NodeProcess: the planner node as a child process on an isolated ROS domain.
 - PlannerClient: an rclpy node in its own context (spun in a background
-  thread) that calls ~/plan_path and ~/stop, sets and gets parameters, and
-  records streamed setpoints and latched topics.
+  thread) that calls ~/plan_path and ~/stop, sets and gets parameters
+  (ParameterCalls), and records streamed setpoints and latched topics
+  (TopicCalls).
 - make_request, make_goal: a PlanPath request, an ExecutePath goal from arrays.
 - GoalRun: one ExecutePath goal sent by PlannerClient.send_goal (feedback,
   result, cancel).
@@ -365,7 +366,62 @@ class ParameterCalls:
         return self._per_name('describe_parameters', names, timeout, 'descriptors')
 
 
-class PlannerClient(ParameterCalls):
+class ClosedOnExit:
+    """A context manager that returns itself and calls self.close() on exit."""
+
+    def __enter__(self):
+        """Return self."""
+        return self
+
+    def __exit__(self, *exc):
+        """Close."""
+        self.close()
+        return False
+
+
+class TopicCalls:
+    """
+    The planner's topics, for PlannerClient: the setpoint stream and the latched views.
+
+    Needs self.node (an rclpy node spun elsewhere) and self.planner (its name).
+    """
+
+    def record_setpoints(self, wait: bool = True, timeout: float = 10.0) -> 'SetpointRecorder':
+        """Subscribe to ~/setpoints; return a SetpointRecorder (matched to the node if wait)."""
+        recorder = SetpointRecorder(self.node, self.planner + '/setpoints')
+        if wait and not recorder.wait_for_publisher(timeout):
+            raise TimeoutError(f'no publisher on {self.planner}/setpoints within {timeout:g} s')
+        return recorder
+
+    def latest(self, topic, msg_type, timeout=10.0, accept=None):
+        """
+        Return the latched message on one of the planner's transient-local topics.
+
+        topic is relative to the planner ('trajectory', 'planned_path',
+        'markers').  accept: None, or a function msg -> bool; then wait for a
+        message it accepts (the node publishes these views just after it
+        answers, so the one of a plan just made may still be on its way).
+        """
+        got = []
+        event = threading.Event()
+
+        def on_message(msg):
+            if accept is None or accept(msg):
+                got.append(msg)
+                event.set()
+
+        sub = self.node.create_subscription(msg_type, f'{self.planner}/{topic}', on_message,
+                                            LATCHED_QOS)
+        try:
+            if not event.wait(timeout):
+                raise TimeoutError(f'nothing (accepted) on {self.planner}/{topic} within '
+                                   f'{timeout:g} s')
+            return got[-1]
+        finally:
+            self.node.destroy_subscription(sub)
+
+
+class PlannerClient(ParameterCalls, TopicCalls, ClosedOnExit):
     """
     Talk to a running pickplace_planner from an rclpy node spun in a background thread.
 
@@ -472,40 +528,6 @@ class PlannerClient(ParameterCalls):
             raise out['error']
         return out['value']
 
-    def record_setpoints(self, wait: bool = True, timeout: float = 10.0) -> 'SetpointRecorder':
-        """Subscribe to ~/setpoints; return a SetpointRecorder (matched to the node if wait)."""
-        recorder = SetpointRecorder(self.node, self.planner + '/setpoints')
-        if wait and not recorder.wait_for_publisher(timeout):
-            raise TimeoutError(f'no publisher on {self.planner}/setpoints within {timeout:g} s')
-        return recorder
-
-    def latest(self, topic, msg_type, timeout=10.0, accept=None):
-        """
-        Return the latched message on one of the planner's transient-local topics.
-
-        topic is relative to the planner ('trajectory', 'planned_path',
-        'markers').  accept: None, or a function msg -> bool; then wait for a
-        message it accepts (the node publishes these views just after it
-        answers, so the one of a plan just made may still be on its way).
-        """
-        got = []
-        event = threading.Event()
-
-        def on_message(msg):
-            if accept is None or accept(msg):
-                got.append(msg)
-                event.set()
-
-        sub = self.node.create_subscription(msg_type, f'{self.planner}/{topic}', on_message,
-                                            LATCHED_QOS)
-        try:
-            if not event.wait(timeout):
-                raise TimeoutError(f'nothing (accepted) on {self.planner}/{topic} within '
-                                   f'{timeout:g} s')
-            return got[-1]
-        finally:
-            self.node.destroy_subscription(sub)
-
     def close(self) -> None:
         """Stop spinning and release the node and the context."""
         self.executor.shutdown(timeout_sec=2.0)
@@ -513,22 +535,13 @@ class PlannerClient(ParameterCalls):
         self.node.destroy_node()
         self.context.try_shutdown()
 
-    def __enter__(self):
-        """Return self."""
-        return self
-
-    def __exit__(self, *exc):
-        """Close."""
-        self.close()
-        return False
-
 
 def _named(name, value):
     """Wrap a ParameterValue in a rcl_interfaces Parameter message."""
     return ParameterMsg(name=name, value=value)
 
 
-class PlannerSession:
+class PlannerSession(ClosedOnExit):
     """
     A planner node process and a client talking to it; a context manager.
 
@@ -563,12 +576,3 @@ class PlannerSession:
             # that the next node's are not mistaken for them.
             client.wait_until_gone(timeout)
         return status
-
-    def __enter__(self):
-        """Return self."""
-        return self
-
-    def __exit__(self, *exc):
-        """Close."""
-        self.close()
-        return False

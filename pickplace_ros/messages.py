@@ -98,6 +98,14 @@ def _listed(items) -> list:
     return list(map(list, zip(items)))
 
 
+def _with_header(msg, frame_id: str, stamp: Optional[Time]):
+    """Set msg.header's frame_id and stamp (None: left zero); return msg."""
+    msg.header.frame_id = frame_id
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
 def point_messages(positions) -> List[Point]:
     """Return one geometry_msgs/Point per row of positions (K, 3) in m."""
     return _xyz(Point, np.asarray(positions, dtype=float).reshape(-1, 3))
@@ -173,10 +181,7 @@ def arrays_to_path(positions, quaternions=None, frame_id: str = '', stamp: Optio
     stamps = _bulk(Time, count, sec=repeat(0), nanosec=repeat(0))
     frames = repeat('') if pose_frame_ids is None else list(pose_frame_ids)
     headers = _bulk(Header, count, stamp=stamps, frame_id=frames)
-    msg = Path()
-    msg.header.frame_id = frame_id
-    if stamp is not None:
-        msg.header.stamp = stamp
+    msg = _with_header(Path(), frame_id, stamp)
     msg.poses = _bulk(PoseStamped, count, header=headers, pose=poses)
     return msg
 
@@ -266,10 +271,7 @@ def trajectory_message(points: Sequence[MultiDOFJointTrajectoryPoint], frame_id:
     stamp: builtin_interfaces/Time of the trajectory start (None: zero,
     meaning "start when received" in trajectory_msgs).
     """
-    msg = MultiDOFJointTrajectory()
-    msg.header.frame_id = frame_id
-    if stamp is not None:
-        msg.header.stamp = stamp
+    msg = _with_header(MultiDOFJointTrajectory(), frame_id, stamp)
     msg.joint_names = [joint_name]
     msg.points = list(points)
     return msg

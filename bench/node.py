@@ -20,8 +20,11 @@ limited to localhost; this process talks to it with the helpers of
 pickplace_ros.client and ends it at the end.
 
 - Round trip: plan-only ~/plan_path calls of random 3-D paths of 10 and 100
-  waypoints (the response carries the whole trajectory sampled at the
-  node's update_rate, 100 Hz here).
+  waypoints and of a dense 10,000-waypoint helix (the response carries the
+  whole trajectory sampled at the node's update_rate, 100 Hz here), against
+  a small request (get_parameters) as the floor; and each stage of such an
+  answer timed in this process (parse, plan, sample, build the points,
+  serialise, deserialise, to arrays).
 - Stream: executed plans at each update_rate (three runs each by default);
   every setpoint's arrival and publication time is recorded.
   Inter-arrival times, samples missing or repeated against the response's
@@ -68,30 +71,155 @@ def random_request_path(n, rng):
     return pts, rng.uniform(0.0, 0.05, n)
 
 
-def round_trip(client, n, calls, seed=11):
+def dense_request_path(n, spacing=0.002, radius=0.3, rise=0.1):
     """
-    Time plan-only calls of a random n-waypoint path; return a dict of figures.
+    Return (waypoints (n, 3) m, radii (n,) m): a helix sampled every spacing m of arc.
 
-    Keys: waypoints, calls, median / p99 / max (round trip, s),
+    The helix has the given radius (m) and rises rise m a turn; every radius
+    is 0.4 * spacing.  A dense path (a sampled curve, as from CAD or a
+    vision system): the random walk of random_request_path at 10,000
+    waypoints would take ~4,000 s, more setpoints than one plan may have.
+    """
+    phi = np.arange(n) * spacing / np.hypot(radius, rise / (2.0 * np.pi))
+    pts = np.column_stack([radius * np.cos(phi), radius * np.sin(phi),
+                           rise * phi / (2.0 * np.pi)])
+    return pts, np.full(n, 0.4 * spacing)
+
+
+#: Plan-only round trips: (waypoints, calls, path builder).  The 10,000-waypoint plans take
+#: seconds each, so fewer calls.
+ROUND_TRIPS = ((10, 100, 'walk'), (100, 100, 'walk'), (10000, 5, 'helix'))
+
+
+def request_path(n, kind, seed=11):
+    """Return (waypoints, radii) of the round-trip path kind ('walk' or 'helix') of n waypoints."""
+    if kind == 'helix':
+        return dense_request_path(n)
+    return random_request_path(n, np.random.default_rng(seed))
+
+
+def _median_time(call, repeat):
+    """Return (median wall time of repeat calls of call(), s; the last call's result)."""
+    times, out = [], None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = call()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), out
+
+
+def dds_floor(client, calls=100):
+    """
+    Return the median round trip (s) of a small request to the node: get_parameters.
+
+    The node's executor and Fast DDS with nothing to plan or convert: what
+    no plan-only call can go below.
+    """
+    for _ in range(3):
+        client.get_parameters(['update_rate'])
+    return _median_time(lambda: client.get_parameters(['update_rate']), calls)[0]
+
+
+def round_trip(client, n, calls, kind='walk', seed=11):
+    """
+    Time plan-only calls of an n-waypoint path of kind (request_path); return a dict of figures.
+
+    Keys: waypoints, path (kind), calls, median / p99 / max (round trip, s),
     planning_median (the node's own planning_time, s), points (setpoints in
     each response), motion (s).
     """
-    pts, radii = random_request_path(n, np.random.default_rng(seed))
+    pts, radii = request_path(n, kind, seed)
     request = make_request(pts, radii)
-    for _ in range(3):  # warm-up: discovery, first allocations
-        client.plan(request, timeout=30.0)
+    timeout = 60.0 + n * 0.05
+    for _ in range(1 if n > 1000 else 3):  # warm-up: discovery, first allocations
+        client.plan(request, timeout=timeout)
     times, planning = [], []
     response = None
     for _ in range(calls):
-        response, dt = client.timed_plan(request, timeout=30.0)
+        response, dt = client.timed_plan(request, timeout=timeout)
         if not response.success:
             raise RuntimeError(f'plan_path failed: {response.message}')
         times.append(dt)
         planning.append(response.planning_time)
     med, p99, worst = _percentiles(times)
-    return {'waypoints': n, 'calls': calls, 'median': med, 'p99': p99, 'max': worst,
-            'planning_median': float(np.median(planning)),
+    return {'waypoints': n, 'path': kind, 'calls': calls, 'median': med, 'p99': p99,
+            'max': worst, 'planning_median': float(np.median(planning)),
             'points': len(response.trajectory.points), 'motion': response.motion_time}
+
+
+def stage_costs(params, n, kind='walk', seed=11, repeat=5):
+    """
+    Time each stage of a plan-only answer in this process, as the node and client run them.
+
+    params: the node's parameters (max_velocity, max_acceleration, max_jerk,
+    update_rate, blend_mode, default_blend_angle).  Stages (median of repeat, s): 'parse'
+    (the request's path to arrays), 'plan' (plan_poses), 'sample' (at update_rate),
+    'build' (the trajectory points), 'serialize' (rclpy's conversion of the
+    response to the wire, what the node's send pays), 'deserialize' (rclpy's
+    conversion back, what the client's take pays), 'arrays'
+    (messages.trajectory_to_arrays of the received response).  Also
+    'points' and 'bytes' (serialised size).
+    """
+    from pickplace_interfaces.srv import PlanPath
+    from pickplace_ros.planner import Limits, plan_poses
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    pts, radii = request_path(n, kind, seed)
+    request = make_request(pts, radii)
+    limits = Limits(params['max_velocity'], params['max_acceleration'], params['max_jerk'])
+    out = {'waypoints': n}
+    out['parse'], (positions, quaternions, _) = _median_time(
+        lambda: messages.path_to_arrays(request.path), repeat)
+    angles = np.full(n, params['default_blend_angle'])
+    out['plan'], trajectory = _median_time(lambda: plan_poses(
+        positions, quaternions, radii, angles, limits, mode=params['blend_mode']), repeat)
+    out['sample'], (times, sample) = _median_time(
+        lambda: trajectory.sample_uniform(params['update_rate']), repeat)
+    out['build'], points = _median_time(
+        lambda: messages.pose_trajectory_points(times, sample), repeat)
+    response = PlanPath.Response(success=True, motion_time=float(trajectory.duration))
+    response.trajectory = messages.trajectory_message(points, 'world', 'end_effector')
+    out['serialize'], raw = _median_time(lambda: serialize_message(response), repeat)
+    out['deserialize'], received = _median_time(
+        lambda: deserialize_message(raw, PlanPath.Response), repeat)
+    out['arrays'], _ = _median_time(
+        lambda: messages.trajectory_to_arrays(received.trajectory), repeat)
+    out['points'], out['bytes'] = len(points), len(raw)
+    return out
+
+
+#: The stages of stage_costs, in the order an answer goes through them.
+STAGES = ('parse', 'plan', 'sample', 'build', 'serialize', 'deserialize', 'arrays')
+#: Stage parameters read from the node.
+STAGE_PARAMETERS = ('max_velocity', 'max_acceleration', 'max_jerk', 'update_rate',
+                    'blend_mode', 'default_blend_angle')
+
+
+def round_trips(client, sizes=ROUND_TRIPS, calls=None, progress=print):
+    """
+    Run round_trip and stage_costs for each (waypoints, calls, kind) of sizes.
+
+    calls overrides the calls of the small sizes (100 by default; the 10,000-waypoint
+    size keeps its own).  Returns (trips: round_trip's dicts, each with 'floor', the
+    dds_floor measured once in the same run, s; stages: stage_costs's dicts, in the
+    same order).
+    """
+    params = client.get_parameters(STAGE_PARAMETERS)
+    floor = dds_floor(client)
+    progress(f'  node: small-request round trip (get_parameters), median {floor * 1e3:.2f} ms')
+    rows, stages = [], []
+    for n, count, kind in sizes:
+        count = count if calls is None or n > 1000 else calls
+        progress(f'  node: {count} plan-only calls of {n} waypoints ({kind}) ...')
+        row = round_trip(client, n, count, kind)
+        stage = stage_costs(params, n, kind, repeat=3 if n > 1000 else 7)
+        row['floor'] = floor
+        rows.append(row)
+        stages.append(stage)
+        progress(f'  node: round trip {n:5d} waypoints: median {row["median"] * 1e3:.2f} ms, '
+                 f'p99 {row["p99"] * 1e3:.2f} ms ({row["points"]} setpoints/response); '
+                 + ', '.join(f'{k} {stage[k] * 1e3:.2f}' for k in STAGES) + ' ms')
+    return rows, stages
 
 
 def record_main(domain, out, timeout=120.0):
@@ -190,31 +318,6 @@ def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII):
     }
 
 
-def conversion_cost(client, n, seed=11, repeat=5):
-    """
-    Time rclpy's (de)serialisation of the PlanPath response of n waypoints in this process.
-
-    Returns a dict: points (setpoints in the response), bytes (serialised
-    size), serialize and deserialize (best of repeat, s): the Python-to-wire
-    conversions that a service round trip pays on each side.
-    """
-    from pickplace_interfaces.srv import PlanPath
-    from rclpy.serialization import deserialize_message, serialize_message
-
-    pts, radii = random_request_path(n, np.random.default_rng(seed))
-    response = client.plan(make_request(pts, radii), timeout=30.0)
-    best_ser, best_de = np.inf, np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        raw = serialize_message(response)
-        t1 = time.perf_counter()
-        deserialize_message(raw, PlanPath.Response)
-        t2 = time.perf_counter()
-        best_ser, best_de = min(best_ser, t1 - t0), min(best_de, t2 - t1)
-    return {'waypoints': n, 'points': len(response.trajectory.points), 'bytes': len(raw),
-            'serialize': best_ser, 'deserialize': best_de}
-
-
 def keeps_up(row):
     """
     Return (ok, reason) for one stream row: does the stream hold its rate.
@@ -255,7 +358,7 @@ def _drift(delays):
 
 def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print):
     """
-    Start the node, run the benchmarks, stop it; return (round trips, conversions, streams).
+    Start the node, run the benchmarks, stop it; return (round trips, their stages, streams).
 
     Each rate is streamed repeats times, one after the other (rows keep
     their 'run' number, 1-based), since one run on a shared machine can
@@ -265,21 +368,11 @@ def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print):
     # This process's own participant must also stay on localhost and on that domain.
     os.environ.update(isolated_env(domain))
     progress(f'  node: starting pickplace_planner (ROS_DOMAIN_ID={domain}, localhost only)')
-    trips, streams = [], []
+    streams = []
     with PlannerSession(domain, name='pickplace_bench') as session:
         client = session.client
         client.set_parameters({'update_rate': 100.0})
-        for n in (10, 100):
-            progress(f'  node: {round_trip_calls} plan-only calls of {n} waypoints ...')
-            row = round_trip(client, n, round_trip_calls)
-            trips.append(row)
-            progress(f'  node: round trip {n:3d} waypoints: median {row["median"] * 1e3:.2f} ms, '
-                     f'p99 {row["p99"] * 1e3:.2f} ms ({row["points"]} setpoints/response)')
-        conversions = [conversion_cost(client, n) for n in (10, 100)]
-        for row in conversions:
-            progress(f'  node: response of {row["points"]} setpoints: serialise '
-                     f'{row["serialize"] * 1e3:.1f} ms, '
-                     f'deserialise {row["deserialize"] * 1e3:.1f} ms')
+        trips, stages = round_trips(client, calls=round_trip_calls, progress=progress)
         for rate in rates:
             for run_number in range(1, repeats + 1):
                 row = stream(client, domain, rate)
@@ -293,20 +386,24 @@ def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print):
                          f'delay p99 {row["delay"][1] * 1e3:.3f} ms')
         status = session.close()
     progress(f'  node: stopped (exit status {status})')
-    return trips, conversions, streams
+    return trips, stages, streams
 
 
-def round_trip_table(trips, conversions):
-    """Return the round-trip table as Markdown lines (conversions: of conversion_cost)."""
-    lines = ['| waypoints | calls | setpoints in response | median [ms] | p99 [ms] | max [ms] '
-             '| node planning + sampling, median [ms] | response size [kB] '
-             '| serialise / deserialise here [ms] |',
-             '|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
-    for r, c in zip(trips, conversions):
-        lines.append(f'| {r["waypoints"]} | {r["calls"]} | {r["points"]} | '
+def round_trip_table(trips, stages):
+    """Return the round-trip table (both lists of round_trips) as Markdown lines, times in ms."""
+    lines = ['| waypoints (path) | calls | setpoints in response | median [ms] | p99 [ms] '
+             '| max [ms] | node planning + sampling, median [ms] | response size [kB] | '
+             + ' | '.join(f'{k} [ms]' for k in STAGES) + ' | sum of the stages [ms] |',
+             '|---|' + '---:|' * (8 + len(STAGES))]
+    for r, st in zip(trips, stages):
+        lines.append(f'| {r["waypoints"]} ({r["path"]}) | {r["calls"]} | {r["points"]} | '
                      f'{r["median"] * 1e3:.2f} | {r["p99"] * 1e3:.2f} | {r["max"] * 1e3:.2f} | '
-                     f'{r["planning_median"] * 1e3:.2f} | {c["bytes"] / 1e3:.0f} | '
-                     f'{c["serialize"] * 1e3:.1f} / {c["deserialize"] * 1e3:.1f} |')
+                     f'{r["planning_median"] * 1e3:.2f} | {st["bytes"] / 1e3:.0f} | '
+                     + ' | '.join(f'{st[k] * 1e3:.2f}' for k in STAGES)
+                     + f' | {sum(st[k] for k in STAGES) * 1e3:.2f} |')
+    if trips:
+        lines += ['', f'Small-request round trip (get_parameters, the floor) in the same run: '
+                  f'median {trips[0]["floor"] * 1e3:.2f} ms.']
     return lines
 
 
@@ -416,13 +513,18 @@ def main(argv=None):
     parser.add_argument('--calls', type=int, default=100)
     parser.add_argument('--repeats', type=int, default=3, help='streams per rate')
     parser.add_argument('--plot', default='')
+    parser.add_argument('--round-trips-only', action='store_true',
+                        help='only the plan-only round trips and their stages, no stream')
     parser.add_argument('--record', default='', help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.record:
         return record_main(args.domain, args.record)
-    trips, conversions, streams = run(args.calls, repeats=args.repeats)
-    print('\n'.join(round_trip_table(trips, conversions)))
+    rates = () if args.round_trips_only else RATES
+    trips, stages, streams = run(args.calls, rates=rates, repeats=args.repeats)
+    print('\n'.join(round_trip_table(trips, stages)))
+    if not streams:
+        return trips, streams
     print('\n'.join(stream_table(streams)))
     print('\n'.join(stream_verdict(streams)))
     if args.plot:

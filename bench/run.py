@@ -21,11 +21,14 @@ the number of waypoints and per segment against Ruckig (bench/planning.py),
 the node's service round trip and setpoint stream (bench/node.py). Not a
 test: it asserts nothing about times, but it stops if an NLP reference fails to converge
 or its solution fails its checks (bench/nlp.py). Takes about 10 minutes on 2 cores.
+The headline figures of each run are kept in docs/bench_last.json; the next run prints
+and reports each against them (compare_with_previous_run).
 """
 
 import argparse
 import datetime
 from importlib import metadata
+import json
 import os
 import platform
 import sys
@@ -258,14 +261,18 @@ def node_section(trips, conversions, streams):
         '',
         '### Service round trip (plan only)',
         '',
-        'Random 3-D paths (steps 0.05-0.3 m), update_rate 100 Hz: the response carries the '
-        'whole sampled trajectory, so its size grows with the motion time. The last column is '
-        "rclpy's conversion of that response in the benchmark process. The node's planning "
-        'and sampling is '
+        'Random 3-D paths (steps 0.05-0.3 m) of 10 and 100 waypoints, and a helix of 10,000 '
+        'waypoints 2 mm apart (`bench/node.py`, `dense_request_path`; the random walk would '
+        'take more setpoints than one plan may have), update_rate 100 Hz: the response '
+        'carries the whole sampled trajectory, so its size grows with the motion time. The '
+        'stage columns time, in the benchmark process and on the same request, what the '
+        'node and the client do with it (median): parse the request path, plan, sample, '
+        "build the points, serialise (rclpy's conversion to the wire, as the node's send), "
+        "deserialise (rclpy's conversion back, as the client's take) and convert to arrays. "
+        "The node's planning and sampling is "
         + ', '.join(f'{r["planning_median"] / r["median"]:.0%} ({r["waypoints"]} waypoints)'
                     for r in trips)
-        + ' of the median round trip; the rest is building, sending and converting the '
-        'sampled trajectory as ROS messages in Python.',
+        + ' of the median round trip.',
         '',
     ]
     lines += node.round_trip_table(trips, conversions)
@@ -334,7 +341,8 @@ def summary_section(rows, refs, times, seg, trips, streams):
         f'({seg["ours_us"]:.1f} us against {seg["ruckig_us"]:.2f} us).',
         '- Node round trip (plan only, median / p99): ' + ', '.join(
             f'{r["waypoints"]} waypoints {r["median"] * 1e3:.0f} / {r["p99"] * 1e3:.0f} ms'
-            for r in trips) + '.',
+            for r in trips) + f', against {trips[0]["floor"] * 1e3:.1f} ms for a small request '
+        '(get_parameters) in the same run.',
         '- Setpoint stream: ' + node.stream_verdict(streams)[-1],
     ]
     return lines
@@ -416,9 +424,78 @@ def optimum_section(rows, refs):
     return lines
 
 
+#: Where make bench keeps the headline figures of its run, for the next run to compare with.
+LAST_RUN = os.path.join(DOCS, 'bench_last.json')
+
+
+def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, filename=LAST_RUN):
+    """
+    Return Markdown lines of this run's headline figures against the previous run's.
+
+    Collects the figures (motion-time ratios, planning times, the per-segment
+    cost, the node's round trips and their stages, the stream's worst p99s),
+    reads the previous run's from filename (JSON, if there is one), then
+    writes this run's there.  Each line: the figure, this run, the previous
+    run and their ratio (this / previous), so a regression shows as a ratio
+    well away from 1 on a figure that is not a timing's noise.
+    """
+    figures = {}
+    for key, value in ({f: r for f, _, r in motion.family_summary(rows)}['all']).items():
+        figures[f'motion {key} (geometric mean)'] = (value[0], '')
+    if refs:
+        for key, value in references.ratios(rows, refs).items():
+            figures[f'motion {key} (geometric mean)'] = (value[0], '')
+    for n in sorted(times):
+        figures[f'planning {n} waypoints (fast)'] = (times[n], 's')
+    figures['segment profile, ours'] = (seg['ours_us'], 'us')
+    figures['segment profile, Ruckig'] = (seg['ruckig_us'], 'us')
+    for trip, stage in zip(trips, stages):
+        name = f'round trip {trip["waypoints"]} waypoints'
+        figures[f'{name}, median'] = (trip['median'] * 1e3, 'ms')
+        figures[f'{name}, p99'] = (trip['p99'] * 1e3, 'ms')
+        for key in node.STAGES:
+            figures[f'{name}, stage {key}'] = (stage[key] * 1e3, 'ms')
+    if trips:
+        figures['small-request round trip (floor), median'] = (trips[0]['floor'] * 1e3, 'ms')
+    for rate in sorted({r['rate'] for r in streams}):
+        sel = [r for r in streams if r['rate'] == rate]
+        figures[f'stream {rate:g} Hz, worst p99 delay'] = (
+            max(r['delay'][1] for r in sel) * 1e3, 'ms')
+        figures[f'stream {rate:g} Hz, worst p99 publication lag'] = (
+            max(r['publish'][1] for r in sel) * 1e3, 'ms')
+        figures[f'stream {rate:g} Hz, setpoints missing'] = (
+            float(sum(r['missing'] for r in sel)), '')
+    previous, when = {}, None
+    try:
+        with open(filename, encoding='utf-8') as f:
+            saved = json.load(f)
+        previous, when = saved['figures'], saved.get('date')
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
+    with open(filename, 'w', encoding='utf-8') as f:
+        json.dump({'date': now, 'figures': {k: v for k, (v, _) in figures.items()}}, f,
+                  indent=1, sort_keys=True)
+    lines = ['## Against the previous run', '',
+             (f'The previous run: {when} (`{os.path.relpath(filename, ROOT)}`, written at the '
+              'end of every run). Ratio: this run / the previous; timings vary with the load '
+              'of the shared machine, computed figures (motion ratios) do not.')
+             if previous else 'No previous run to compare with: this run is the first.', '',
+             '| figure | this run | previous run | ratio |', '|---|---:|---:|---:|']
+    for key, (value, unit) in figures.items():
+        unit = f' {unit}' if unit else ''
+        old = previous.get(key)
+        if not isinstance(old, (int, float)):
+            lines.append(f'| {key} | {value:.4g}{unit} | - | - |')
+            continue
+        ratio = f'{value / old:.3f}' if old else ('1' if value == old else '-')
+        lines.append(f'| {key} | {value:.4g}{unit} | {old:.4g}{unit} | {ratio} |')
+    return lines
+
+
 def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
-                 filename):
-    """Write docs/benchmarks.md."""
+                 filename, previous=()):
+    """Write docs/benchmarks.md (previous: the lines of compare_with_previous_run)."""
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     load = ', '.join(f'{x:.2f}' for x in info['load'])
     load_end = ', '.join(f'{x:.2f}' for x in os.getloadavg())
@@ -450,6 +527,7 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
     lines += optimum_section(rows, refs) + ['']
     lines += planning_section(times, sample_time, seg) + ['']
     lines += node_section(trips, conversions, streams) + ['']
+    lines += list(previous) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines))
 
@@ -492,8 +570,10 @@ def main(argv=None):
     node.plot(streams, os.path.join(DOCS, 'stream_interarrival.png'))
 
     report = os.path.join(DOCS, 'benchmarks.md')
+    previous = compare_with_previous_run(rows, refs, times, seg, trips, conversions, streams)
     write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
-                 time.monotonic() - progress.start, report)
+                 time.monotonic() - progress.start, report, previous)
+    print('\n'.join(previous), flush=True)
     print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')
     return 0

@@ -27,6 +27,7 @@ Client-side helpers shared by the demo, the tests and the benchmarks.
 Times are in s, positions in m.
 """
 
+import array
 import os
 from pathlib import Path as FilePath
 import signal
@@ -151,12 +152,17 @@ class NodeProcess:
         return False
 
 
+def _doubles(values) -> array.array:
+    """Return values as array('d'): a float64[] field stores it as is, rclpy copies it whole."""
+    return array.array('d', np.asarray(values, dtype=float).reshape(-1).tobytes())
+
+
 def _fill(msg, positions, blend_radii, frame_id, orientation, blend_mode, blend_angles,
           pose_frame_ids):
     msg.path = messages.arrays_to_path(positions, orientation, frame_id,
                                        pose_frame_ids=pose_frame_ids)
-    msg.blend_radii = [float(r) for r in blend_radii]
-    msg.blend_angles = [float(a) for a in blend_angles]
+    msg.blend_radii = _doubles(blend_radii)
+    msg.blend_angles = _doubles(blend_angles)
     msg.blend_mode = blend_mode
     return msg
 

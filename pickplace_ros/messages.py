@@ -136,7 +136,6 @@ def durations_from_msgs(msgs: Sequence) -> np.ndarray:
     return both[:, 0] + both[:, 1] * 1e-9
 
 
-
 def _durations(times) -> List[Duration]:
     """Return one builtin_interfaces/Duration per time (K,) in s, rounded to whole ns."""
     nanoseconds = np.round(np.asarray(times, dtype=float) * _NS_PER_S).astype(np.int64)

@@ -356,7 +356,7 @@ def setpoints_to_arrays(msgs: Sequence[MultiDOFJointTrajectory]) -> Arrays:
     and 'frame_id' (list of K strings).  Messages without points are skipped.
     """
     msgs = [m for m in msgs if m.points]
-    out = points_to_arrays([m.points[0] for m in msgs])
-    out['stamp'] = durations_from_msgs([m.header.stamp for m in msgs])
-    out['frame_id'] = [m.header.frame_id for m in msgs]
+    out = points_to_arrays(list(map(itemgetter(0), map(attrgetter('_points'), msgs))))
+    out['stamp'] = durations_from_msgs(list(map(attrgetter('_header._stamp'), msgs)))
+    out['frame_id'] = list(map(attrgetter('_header._frame_id'), msgs))
     return out

@@ -190,3 +190,17 @@ def test_bulk_refuses_a_missing_field():
     """A builder that forgot a field fails loudly, naming the class, not with unset slots."""
     with pytest.raises(ValueError, match='Vector3'):
         messages._bulk(Vector3, 2, x=[1.0, 2.0], y=[0.0, 0.0])
+
+
+def test_setpoints_read_back(samples):
+    """setpoints_to_arrays reads one-point messages, their stamps and frames; skips empty ones."""
+    built = _built(samples)[:3]
+    header = messages.setpoint_header('world', messages.time_from_ns(2_500_000_000))
+    msgs = [messages.setpoint_message(header, ['tool'], point) for point in built]
+    msgs.insert(1, messages.trajectory_message([], 'elsewhere', 'tool'))
+    received = [deserialize_message(serialize_message(m), type(m)) for m in msgs]
+    arr = messages.setpoints_to_arrays(received)
+    np.testing.assert_array_equal(arr['stamp'], [2.5] * 3)
+    assert arr['frame_id'] == ['world'] * 3
+    np.testing.assert_array_equal(arr['position'], samples['position'][:3])
+    np.testing.assert_allclose(arr['t'], samples['t'][:3], rtol=0, atol=1e-9)

@@ -28,6 +28,7 @@ from pickplace_ros.client import make_request
 from pickplace_ros.planner import MODES
 import pytest
 from streamcheck import check_taylor
+from trajcheck import distance_to_polyline
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
@@ -74,16 +75,6 @@ def check_trajectory(msg, motion_time, rate, limits, pick, place):
     return arr
 
 
-def distance_to_polygon(points, waypoints):
-    """Return the distance of each point (K, 3) to the polyline through waypoints (N, 3), m."""
-    best = np.full(len(points), np.inf)
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
-        d = b - a
-        s = np.clip((points - a) @ d / (d @ d), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
-    return best
-
-
 def test_plan_only_response(client, params):
     """A plan-only call answers with a trajectory that holds up on its own samples."""
     response = client.plan(make_request(PATH, RADII))
@@ -108,7 +99,7 @@ def test_plan_only_response(client, params):
     # No clamping needed on this path: radii come back as given, ends 0.
     np.testing.assert_allclose(response.effective_blend_radii, RADII, rtol=0, atol=1e-12)
     # Every sample lies on the waypoint polygon or inside a blend sphere.
-    off = distance_to_polygon(arr['position'], PATH) > 1e-9
+    off = distance_to_polyline(arr['position'], PATH) > 1e-9
     inside = np.zeros(len(off), dtype=bool)
     for centre, radius in zip(PATH, RADII):
         inside |= np.linalg.norm(arr['position'] - centre, axis=1) <= radius + 1e-9

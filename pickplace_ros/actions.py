@@ -27,6 +27,7 @@ import time
 
 from pickplace_interfaces.action import ExecutePath
 from pickplace_ros import messages
+from pickplace_ros.callbacks import guarded
 from pickplace_ros.motion import ABORTED, CANCELED, Goal, SUCCEEDED
 from pickplace_ros.requests import make_plan
 from pickplace_ros.requests import parse_request
@@ -99,14 +100,12 @@ class GoalServer:
             return self._goals.get(bytes(handle.goal_id.uuid))
 
     def _on_goal(self, request):
-        try:
+        with guarded(self._on_error, 'execute_path goal'):
             limit = self._config().max_queued_goals
             if self._motion.has_room(limit):
                 return GoalResponse.ACCEPT
             self._node.get_logger().warning(
                 f'execute_path goal rejected: the queue is full (max_queued_goals = {limit})')
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('execute_path goal')
         return GoalResponse.REJECT
 
     def _on_accepted(self, handle):
@@ -129,41 +128,35 @@ class GoalServer:
             self._on_end(goal, f'internal error: {type(exc).__name__}: {exc}')
 
     def _on_cancel(self, handle):
-        try:
+        with guarded(self._on_error, 'execute_path cancel'):
             goal = self._goal(handle)
             if goal is None or goal.finished.is_set():
                 return CancelResponse.REJECT
             self._motion.cancel(goal)
             return CancelResponse.ACCEPT
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('execute_path cancel')
-            return CancelResponse.REJECT
+        return CancelResponse.REJECT
 
-    # Called by Motion with its lock held: quick, and never back into Motion.
+    # Called by Motion with its lock held: quick, and never back into Motion.  Guarded
+    # because the motion goes on whatever happens here: the goal cannot be told, or a
+    # feedback message is lost, which is no reason to stop.
 
     def _on_start(self, goal):
-        try:
+        with guarded(self._on_error, 'execute_path execute'):
             goal.executing = True
             goal.handle.execute()
-        except Exception:  # noqa: B902 (the motion goes on; this goal cannot be told)
-            self._on_error('execute_path execute')
 
     def _on_end(self, goal, error=''):
-        try:
+        with guarded(self._on_error, 'execute_path end'):
             if error and goal.outcome is None:
                 goal.outcome, goal.message = ABORTED, error
             goal.finished.set()
             if not goal.executing:
                 goal.executing = True
                 goal.handle.execute()  # its execute callback reports the outcome at once
-        except Exception:  # noqa: B902 (the motion goes on; this goal cannot be told)
-            self._on_error('execute_path end')
 
     def _on_feedback(self, goal, stream, index):
-        try:
+        with guarded(self._on_error, 'execute_path feedback'):
             goal.handle.publish_feedback(feedback_message(stream, index))
-        except Exception:  # noqa: B902 (a lost feedback message is no reason to stop)
-            self._on_error('execute_path feedback')
 
     def _execute(self, handle):
         goal = self._goal(handle)

@@ -21,10 +21,14 @@ when the previous motion has come to rest, its first setpoint exactly one
 period after the previous one's last, if its first pose is where that one
 came to rest (else it is aborted, naming both poses).  The stop (~/stop, or
 cancelling the running goal) replaces the stream's tail: one call.  All
-state is guarded by one lock; the stop is computed outside it.
+state is guarded by one lock; the stop is computed outside it (Stopper).
+Motion starts streams and hands over from one to the next; GoalQueue keeps
+the goals waiting; Stopper computes and splices the stop.
 """
 
 from collections import deque
+from dataclasses import dataclass
+from dataclasses import field
 import threading
 import time
 
@@ -42,6 +46,7 @@ STOP_COST_GUESS = 0.05
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
 
 
+@dataclass(eq=False)  # goals are compared (queued, removed) by identity
 class Goal:
     """
     One accepted ExecutePath goal: its plan (or why there is none) and its outcome.
@@ -49,19 +54,18 @@ class Goal:
     handle: the rclpy ServerGoalHandle; plan: a requests.Plan or None with
     error the reason.  stream: its Stream once started; outcome, message:
     set when it ends (finished is then set); cancel_requested: a cancel was
-    accepted.
+    accepted; executing: its execute callback has been started.
     """
 
-    def __init__(self, handle, plan, error=''):
-        self.handle = handle
-        self.plan = plan
-        self.error = error
-        self.stream = None
-        self.outcome = None
-        self.message = ''
-        self.cancel_requested = False
-        self.executing = False
-        self.finished = threading.Event()
+    handle: object
+    plan: object
+    error: str = ''
+    stream: object = None
+    outcome: str = None
+    message: str = ''
+    cancel_requested: bool = False
+    executing: bool = False
+    finished: threading.Event = field(default_factory=threading.Event)
 
 
 def _pose_text(position, quaternion):
@@ -185,6 +189,61 @@ class GoalQueue:
         return len(goals)
 
 
+@dataclass(eq=False)
+class Stopper:
+    """
+    The stop of the running stream: computed outside the lock, the tail replaced under it.
+
+    lock and streamer: Motion's; on_stopped(stream, cancel), called with the
+    lock held once the stream's tail is replaced, returns how many queued
+    goals the stop dropped; cost: the last stop computation's duration, s
+    (the margin of the next one follows from it).
+    """
+
+    lock: threading.Lock
+    streamer: SetpointStreamer
+    on_stopped: object
+    cost: float = STOP_COST_GUESS
+
+    def stop(self, cancel=None):
+        """
+        Bring the running stream to rest along its path; return (success, message).
+
+        The stop (streaming.brake) is computed outside the lock, from a
+        t_stop a margin ahead (the expected computation time), so the stream
+        keeps its rate meanwhile; if the computation outlasts the margin it
+        is redone with a larger one.  Then the stream's tail is replaced.
+        cancel: the goal being cancelled (it must be the running one), or
+        None for ~/stop, which also aborts every queued goal.
+        """
+        for attempt in range(STOP_ATTEMPTS):
+            with self.lock:
+                stream = self.streamer.running()
+                if stream is None or (cancel is not None and stream.owner is not cancel):
+                    return False, 'nothing is streaming'
+                margin = (2.0 * self.cost + 1.0 / stream.rate) * 2 ** attempt
+                t_stop = stream.stop_time(self.streamer.now_ns(), margin)
+                running = stream.trajectory
+            start = time.perf_counter()
+            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
+            self.cost = max(time.perf_counter() - start, 0.5 * self.cost)
+            with self.lock:
+                if self.streamer.stream is not stream or stream.done:
+                    return False, 'nothing is streaming (the stream ended meanwhile)'
+                if stream.trajectory is not running:
+                    continue  # another stop came first: brake from its plan
+                reason = stream.replace_tail(stopped, times, sample, t_stop)
+                if reason == 'late':
+                    continue  # slower than the margin: samples past t_stop are out
+                if reason:
+                    return False, f'stop failed: {reason}; the stream continues'
+                dropped = self.on_stopped(stream, cancel)
+                end_ns, now_ns = stream.end_ns, self.streamer.now_ns()
+            return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
+        return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
+                       'the stream continues')
+
+
 class Motion:
     """The setpoint stream of a node and the queue of goals behind it (see the module)."""
 
@@ -196,7 +255,7 @@ class Motion:
         self._streamer.on_phase = self._on_phase
         self._streamer.on_end = self._ended
         self.queue = GoalQueue()
-        self._stop_cost = STOP_COST_GUESS
+        self._stopper = Stopper(self._lock, self._streamer, self._stopped)
         #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
         #: on_start(goal): a goal began streaming (lock held); queue.on_end: one ended.
@@ -294,44 +353,15 @@ class Motion:
                 stream.end_ns, following.plan.rate), following)
 
     def stop(self, cancel=None):
-        """
-        Bring the running stream to rest along its path; return (success, message).
+        """Bring the running stream to rest along its path; return (success, message)."""
+        return self._stopper.stop(cancel)
 
-        The stop (streaming.brake) is computed outside the lock, from a
-        t_stop a margin ahead (the expected computation time), so the stream
-        keeps its rate meanwhile; if the computation outlasts the margin it
-        is redone with a larger one.  Then the stream's tail is replaced.
-        cancel: the goal being cancelled (it must be the running one), or
-        None for ~/stop, which also aborts every queued goal.
-        """
-        for attempt in range(STOP_ATTEMPTS):
-            with self._lock:
-                stream = self._running()
-                if stream is None or (cancel is not None and stream.owner is not cancel):
-                    return False, 'nothing is streaming'
-                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * 2 ** attempt
-                t_stop = stream.stop_time(self._streamer.now_ns(), margin)
-                running = stream.trajectory
-            start = time.perf_counter()
-            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
-            self._stop_cost = max(time.perf_counter() - start, 0.5 * self._stop_cost)
-            with self._lock:
-                if self._streamer.stream is not stream or stream.done:
-                    return False, 'nothing is streaming (the stream ended meanwhile)'
-                if stream.trajectory is not running:
-                    continue  # another stop came first: brake from its plan
-                reason = stream.replace_tail(stopped, times, sample, t_stop)
-                if reason == 'late':
-                    continue  # slower than the margin: samples past t_stop are out
-                if reason:
-                    return False, f'stop failed: {reason}; the stream continues'
-                dropped = self.queue.abort_all('dropped from the queue by ~/stop') if (
-                    cancel is None) else 0
-                self._publish_views(stream)
-                end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
-            return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
-        return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
-                       'the stream continues')
+    def _stopped(self, stream, cancel):
+        """Drop the queue unless cancel, publish the views: the tail is replaced (lock held)."""
+        dropped = 0 if cancel is not None else self.queue.abort_all(
+            'dropped from the queue by ~/stop')
+        self._publish_views(stream)
+        return dropped
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""

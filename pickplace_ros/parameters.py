@@ -27,6 +27,7 @@ from dataclasses import replace
 import math
 import threading
 
+from pickplace_ros.callbacks import guarded
 from pickplace_ros.planner import MODES
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
@@ -312,7 +313,7 @@ class NodeParameters:
 
     def _post_set(self, parameters):
         """Apply accepted values to the configuration the next plan uses."""
-        try:
+        with guarded(self._on_error, 'parameter update'):
             changes, _ = check_set(parameters)
             with self._lock:
                 if not changes or self._config is None:
@@ -320,5 +321,3 @@ class NodeParameters:
                 self._config = replace(self._config, **changes)
             self._node.get_logger().info('parameters set (next plan): ' + ', '.join(
                 f'{k}={v!r}' for k, v in changes.items()))
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('parameter update')

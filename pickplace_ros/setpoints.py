@@ -15,6 +15,7 @@
 """~/setpoints: the running Stream's samples published as they fall due, from a timer."""
 
 from pickplace_ros import streaming
+from pickplace_ros.callbacks import guarded
 from pickplace_ros.qos import SETPOINT_QOS
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -71,15 +72,12 @@ class SetpointStreamer:
             self._timer.cancel()
 
     def _on_timer(self):
-        try:
-            with self._lock:
-                stream = self.running()
-                if stream is not None:
-                    # Due samples follow from the clock, not from counting ticks: rcl timers
-                    # skip missed periods, and every sample must still go out once.
-                    self._publish_due(stream, self.now_ns())
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('setpoint timer')
+        with guarded(self._on_error, 'setpoint timer'), self._lock:
+            stream = self.running()
+            if stream is not None:
+                # Due samples follow from the clock, not from counting ticks: rcl timers
+                # skip missed periods, and every sample must still go out once.
+                self._publish_due(stream, self.now_ns())
 
     def _publish_due(self, stream, now_ns):
         for i in range(stream.next_index, stream.due(now_ns)):

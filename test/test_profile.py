@@ -559,12 +559,21 @@ def test_profile_properties(vm, a, j, f0, f1, fl):
         assert prof.duration <= t_lower * (1 + 1e-12)
 
 
-def test_rounding_short_segment_between_blends():
-    # CI seed (normal mode, 28 waypoints in 5-D): the segment left between two blends was
-    # 1.6e-15 m shorter than the ramp between its boundary speeds, 3.3e-12 m/s apart.
-    v0, v1 = 0.08472298460191659, 0.08472298459865696
-    direct = ramp_distance(v1, v0, 5.0, 50.0)
-    prof = segment_profile(direct - 1.6e-15, v0, v1, 1.0, 5.0, 50.0)
-    assert prof.duration > 0.0
+def test_reached_speed_fits_its_length_exactly():
+    # CI seed (normal mode, 28 waypoints in 5-D): the speed reached over the segment left
+    # between two blends was 3.3e-12 m/s from its start speed, and its ramp, recomputed by
+    # segment_profile from the two speeds, needed 1.6e-15 m more than the segment had.
+    rng = np.random.default_rng(5)
+    cases = [(0.08472298459865696, 4.3e-8, 1.0, 5.0, 50.0)]
+    for _ in range(2000):
+        vm, a, j = _limits(rng)
+        cases.append((float(rng.uniform(0.0, vm)), vm * 10.0 ** rng.uniform(-9, 1), vm, a, j))
+    for v_from, length, vm, a, j in cases:
+        got = max_reachable_speed(v_from, length, vm, a, j)
+        assert ramp_distance(v_from, got, a, j) <= length, (v_from, length, vm, a, j)
+        # Both ways round, as the sweeps hand it over: no slack needed.
+        segment_profile(length, got, v_from, vm, a, j)
+        segment_profile(length, v_from, got, vm, a, j)
+    direct = ramp_distance(0.08472298459865696, 0.08472298460191659, 5.0, 50.0)
     with pytest.raises(ValueError, match='segment too short'):
-        segment_profile(direct - 1e-11, v0, v1, 1.0, 5.0, 50.0)
+        segment_profile(direct - 1e-11, 0.08472298460191659, 0.08472298459865696, 1.0, 5.0, 50.0)

@@ -44,8 +44,8 @@ import numpy as np
 
 from .kernel import phase_cubics, ramp_phases, ramp_time
 from .kernel import ramp_distance as _ramp_distance
-from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, LENGTH_SLACK_ABS,
-                         PEAK_NEWTON_MAX_STEPS, PEAK_NEWTON_PRECISION, SPEED_SLACK)
+from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, PEAK_NEWTON_MAX_STEPS,
+                         PEAK_NEWTON_PRECISION, SPEED_SLACK)
 
 
 def _check_limits(a_max, j_max):
@@ -102,7 +102,8 @@ def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     v >= v_from, so this is the root of the acceleration-limited quadratic or
     of the jerk-limited cubic (2*v_from + x^2)*x = length*sqrt(j),
     x = sqrt(v - v_from). By time reversal it is also the largest start speed
-    from which the speed can drop to v_from within length.
+    from which the speed can drop to v_from within length.  The bound holds
+    in floating point too: ramp_distance(v_from, result) <= length exactly.
     Raises ValueError if v_from > vmax by more than rounding, or length < 0.
     """
     _check_limits(a_max, j_max)
@@ -117,7 +118,15 @@ def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     else:
         x = _cubic_root(2.0 * u, length * math.sqrt(j_max))
         w = u + x * x
-    return min(max(w, u), v_max)
+    w = min(max(w, u), v_max)
+    # The root is exact only to rounding, and segment_profile recomputes the ramp from the two
+    # speeds, where w - u may have lost most of its digits (w and u 1e-12 apart): step w down
+    # until that very computation fits, so the caller's segment is never too short by rounding.
+    step = math.ulp(w)
+    while w > u and _ramp_distance(u, w, a_max, j_max) > length:
+        w = max(u, w - step)
+        step *= 2.0
+    return w
 
 
 def _start_gap_distance(dv, w, a_max, j_max):
@@ -217,7 +226,7 @@ def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     vh, vl = (v0, v1) if v0 >= v1 else (v1, v0)
     delta = vh - vl
     direct = _ramp_distance(vl, vh, a_max, j_max)
-    if length < direct * (1.0 - LENGTH_SLACK) - LENGTH_SLACK_ABS:
+    if length < direct * (1.0 - LENGTH_SLACK):
         raise ValueError(
             f'segment too short: length {length} m < {direct} m needed to ramp '
             f'{v0} -> {v1} m/s; change a boundary speed')

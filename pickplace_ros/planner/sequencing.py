@@ -44,7 +44,7 @@ planners use):
 
 from .kernel import phase_cubics, ramp_distance
 from .profile import max_reachable_speed, segment_duration, segment_profile
-from .tolerances import FIT_SLACK, FIT_SLACK_ABS
+from .tolerances import FIT_SLACK
 from .trajectory import PieceBuilder, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
@@ -52,8 +52,14 @@ STOP_SWITCH_PASSES = 4
 
 
 def fits(v0, v1, length, a_max, j_max):
-    """Return whether the ramp v0 -> v1 (m/s) fits in length (m), up to FIT_SLACK."""
-    return ramp_distance(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK) + FIT_SLACK_ABS
+    """
+    Return whether the ramp v0 -> v1 (m/s) fits in length (m), up to FIT_SLACK.
+
+    Stricter than segment_profile's own test (LENGTH_SLACK), so a segment the
+    sweeps accept never fails there; no absolute slack, which a short segment
+    (a few 1e-8 m) could exceed its relative one by.
+    """
+    return ramp_distance(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK)
 
 
 def _reach(path, k, v_from, length):

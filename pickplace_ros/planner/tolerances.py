@@ -19,7 +19,7 @@ Two families, as Ruckig keeps them apart:
 
 - ``*_SLACK``: how far a computed value may pass a *limit* (a kinematic
   limit, a length budget) and still count as within it: rounding of the
-  closed forms, never a real excess.  Relative unless named ``_ABS``.
+  closed forms, never a real excess.  Relative to the quantity compared.
 - ``*_PRECISION``: how close an iteration or a comparison gets to its
   *target* (a root, a rest, a straight line) before it stops or treats
   two values as equal.
@@ -31,18 +31,14 @@ Units are stated per entry; "relative" ones multiply the quantity compared.
 # --- limit slack --------------------------------------------------------------------------
 
 #: Relative slack on a segment length below the ramp distance before the segment counts as
-#: too short (profile.segment_profile then raises).
+#: too short (profile.segment_profile then raises): the rounding of the ramp distance itself.
+#: No absolute slack: the speeds the sweeps hand over fit exactly (max_reachable_speed steps
+#: its root down until the ramp fits, fits() is stricter than this).
 LENGTH_SLACK = 1e-9
-#: Absolute slack (m) on the same: a segment left between two blends is a difference of
-#: metre-scale lengths, so it carries ~1e-15 m of rounding that its own ramp distance (a few
-#: 1e-8 m between speeds 3e-12 m/s apart) does not; a picometre is far below any robot's
-#: resolution and far above that rounding.
-LENGTH_SLACK_ABS = 1e-12
 #: Relative slack on boundary speeds outside [0, v_max] treated as rounding (profile).
 SPEED_SLACK = 1e-12
-#: Relative and absolute (m) slack on a ramp that fits a length "exactly" (speed sweeps).
+#: Relative slack on a ramp that fits a length "exactly" (speed sweeps); below LENGTH_SLACK.
 FIT_SLACK = 1e-12
-FIT_SLACK_ABS = 1e-15
 #: Margin taken off the closed-form joint blend scale, then the factor (1 - this) by which
 #: it backs off until the blend fits (fast blend).
 BLEND_SCALE_SLACK = 1e-12

@@ -15,17 +15,20 @@
 """
 The core imports numpy, scipy (the optimal mode's LP) and the stdlib only; no import circles.
 
-Both read the sources (ast), so an import hidden inside a function counts as
-much as one at the top of a module.
+All read the sources (ast), so an import hidden inside a function counts as
+much as one at the top of a module.  The core's modules import one way, in
+the order of the README's Architecture table.
 """
 
 import ast
 import os
+import re
 import subprocess
 import sys
 
 PACKAGE = os.path.join(os.path.dirname(__file__), '..', 'pickplace_ros')
 PLANNER = os.path.join(PACKAGE, 'planner')
+README = os.path.join(PACKAGE, '..', 'README.md')
 
 
 def _imported_modules(path):
@@ -133,3 +136,26 @@ def test_no_module_of_the_package_imports_in_a_circle():
     assert 'pickplace_ros.planner.kernel' in graph['pickplace_ros.planner.stopping']
     cycle = find_cycle(graph)
     assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)
+
+
+def readme_core_order():
+    """Return the core modules in the order of README's Architecture, Core table (leaves first)."""
+    text = open(README, encoding='utf-8').read()
+    section = text[text.index('### Core'):text.index('### Node')]
+    return [name for line in section.splitlines() if line.startswith('| `')
+            for name in re.findall(r'`(\w+)\.py`', line.split('|')[1])]
+
+
+def test_core_imports_follow_the_readme_order():
+    order = readme_core_order()
+    modules = _package_modules()
+    prefix = 'pickplace_ros.planner.'
+    assert sorted(order) == sorted(m[len(prefix):] for m in modules if m.startswith(prefix)), (
+        'every core module needs its row in README, Architecture, Core')
+    rank = {prefix + name: i for i, name in enumerate(order)}
+    upward = sorted({(name, imported) for name in rank
+                     for imported in _internal_imports(name, modules[name], modules)
+                     if rank.get(imported, len(order)) >= rank[name]})
+    assert not upward, f'imports against the README order: {upward}'
+    assert prefix + 'kernel' in set(_internal_imports(prefix + 'profile',
+                                                      modules[prefix + 'profile'], modules))

@@ -21,7 +21,8 @@ seeded paths (3-D random walks of 10, 100, 1000 waypoints as bench/planning.py
 draws them; 6-D poses of 100 and 1000 waypoints) in every mode both trees
 know, each tree in its own worker process, the two in alternation (the
 order flips every round, so a slow spell of a shared machine hits both),
-best of --rounds.  Prints old and new time per case, new/old, and the
+best of --rounds (each round the fastest of enough calls to take 50 ms).
+Prints old and new time per case, new/old, and the
 relative difference of the motion times (plans identical to rounding give
 ~1e-15).  Without --head the new side is the working tree.  Run it under
 ``nice`` on a shared machine; it is a benchmark, not a test.
@@ -43,8 +44,8 @@ ROOT = os.path.dirname(HERE)
 #: 3-D path sizes and pose path sizes (waypoints).
 PATH_SIZES = (10, 100, 1000)
 POSE_SIZES = (100, 1000)
-#: Plan calls per timing where one call is short, so a timing is not all clock noise.
-MIN_TIMING_S = 0.02
+#: Plan calls per timing (the fastest counts) where one call is short: at least this long, s.
+MIN_TIMING_S = 0.05
 
 
 def orientations(n, rng):
@@ -71,7 +72,7 @@ def cases():
 
 
 def worker(tree, case_file):
-    """Serve timings of tree's planner: read 'index mode' lines, answer JSON lines."""
+    """Serve timings of tree's planner: read 'index mode calls' lines, answer JSON lines."""
     sys.path.insert(0, tree)
     import pickplace_ros.planner as planner
 
@@ -89,11 +90,12 @@ def worker(tree, case_file):
             call = lambda: planner.plan(*args, path_limits, mode)  # noqa: E731
         else:
             call = lambda: planner.plan_poses(*args, pose_limits, mode)  # noqa: E731
-        start = time.perf_counter()
+        best = np.inf
         for _ in range(int(calls)):
+            start = time.perf_counter()
             traj = call()
-        elapsed = (time.perf_counter() - start) / int(calls)
-        print(json.dumps({'time': elapsed, 'duration': float(traj.duration)}), flush=True)
+            best = min(best, time.perf_counter() - start)
+        print(json.dumps({'time': best, 'duration': float(traj.duration)}), flush=True)
 
 
 class Worker:
@@ -106,7 +108,7 @@ class Worker:
         self.modes = json.loads(self.process.stdout.readline())['modes']
 
     def time(self, index, mode, calls):
-        """Return (s per plan call, motion time s) of case index in mode."""
+        """Return (s of the fastest of calls plan calls, motion time s) of case index in mode."""
         self.process.stdin.write(f'{index} {mode} {calls}\n')
         self.process.stdin.flush()
         answer = json.loads(self.process.stdout.readline())

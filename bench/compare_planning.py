@@ -21,7 +21,8 @@ seeded paths (3-D random walks of 10, 100, 1000 waypoints as bench/planning.py
 draws them; 6-D poses of 100 and 1000 waypoints) in every mode both trees
 know, each tree in its own worker process, the two in alternation (the
 order flips every round, so a slow spell of a shared machine hits both),
-best of --rounds (each round the fastest of enough calls to take 50 ms).
+best of --rounds (each round the fastest of enough calls to take 50 ms),
+timed by the worker's CPU time unless --clock wall.
 Prints old and new time per case, new/old, and the
 relative difference of the motion times (plans identical to rounding give
 ~1e-15).  Without --head the new side is the working tree.  Run it under
@@ -44,6 +45,8 @@ ROOT = os.path.dirname(HERE)
 #: 3-D path sizes and pose path sizes (waypoints).
 PATH_SIZES = (10, 100, 1000)
 POSE_SIZES = (100, 1000)
+#: The clocks: CPU time of the worker (what a loaded, shared machine disturbs least), or wall.
+CLOCKS = {'cpu': time.process_time, 'wall': time.perf_counter}
 #: Plan calls per timing (the fastest counts) where one call is short: at least this long, s.
 MIN_TIMING_S = 0.05
 
@@ -71,10 +74,12 @@ def cases():
     return out
 
 
-def worker(tree, case_file):
+def worker(tree, case_file, clock):
     """Serve timings of tree's planner: read 'index mode calls' lines, answer JSON lines."""
     sys.path.insert(0, tree)
     import pickplace_ros.planner as planner
+
+    now = CLOCKS[clock]
 
     assert os.path.abspath(planner.__file__).startswith(os.path.abspath(tree)), planner.__file__
     with open(case_file, 'rb') as f:
@@ -92,18 +97,18 @@ def worker(tree, case_file):
             call = lambda: planner.plan_poses(*args, pose_limits, mode)  # noqa: E731
         best = np.inf
         for _ in range(int(calls)):
-            start = time.perf_counter()
+            start = now()
             traj = call()
-            best = min(best, time.perf_counter() - start)
+            best = min(best, now() - start)
         print(json.dumps({'time': best, 'duration': float(traj.duration)}), flush=True)
 
 
 class Worker:
     """One tree's worker process (see worker())."""
 
-    def __init__(self, tree, case_file):
+    def __init__(self, tree, case_file, clock):
         self.process = subprocess.Popen(
-            [sys.executable, os.path.abspath(__file__), '--worker', tree, case_file],
+            [sys.executable, os.path.abspath(__file__), '--worker', tree, case_file, clock],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         self.modes = json.loads(self.process.stdout.readline())['modes']
 
@@ -127,8 +132,8 @@ def export(rev, folder):
     subprocess.run(['tar', '-x', '-C', folder], input=archive, check=True)
 
 
-def compare(base, head, rounds):
-    """Return rows (case, mode, old s, new s, relative motion-time difference)."""
+def compare(base, head, rounds, only=None, clock='cpu'):
+    """Return rows (case, mode, old s, new s, relative motion-time difference); only: modes."""
     with tempfile.TemporaryDirectory(prefix='compare_planning_') as tmp:
         old_tree = os.path.join(tmp, 'old')
         os.mkdir(old_tree)
@@ -142,9 +147,9 @@ def compare(base, head, rounds):
         case_file = os.path.join(tmp, 'cases.pickle')
         with open(case_file, 'wb') as f:
             pickle.dump(inputs, f)
-        old, new = Worker(old_tree, case_file), Worker(new_tree, case_file)
+        old, new = Worker(old_tree, case_file, clock), Worker(new_tree, case_file, clock)
         try:
-            modes = [m for m in new.modes if m in old.modes]
+            modes = [m for m in new.modes if m in old.modes and (not only or m in only)]
             best, duration, calls = {}, {}, {}
             for r in range(rounds):
                 for index, (name, _, _) in enumerate(inputs):
@@ -173,9 +178,14 @@ def main(argv=None):
     parser.add_argument('--head', default=None,
                         help='the new git revision (default: the working tree)')
     parser.add_argument('--rounds', type=int, default=5, help='best of this many rounds')
+    parser.add_argument('--modes', default='', help='comma-separated modes (default: all)')
+    parser.add_argument('--clock', choices=sorted(CLOCKS), default='cpu',
+                        help="the worker's CPU time (default) or wall time")
     args = parser.parse_args(argv)
-    rows = compare(args.base, args.head, args.rounds)
-    print(f'old: {args.base}, new: {args.head or "working tree"}; best of {args.rounds} rounds')
+    rows = compare(args.base, args.head, args.rounds, [m for m in args.modes.split(',') if m],
+                   args.clock)
+    print(f'old: {args.base}, new: {args.head or "working tree"}; best of {args.rounds} rounds, '
+          f'{args.clock} time')
     print(f'{"case":12s} {"mode":8s} {"old [ms]":>10s} {"new [ms]":>10s} {"new/old":>8s} '
           f'{"|motion time new/old - 1|":>26s}')
     for name, mode, t_old, t_new, diff in rows:
@@ -185,7 +195,7 @@ def main(argv=None):
 
 
 if __name__ == '__main__':
-    if len(sys.argv) == 4 and sys.argv[1] == '--worker':
-        worker(sys.argv[2], sys.argv[3])
+    if len(sys.argv) == 5 and sys.argv[1] == '--worker':
+        worker(*sys.argv[2:])
     else:
         main()

@@ -61,7 +61,7 @@ class Goal:
     plan: object
     error: str = ''
     stream: object = None
-    outcome: str = None
+    outcome: str | None = None
     message: str = ''
     cancel_requested: bool = False
     executing: bool = False

@@ -31,8 +31,7 @@ import numpy as np
 
 from .kernel import ramp_distance_many, ramp_shape_many
 from .profile import peak_bounds, segment_profile
-from .tolerances import (LENGTH_SLACK, LENGTH_SLACK_ABS, PEAK_NEWTON_MAX_STEPS,
-                         PEAK_NEWTON_PRECISION, SPEED_SLACK)
+from .tolerances import LENGTH_SLACK, PEAK_NEWTON_MAX_STEPS, PEAK_NEWTON_PRECISION, SPEED_SLACK
 
 
 def _cubic_root(p, q):
@@ -95,7 +94,7 @@ def _peaks(length, v0, v1, v_max, a_max, j_max):
     vl = np.where(swap, v0, v1)
     delta = vh - vl
     direct = ramp_distance_many(vl, vh, a_max, j_max)
-    short = length < direct * (1.0 - LENGTH_SLACK) - LENGTH_SLACK_ABS
+    short = length < direct * (1.0 - LENGTH_SLACK)
     if short.any():
         i = int(np.flatnonzero(short)[0])
         segment_profile(length[i], v0[i], v1[i], v_max[i], a_max[i], j_max[i])  # raises

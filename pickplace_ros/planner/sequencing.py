@@ -49,7 +49,7 @@ import numpy as np
 from . import segment_batch
 from .kernel import phase_cubics_many, ramp_distance, ramp_distance_many
 from .profile import max_reachable_speed, segment_profile
-from .tolerances import FIT_SLACK, FIT_SLACK_ABS
+from .tolerances import FIT_SLACK
 from .trajectory import N_COEFFS, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
@@ -60,8 +60,14 @@ _SEGMENT_PHASES = _SEGMENT_JERK_SIGNS.size
 
 
 def fits(v0, v1, length, a_max, j_max):
-    """Return whether the ramp v0 -> v1 (m/s) fits in length (m), up to FIT_SLACK."""
-    return ramp_distance(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK) + FIT_SLACK_ABS
+    """
+    Return whether the ramp v0 -> v1 (m/s) fits in length (m), up to FIT_SLACK.
+
+    Stricter than segment_profile's own test (LENGTH_SLACK), so a segment the
+    sweeps accept never fails there; no absolute slack, which a short segment
+    (a few 1e-8 m) could exceed its relative one by.
+    """
+    return ramp_distance(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK)
 
 
 def _reach(path, k, v_from, length):
@@ -71,8 +77,7 @@ def _reach(path, k, v_from, length):
 
 def _fits_many(v0, v1, length, a_max, j_max):
     """Return fits elementwise: (K,) bool for arrays (K,) of speeds, lengths and limits."""
-    return (ramp_distance_many(v0, v1, a_max, j_max)
-            <= length * (1.0 + FIT_SLACK) + FIT_SLACK_ABS)
+    return ramp_distance_many(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK)
 
 
 def _track_arrays(path):

@@ -269,6 +269,13 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
     for ph in phases:
         ph.groups = np.searchsorted(glob, ph.groups)
     lp = ChainLP(phases, len(glob))
+    guess = np.zeros(lp.n_var)
+    for (p, first, last), idx in zip(ranges, lp.index):
+        for k in range(3):
+            guess[idx[k]] = states[p][k][first:last + 1]
+        guess[idx[3]] = states[p][3][first:last]
+    guess[lp.n_state:] = h[glob]
+    lp.guess_working_set(h[glob], guess)
     found = _optimise(lp, h[glob])
     if found is None:
         return False
@@ -294,8 +301,7 @@ def _optimise_windows(chain, fast):
     """
     phases = chain.phases
     h = chain.seed.copy()
-    states = [[np.zeros((len(ph.groups) + 1, ph.dim)) for _ in range(3)]
-              + [np.zeros((len(ph.groups), ph.dim))] for ph in phases]
+    states = _fast_states(chain, fast, h)
     seg_phase = [p for p, ph in enumerate(phases) if ph.kind == 'segment']
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[-1])
@@ -321,6 +327,37 @@ def _optimise_windows(chain, fast):
             if not ok and number == 0:
                 return None
     return [st[3] for st in states], h
+
+
+def _fast_states(chain, fast, h):
+    """
+    Return per phase [pos, vel, acc (n + 1, c), jerk (n, c)]: the fast plan at the knots.
+
+    The seed durations h split fast's own pieces, so on the phases fast
+    has these are its exact states (in the phase's coordinates).  A blend
+    fast does not have (it stops there) is at rest at the corner, a segment
+    it crosses inside its blends at its start: only a guess.
+    """
+    out = []
+    for ph in chain.phases:
+        n = len(ph.groups)
+        steps = h[ph.groups]
+        t0 = chain.fast_start.get((ph.kind, ph.index))
+        if t0 is None:
+            st = [np.zeros((n + 1, ph.dim)) for _ in range(3)]
+        else:
+            times = np.minimum(t0 + np.concatenate([[0.0], np.cumsum(steps)]), fast.duration)
+            x, v, a, _ = fast.sample(times)
+            if ph.kind == 'segment':
+                e = chain.dirs[ph.index]
+                st = [((x - chain.points[ph.index]) @ e)[:, None], (v @ e)[:, None],
+                      (a @ e)[:, None]]
+            else:
+                st = [(x - chain.points[ph.index]) @ ph.basis, v @ ph.basis, a @ ph.basis]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            jerk = np.where(steps[:, None] > 0.0, np.diff(st[2], axis=0) / steps[:, None], 0.0)
+        out.append(st + [jerk])
+    return out
 
 
 def _cut_state(chain, fast, p, knot, h, states, number):

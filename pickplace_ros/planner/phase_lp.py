@@ -53,14 +53,20 @@ Constraints, per phase kind:
   free); blend -> segment likewise with g_out and the segment's start.
 """
 
+import warnings
+
 import numpy as np
 from scipy import sparse
-from scipy.optimize import linprog
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+from .phase_rows import ChainLayout, DynamicRows, StaticRows
 
 # HiGHS status 0 is "optimal" (for a zero objective: feasible).
 _OPTIMAL = 0
 # Tight feasibility: the rows' residuals become the trajectory's drift from its LP states.
-# (1e-9; at 1e-10 the dual simplex can crawl for a minute on an infeasible LP.)
+# (1e-9; at 1e-10 the dual simplex can crawl for a minute on an infeasible LP.)  milp
+# (an LP when nothing is integral) takes two-sided rows, which linprog would double; it
+# passes HiGHS's own options on and warns that it does not know them.
 _OPTIONS = {'primal_feasibility_tolerance': 1e-9, 'dual_feasibility_tolerance': 1e-7,
             'presolve': True}
 
@@ -148,239 +154,81 @@ def polygon_rows(w, directions, sides):
 
 class ChainLP:
     """
-    The LP structure of a phase chain, built once; solved for many durations.
+    The LP of a phase chain, built once and solved for many durations.
 
     phases: list of SegmentPhase / BlendPhase in path order; n_groups: the
-    number of duration groups.  Attributes: n_var, group_steps (n_groups,)
-    (steps per group).
+    number of duration groups.  Attributes: n_state, n_var, group_steps
+    (n_groups,) (steps per group).
+
+    The inequality rows (limits, polygons, checks inside steps) are mostly
+    slack: each LP is solved over a working set of them (the rows near
+    binding at the previous solution), its solution checked against all of
+    them and the LP solved again with the violated ones added until none is
+    (at most LAZY_ROUNDS times, then with every row).  Leaving out rows only
+    relaxes the LP, so an infeasible answer is exact and a returned
+    solution satisfies every row.
     """
 
     def __init__(self, phases, n_groups):
         self.phases = phases
         self.n_groups = n_groups
-        self._layout()
-        self._static_rows()
-        self._dynamics_pattern()
+        layout = ChainLayout(phases, n_groups)
+        self.index, self.lb, self.ub = layout.index, layout.lb, layout.ub
+        self.n_state, self.n_var = layout.n_state, layout.n_var
+        self.group_steps = layout.group_steps
+        self._static = StaticRows(phases, layout, lambda w, d: polygon_rows(w, d, SIDES))
+        self._dynamic = DynamicRows(phases, layout, self._static.count)
+        self._lazy = np.concatenate([self._static.lazy, self._dynamic.lazy])
+        self._working = None        # the working set (lazy rows kept), None: all of them
 
-    # ---------------------------------------------------------------- layout
+    def _rows(self, h, x_bar=None, h_poly=None):
+        """Return (A csr, lo, hi) of all rows at durations h (linearised with x_bar)."""
+        coo, dlo, dhi = self._dynamic.at(h, x_bar)
+        static = self._static.coo
+        h_poly = h if h_poly is None else h_poly
+        h_max = np.array([float(np.max(h_poly[ph.groups], initial=0.0)) for ph in self.phases])
+        shape = (self._static.count + self._dynamic.count, self.n_var)
+        A = sparse.csr_array((np.concatenate([static[2], coo[2]]),
+                              (np.concatenate([static[0], coo[0]]),
+                               np.concatenate([static[1], coo[1]]))), shape=shape)
+        return (A, np.concatenate([self._static.lo, dlo]),
+                np.concatenate([self._static.hi_for(h_max), dhi]))
 
-    def _layout(self):
-        offset = 0
-        self.index = []
-        lb, ub = [], []
-        for ph in self.phases:
-            n, c = len(ph.groups), ph.dim
-            knots = offset + np.arange((n + 1) * 3 * c).reshape(n + 1, 3, c)
-            jerk = offset + (n + 1) * 3 * c + np.arange(n * c).reshape(n, c)
-            offset += (n + 1) * 3 * c + n * c
-            self.index.append((knots[:, 0], knots[:, 1], knots[:, 2], jerk))
-            lo = np.full((n + 1, 3, c), -np.inf)
-            hi = np.full((n + 1, 3, c), np.inf)
-            jlo = np.full((n, c), -np.inf)
-            jhi = np.full((n, c), np.inf)
-            if ph.kind == 'segment':
-                lo[:, 0], hi[:, 0] = 0.0, ph.length
-                lo[:, 1], hi[:, 1] = 0.0, ph.vt
-                lo[:, 2], hi[:, 2] = -ph.at, ph.at
-                jlo[:], jhi[:] = -ph.jt, ph.jt
-                if ph.start_rest:
-                    hi[0] = lo[0] = 0.0
-                else:
-                    hi[0, 0] = ph.start_max * (1.0 - JUNCTION_MARGIN)
-                if ph.end_rest:
-                    lo[-1] = hi[-1] = 0.0
-                    lo[-1, 0] = hi[-1, 0] = ph.length
-                else:
-                    lo[-1, 0] = max(0.0, ph.end_min + (ph.length - ph.end_min) * JUNCTION_MARGIN)
-                if ph.start_state is not None:
-                    lo[0, :, 0] = hi[0, :, 0] = ph.start_state
-                if ph.end_state is not None:
-                    lo[-1, :, 0] = hi[-1, :, 0] = ph.end_state
-            lb += [lo.ravel(), jlo.ravel()]
-            ub += [hi.ravel(), jhi.ravel()]
-        self.n_state = offset
-        self.n_var = offset + self.n_groups
-        self.lb = np.concatenate(lb)
-        self.ub = np.concatenate(ub)
-        steps = np.zeros(self.n_groups)
-        for ph in self.phases:
-            np.add.at(steps, ph.groups, 1.0)
-        self.group_steps = steps
-
-    # ---------------------------------------------------------------- rows
-
-    def _static_rows(self):
-        """Junctions (equalities), blend limits and polygons (inequalities)."""
-        rows, cols, vals, lo, hi = [], [], [], [], []
-        self._ball_rows = []        # (first row, count, phase, ball) for the polygon rhs
-        count = 0
-
-        def add(entries, low, high):
-            nonlocal count
-            for col, val in entries:
-                rows.append(count)
-                cols.append(int(col))
-                vals.append(float(val))
-            lo.append(low)
-            hi.append(high)
-            count += 1
-
-        for p, ph in enumerate(self.phases):
-            if ph.kind != 'blend':
-                continue
-            pos, vel, acc, jerk = self.index[p]
-            spos, svel, sacc, _ = self.index[p - 1]
-            npos, nvel, nacc, _ = self.index[p + 1]
-            length = self.phases[p - 1].length
-            for c in range(ph.dim):
-                gi, go = ph.g_in[c], ph.g_out[c]
-                add([(pos[0, c], 1.0), (spos[-1, 0], -gi)], -gi * length, -gi * length)
-                add([(vel[0, c], 1.0), (svel[-1, 0], -gi)], 0.0, 0.0)
-                add([(acc[0, c], 1.0), (sacc[-1, 0], -gi)], 0.0, 0.0)
-                add([(pos[-1, c], 1.0), (npos[0, 0], -go)], 0.0, 0.0)
-                add([(vel[-1, c], 1.0), (nvel[0, 0], -go)], 0.0, 0.0)
-                add([(acc[-1, c], 1.0), (nacc[0, 0], -go)], 0.0, 0.0)
-            for d in range(ph.basis.shape[0]):
-                coef = ph.basis[d]
-                if not np.any(coef):
-                    continue
-                for idx, lim in ((vel, ph.vmax[d]), (acc, ph.amax[d]), (jerk, ph.jmax[d])):
-                    for i in range(idx.shape[0]):
-                        add(zip(idx[i], coef), -lim, lim)
-            for b, (w, _, _) in enumerate(ph.balls):
-                facets = polygon_rows(w, [-ph.g_in, ph.g_out], SIDES)
-                first = count
-                for i in range(1, pos.shape[0] - 1):
-                    for f in facets:
-                        add(zip(pos[i], f), -np.inf, 0.0)
-                self._ball_rows.append((first, count - first, p, b))
-        self.n_static = count
-        self._srows = np.array(rows, dtype=int)
-        self._scols = np.array(cols, dtype=int)
-        self._svals = np.array(vals)
-        self._slo = np.array(lo, dtype=float)
-        self._shi = np.array(hi, dtype=float)
-
-    def _dynamics_pattern(self):
-        """Index arrays over every (phase, step, coordinate) for the h-dependent rows."""
-        parts = {k: [] for k in ('p0', 'p1', 'v0', 'v1', 'a0', 'a1', 'u', 'g')}
-        mid = {k: [] for k in ('row', 'v', 'a', 'u', 'coef', 'frac')}
-        mid_lo, mid_hi, mid_g = [], [], []
-        for p, ph in enumerate(self.phases):
-            pos, vel, acc, jerk = self.index[p]
-            grp = np.repeat(ph.groups[:, None], ph.dim, axis=1)
-            for key, arr in (('p0', pos[:-1]), ('p1', pos[1:]), ('v0', vel[:-1]),
-                             ('v1', vel[1:]), ('a0', acc[:-1]), ('a1', acc[1:]), ('u', jerk),
-                             ('g', grp)):
-                parts[key].append(arr.ravel())
-            # The velocity at each step's midpoint: the knots alone miss a peak between them.
-            if ph.kind == 'segment':
-                axes = [(np.ones(1), 0.0, ph.vt)]
-            else:
-                axes = [(ph.basis[d], -ph.vmax[d], ph.vmax[d]) for d in range(ph.basis.shape[0])
-                        if np.any(ph.basis[d])]
-            n = len(ph.groups)
-            for frac in CHECK_FRACTIONS:
-                for coef, low, high in axes:
-                    rows = len(mid_lo) + np.arange(n)
-                    for c in range(ph.dim):
-                        mid['row'].append(rows)
-                        mid['v'].append(vel[:-1, c])
-                        mid['a'].append(acc[:-1, c])
-                        mid['u'].append(jerk[:, c])
-                        mid['coef'].append(np.full(n, coef[c]))
-                        mid['frac'].append(np.full(n, frac))
-                    mid_lo += [low] * n
-                    mid_hi += [high] * n
-                    mid_g.append(ph.groups)
-        self._dyn = {k: np.concatenate(v).astype(int) if v else np.zeros(0, dtype=int)
-                     for k, v in parts.items()}
-        self._mid = {k: np.concatenate(v) for k, v in mid.items()}
-        for k in ('row', 'v', 'a', 'u'):
-            self._mid[k] = self._mid[k].astype(int)
-        self._mid_lo = np.array(mid_lo, dtype=float)
-        self._mid_hi = np.array(mid_hi, dtype=float)
-        self._mid_g = np.concatenate(mid_g).astype(int)
-        self.n_cs = len(self._dyn['u'])
-
-    # ---------------------------------------------------------------- solving
-
-    def _polygon_rhs(self, h_max):
-        """Upper bounds of the polygon rows: each ball's radius less its bulge margin."""
-        hi = self._shi.copy()
-        for first, n, p, b in self._ball_rows:
-            _, radius, anorm = self.phases[p].balls[b]
-            groups = self.phases[p].groups
-            hm = float(np.max(h_max[groups])) if len(groups) else 0.0
-            hi[first:first + n] = max(0.5 * radius, radius - anorm * hm * hm / 8.0)
-        return hi
-
-    def _matrix(self, h, x_bar=None):
+    def guess_working_set(self, h, x):
         """
-        Return (A, lo, hi) of all rows at durations h; with x_bar, linearised in h.
+        Start the working set at the rows near binding for x (n_var,) at durations h.
 
-        The dynamics and midpoint rows depend on h; with x_bar their h
-        columns and shifted bounds are those of the first-order expansion.
+        x: a motion close to the coming solutions (e.g. the fast plan's
+        states at the knots); it need not be feasible.
         """
-        d = self._dyn
-        n = self.n_cs
-        hs = h[d['g']]
-        h2, h3 = hs * hs / 2.0, hs ** 3 / 6.0
-        one = np.ones(n)
-        base = self.n_static
-        r_p = base + 3 * np.arange(n)
-        r_v, r_a = r_p + 1, r_p + 2
-        rows = [r_p] * 5 + [r_v] * 4 + [r_a] * 3
-        cols = [d['p1'], d['p0'], d['v0'], d['a0'], d['u'],
-                d['v1'], d['v0'], d['a0'], d['u'],
-                d['a1'], d['a0'], d['u']]
-        vals = [one, -one, -hs, -h2, -h3, one, -one, -hs, -h2, one, -one, -hs]
-        rhs = np.zeros(3 * n)
-        m = self._mid
-        n_mid = len(self._mid_lo)
-        hm = h[self._mid_g][m['row']] * m['frac']      # the check point's time in its step
-        r_m = base + 3 * n + m['row']
-        rows += [r_m] * 3
-        cols += [m['v'], m['a'], m['u']]
-        vals += [m['coef'], m['coef'] * hm, m['coef'] * hm * hm / 2.0]
-        shift = np.zeros(n_mid)
-        if x_bar is not None:
-            v, a, u = x_bar[d['v0']], x_bar[d['a0']], x_bar[d['u']]
-            phi = (-(v + hs * a + h2 * u), -(a + hs * u), -u)
-            hcol = self.n_state + d['g']
-            for r, f in zip((r_p, r_v, r_a), phi):
-                rows.append(r)
-                cols.append(hcol)
-                vals.append(f)
-            rhs = np.stack([f * hs for f in phi], axis=1).ravel()
-            phi_m = m['coef'] * m['frac'] * (x_bar[m['a']] + hm * x_bar[m['u']])
-            rows.append(r_m)
-            cols.append(self.n_state + self._mid_g[m['row']])
-            vals.append(phi_m)
-            np.add.at(shift, m['row'], phi_m * h[self._mid_g][m['row']])
-            # Entries of one row share its group: the h column sums them (csr does).
-        A = sparse.csr_array((np.concatenate([self._svals] + vals),
-                              (np.concatenate([self._srows] + rows),
-                               np.concatenate([self._scols] + cols))),
-                             shape=(base + 3 * n + n_mid, self.n_var))
-        return A, np.concatenate([rhs, self._mid_lo + shift]), np.concatenate(
-            [rhs, self._mid_hi + shift])
+        A, lo, hi = self._rows(np.asarray(h, dtype=float))
+        self._working = _near(A @ x, lo, hi)[:len(self._lazy)] & self._lazy
 
     def _solve(self, cost, A, lo, hi, lb, ub):
-        eq = lo == hi
-        up = ~eq & np.isfinite(hi)
-        down = ~eq & np.isfinite(lo)
-        # Proving infeasibility can take HiGHS a hundred times a feasible solve's
-        # iterations or time; past a generous cap the durations count as infeasible, which
-        # only shrinks the trust region (the time limit is a guard for those rare solves).
-        options = dict(_OPTIONS, maxiter=ITERATIONS_PER_ROW * A.shape[0] + 1000,
-                       time_limit=LP_TIME_LIMIT)
-        res = linprog(cost, A_ub=sparse.vstack([A[up], -A[down]], format='csr'),
-                      b_ub=np.concatenate([hi[up], -lo[down]]), A_eq=A[eq], b_eq=lo[eq],
-                      bounds=np.stack([lb, ub], axis=1), method='highs', options=options)
-        if res.status != _OPTIMAL or res.x is None:
-            return None
-        return res.x
+        """Return x solving the LP over the working set, feasible for all rows, or None."""
+        lazy = np.zeros(A.shape[0], dtype=bool)
+        lazy[:len(self._lazy)] = self._lazy
+        active = ~lazy
+        if self._working is not None:
+            active[:len(self._lazy)] |= self._working
+        else:
+            active[:] = True
+        scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
+        for attempt in range(LAZY_ROUNDS):
+            x = _highs(cost, A[active], lo[active], hi[active], lb, ub)
+            if x is None:
+                return None
+            r = A @ x
+            violated = ((r > hi + VIOLATION * scale) | (r < lo - VIOLATION * scale)) & ~active
+            if not violated.any():
+                break
+            # With the violated rows come those near binding (the next solution moves
+            # towards them too); the last round takes every row, so its answer holds them all.
+            active = (active | violated | _near(r, lo, hi) if attempt < LAZY_ROUNDS - 2
+                      else np.ones_like(active))
+        # Keep the rows near binding for the next LP (they move little between iterates).
+        self._working = (_near(r, lo, hi) | violated)[:len(self._lazy)] & self._lazy
+        return x
 
     def solve_fixed(self, h, smooth=False):
         """
@@ -391,21 +239,18 @@ class ChainLP:
         jerk where none is needed (a velocity peak between knots needs jerk).
         """
         h = np.asarray(h, dtype=float)
-        A, dlo, dhi = self._matrix(h)
-        lo = np.concatenate([self._slo, dlo])
-        hi = np.concatenate([self._polygon_rhs(h), dhi])
+        A, lo, hi = self._rows(h)
         lb = np.append(self.lb, h)
         ub = np.append(self.ub, h)
         cost = np.zeros(self.n_var)
         if smooth:
             # t >= |u| per coordinate-step: u - t <= 0 and -u - t <= 0.
-            n, u = self.n_cs, self._dyn['u']
+            n, u = self._dynamic.n_cs, self._dynamic.jerk
+            t = self.n_var + np.arange(n)
             extra = sparse.csr_array((np.concatenate([np.ones(n), -np.ones(n), -np.ones(n),
                                                       -np.ones(n)]),
-                                      (np.concatenate([np.arange(n), np.arange(n, 2 * n),
-                                                       np.arange(n), np.arange(n, 2 * n)]),
-                                       np.concatenate([u, u, self.n_var + np.arange(n),
-                                                       self.n_var + np.arange(n)]))),
+                                      (np.concatenate([np.arange(n), np.arange(n, 2 * n)] * 2),
+                                       np.concatenate([u, u, t, t]))),
                                      shape=(2 * n, self.n_var + n))
             A = sparse.vstack([sparse.hstack([A, sparse.csr_array((A.shape[0], n))]), extra],
                               format='csr')
@@ -413,7 +258,7 @@ class ChainLP:
             hi = np.concatenate([hi, np.zeros(2 * n)])
             lb = np.concatenate([lb, np.zeros(n)])
             ub = np.concatenate([ub, np.full(n, np.inf)])
-            cost = np.concatenate([cost, h[self._dyn['g']]])
+            cost = np.concatenate([cost, h[self._dynamic.group]])
         x = self._solve(cost, A, lo, hi, lb, ub)
         return None if x is None else x[:self.n_var]
 
@@ -428,14 +273,10 @@ class ChainLP:
         # Relative, with a floor: a group shrunk to nothing may grow back.
         room = rho * np.maximum(h, GROW_FLOOR * float(np.mean(h)))
         h_lo, h_hi = np.maximum(0.0, h - room), h + room
-        A, dlo, dhi = self._matrix(h, x_bar=x)
-        lo = np.concatenate([self._slo, dlo])
-        hi = np.concatenate([self._polygon_rhs(h_hi), dhi])
-        lb = np.append(self.lb, h_lo)
-        ub = np.append(self.ub, h_hi)
+        A, lo, hi = self._rows(h, x_bar=x, h_poly=h_hi)
         cost = np.zeros(self.n_var)
         cost[self.n_state:] = self.group_steps
-        sol = self._solve(cost, A, lo, hi, lb, ub)
+        sol = self._solve(cost, A, lo, hi, np.append(self.lb, h_lo), np.append(self.ub, h_hi))
         return None if sol is None else sol[self.n_state:]
 
     def states(self, x):
@@ -443,16 +284,38 @@ class ChainLP:
         return [tuple(x[i] for i in idx) for idx in self.index]
 
 
-#: Where inside each step the velocity limits are imposed too (fractions of the step):
-#: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
-CHECK_FRACTIONS = (0.25, 0.5, 0.75)
-#: Simplex iterations allowed per constraint row (a feasible solve takes about 0.3), and
-#: seconds per LP (a feasible solve of a window takes 0.02-0.5 s on one core).
+def _near(r, lo, hi):
+    """Return which row values r are within NEAR_BINDING of a bound (of lo <= r <= hi)."""
+    both = np.isfinite(lo) & np.isfinite(hi)
+    band = NEAR_BINDING * np.where(both, 0.5 * (hi - lo),
+                                   np.abs(np.where(np.isfinite(hi), hi, lo)))
+    return (r > hi - band) | (r < lo + band)
+
+
+def _highs(cost, A, lo, hi, lb, ub):
+    """Return the solution of min cost x, lo <= A x <= hi, lb <= x <= ub by HiGHS, or None."""
+    # Proving infeasibility can take HiGHS a hundred times a feasible solve's iterations;
+    # past a generous cap the durations count as infeasible, which only shrinks the trust
+    # region.  A count, not a time: the plan must not depend on the machine's load.
+    options = dict(_OPTIONS, simplex_iteration_limit=ITERATIONS_PER_ROW * A.shape[0] + 1000)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)
+        res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub),
+                   options=options)
+    if res.status != _OPTIMAL or res.x is None:
+        return None
+    return res.x
+
+
+#: Simplex iterations allowed per constraint row (a feasible solve takes about 0.3).
 ITERATIONS_PER_ROW = 2
-LP_TIME_LIMIT = 2.0
 #: A group's trust region is at least this fraction of the mean group duration.
 GROW_FLOOR = 0.05
-#: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.
-JUNCTION_MARGIN = 1e-5
 #: Sides of the regular polygon inscribed in each blend ball (radius kept: cos(pi / 32)).
 SIDES = 32
+#: Working set: a lazy row is kept for the next LP if it is within this fraction of its
+#: half-range (of |bound| for one-sided rows) of a bound; re-solves when rows are violated
+#: (by more than VIOLATION, relative to 1 + |bound|).
+NEAR_BINDING = 0.4
+VIOLATION = 1e-9
+LAZY_ROUNDS = 4

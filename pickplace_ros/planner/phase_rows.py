@@ -1,0 +1,289 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The rows of the phase-chain LP (:mod:`.phase_lp`), assembled in bulk.
+
+:class:`ChainLayout` numbers the variables (knot states, jerks, group
+durations) and holds their bounds; :class:`StaticRows` holds the rows that
+do not depend on the durations (junctions, blend limits, the blend
+polygons); :class:`DynamicRows` the rows that do (the exact dynamics and the
+velocity checks inside every step), built for given durations, linearised
+in them on request.  Every block is assembled as whole numpy arrays (one
+block per phase and row kind), so building a matrix costs a few array
+operations per phase.  Rows are two-sided (lo <= A x <= hi, equal bounds for
+an equality).  The phases and the polygon are :mod:`.phase_lp`'s.
+"""
+
+import numpy as np
+
+#: Where inside each step the velocity limits are imposed too (fractions of the step):
+#: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
+CHECK_FRACTIONS = (0.25, 0.5, 0.75)
+#: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.
+JUNCTION_MARGIN = 1e-5
+
+
+class RowBlocks:
+    """
+    An accumulator of sparse rows given block by block: (r, w) columns and values.
+
+    Each block adds r rows of w entries each (cols, vals (r, w)) and their
+    bounds lo, hi (r,); ``coo()`` returns the concatenated (rows, cols, vals)
+    and ``bounds()`` (lo, hi).
+    """
+
+    def __init__(self, first_row=0):
+        self.count = first_row
+        self._rows, self._cols, self._vals, self._lo, self._hi = [], [], [], [], []
+
+    def add(self, cols, vals, lo, hi):
+        """Append rows; return the index of the first one."""
+        cols = np.atleast_2d(np.asarray(cols, dtype=int))
+        r = cols.shape[0]
+        vals = np.broadcast_to(np.asarray(vals, dtype=float), cols.shape)
+        first = self.count
+        self._rows.append(np.repeat(first + np.arange(r), cols.shape[1]))
+        self._cols.append(cols.ravel())
+        self._vals.append(vals.ravel())
+        self._lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (r,)))
+        self._hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (r,)))
+        self.count += r
+        return first
+
+    def coo(self):
+        """Return (rows, cols, vals) of every entry added."""
+        if not self._rows:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
+        return (np.concatenate(self._rows), np.concatenate(self._cols),
+                np.concatenate(self._vals))
+
+    def bounds(self):
+        """Return (lo, hi) of every row added."""
+        if not self._lo:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(self._lo), np.concatenate(self._hi)
+
+
+class ChainLayout:
+    """
+    The variables of a phase chain: per phase (pos, vel, acc (n + 1, c), jerk (n, c)).
+
+    Attributes: index (per phase the four index arrays), n_state (state
+    and jerk variables), n_var (n_state + n_groups: the durations last),
+    lb, ub (n_state,) the state bounds (segment limits, rest, junction
+    bounds, fixed cut states), group_steps (n_groups,) steps per group.
+    """
+
+    def __init__(self, phases, n_groups):
+        offset = 0
+        self.index, lb, ub = [], [], []
+        for ph in phases:
+            n, c = len(ph.groups), ph.dim
+            knots = offset + np.arange((n + 1) * 3 * c).reshape(n + 1, 3, c)
+            jerk = offset + (n + 1) * 3 * c + np.arange(n * c).reshape(n, c)
+            offset += (n + 1) * 3 * c + n * c
+            self.index.append((knots[:, 0], knots[:, 1], knots[:, 2], jerk))
+            lo, hi = np.full((n + 1, 3, c), -np.inf), np.full((n + 1, 3, c), np.inf)
+            jlo, jhi = np.full((n, c), -np.inf), np.full((n, c), np.inf)
+            if ph.kind == 'segment':
+                _segment_bounds(ph, lo, hi, jlo, jhi)
+            lb += [lo.ravel(), jlo.ravel()]
+            ub += [hi.ravel(), jhi.ravel()]
+        self.n_state = offset
+        self.n_var = offset + n_groups
+        self.lb, self.ub = np.concatenate(lb), np.concatenate(ub)
+        self.group_steps = np.zeros(n_groups)
+        for ph in phases:
+            np.add.at(self.group_steps, ph.groups, 1.0)
+
+
+def _segment_bounds(ph, lo, hi, jlo, jhi):
+    """Fill the bounds of a segment phase's knots (n + 1, 3, 1) and jerks (n, 1) in place."""
+    lo[:, 0], hi[:, 0] = 0.0, ph.length
+    lo[:, 1], hi[:, 1] = 0.0, ph.vt
+    lo[:, 2], hi[:, 2] = -ph.at, ph.at
+    jlo[:], jhi[:] = -ph.jt, ph.jt
+    if ph.start_rest:
+        hi[0] = lo[0] = 0.0
+    else:
+        hi[0, 0] = ph.start_max * (1.0 - JUNCTION_MARGIN)
+    if ph.end_rest:
+        lo[-1] = hi[-1] = 0.0
+        lo[-1, 0] = hi[-1, 0] = ph.length
+    else:
+        lo[-1, 0] = max(0.0, ph.end_min + (ph.length - ph.end_min) * JUNCTION_MARGIN)
+    if ph.start_state is not None:
+        lo[0, :, 0] = hi[0, :, 0] = ph.start_state
+    if ph.end_state is not None:
+        lo[-1, :, 0] = hi[-1, :, 0] = ph.end_state
+
+
+class StaticRows:
+    """
+    The duration-free rows: junction equalities, blend limits and polygons.
+
+    Attributes: coo (rows, cols, vals), lo, hi (n,), lazy (n,) bool (the
+    inequalities, which the solver may leave out while they are slack),
+    count.  ``hi_for(h_max)`` gives hi with the polygon rows' bulge margins
+    for the longest step per phase.
+    """
+
+    def __init__(self, phases, layout, polygon):
+        blocks = RowBlocks()
+        lazy = []
+        self._balls = []        # (first row, count, radius, amax_norm, phase)
+        for p, ph in enumerate(phases):
+            if ph.kind != 'blend':
+                continue
+            pos, vel, acc, jerk = layout.index[p]
+            spos, svel, sacc, _ = layout.index[p - 1]
+            npos, nvel, nacc, _ = layout.index[p + 1]
+            length = phases[p - 1].length
+            # In: y_0 = g_in (s_N - L), y'_0 = g_in s'_N, ...; out: y_N = g_out s_0, ...
+            for mine, theirs, g, shift in ((pos[0], spos[-1, 0], ph.g_in, -length),
+                                           (vel[0], svel[-1, 0], ph.g_in, 0.0),
+                                           (acc[0], sacc[-1, 0], ph.g_in, 0.0),
+                                           (pos[-1], npos[0, 0], ph.g_out, 0.0),
+                                           (vel[-1], nvel[0, 0], ph.g_out, 0.0),
+                                           (acc[-1], nacc[0, 0], ph.g_out, 0.0)):
+                cols = np.stack([mine, np.full(ph.dim, theirs)], axis=1)
+                blocks.add(cols, np.stack([np.ones(ph.dim), -g], axis=1), g * shift, g * shift)
+                lazy.append(np.zeros(ph.dim, dtype=bool))
+            for d in np.flatnonzero(np.any(ph.basis != 0.0, axis=1)):
+                for idx, lim in ((vel, ph.vmax[d]), (acc, ph.amax[d]), (jerk, ph.jmax[d])):
+                    blocks.add(idx, ph.basis[d], -lim, lim)
+                    lazy.append(np.ones(len(idx), dtype=bool))
+            inner = pos[1:-1]
+            for w, radius, anorm in ph.balls:
+                facets = polygon(w, [-ph.g_in, ph.g_out])
+                cols = np.repeat(inner, len(facets), axis=0)
+                vals = np.tile(facets, (len(inner), 1))
+                first = blocks.add(cols.reshape(-1, ph.dim), vals, -np.inf, 0.0)
+                self._balls.append((first, len(cols), radius, anorm, p))
+                lazy.append(np.ones(len(cols), dtype=bool))
+        self.count = blocks.count
+        self.coo = blocks.coo()
+        self.lo, self.hi = blocks.bounds()
+        self.lazy = np.concatenate(lazy) if lazy else np.zeros(0, dtype=bool)
+
+    def hi_for(self, h_max):
+        """
+        Return the upper bounds with each polygon at its radius less the bulge margin.
+
+        h_max: (n_phases,) the longest step of each phase, s.  Between two
+        knots the cubic leaves their chord by at most |a_max| h^2 / 8.
+        """
+        hi = self.hi.copy()
+        for first, n, radius, anorm, p in self._balls:
+            hi[first:first + n] = max(0.5 * radius, radius - anorm * h_max[p] ** 2 / 8.0)
+        return hi
+
+
+class DynamicRows:
+    """
+    The duration-dependent rows: exact dynamics per step, velocity checks inside steps.
+
+    Rows are numbered from ``first`` on: 3 dynamics equalities per
+    (phase, step, coordinate), then one check row per (phase, fraction,
+    axis, step).  ``at(h, x_bar)`` returns their (rows, cols, vals), lo, hi.
+    Attributes: count, lazy (count,) bool (the check rows), n_cs (number of
+    (step, coordinate) pairs), jerk (n_cs,) and group (n_cs,) of each pair.
+    """
+
+    def __init__(self, phases, layout, first):
+        parts = {k: [] for k in ('p0', 'p1', 'v0', 'v1', 'a0', 'a1', 'u', 'g')}
+        mid = {k: [] for k in ('row', 'v', 'a', 'u', 'coef', 'frac')}
+        mid_lo, mid_hi, mid_g = [], [], []
+        n_mid = 0
+        for p, ph in enumerate(phases):
+            pos, vel, acc, jerk = layout.index[p]
+            grp = np.repeat(ph.groups[:, None], ph.dim, axis=1)
+            for key, arr in (('p0', pos[:-1]), ('p1', pos[1:]), ('v0', vel[:-1]),
+                             ('v1', vel[1:]), ('a0', acc[:-1]), ('a1', acc[1:]), ('u', jerk),
+                             ('g', grp)):
+                parts[key].append(arr.ravel())
+            # The velocity inside each step: the knots alone miss a peak between them.
+            if ph.kind == 'segment':
+                axes = [(np.ones(1), 0.0, ph.vt)]
+            else:
+                axes = [(ph.basis[d], -ph.vmax[d], ph.vmax[d]) for d in range(ph.basis.shape[0])
+                        if np.any(ph.basis[d])]
+            n = len(ph.groups)
+            for frac in CHECK_FRACTIONS:
+                for coef, low, high in axes:
+                    rows = n_mid + np.arange(n)
+                    for c in range(ph.dim):
+                        for key, val in (('row', rows), ('v', vel[:-1, c]), ('a', acc[:-1, c]),
+                                         ('u', jerk[:, c]), ('coef', np.full(n, coef[c])),
+                                         ('frac', np.full(n, frac))):
+                            mid[key].append(val)
+                    mid_lo.append(np.full(n, low))
+                    mid_hi.append(np.full(n, high))
+                    mid_g.append(ph.groups)
+                    n_mid += n
+        self._dyn = {k: np.concatenate(v).astype(int) for k, v in parts.items()}
+        self._mid = {k: np.concatenate(v) for k, v in mid.items()}
+        for k in ('row', 'v', 'a', 'u'):
+            self._mid[k] = self._mid[k].astype(int)
+        self._mid_lo, self._mid_hi = np.concatenate(mid_lo), np.concatenate(mid_hi)
+        self._mid_g = np.concatenate(mid_g).astype(int)[self._mid['row']]
+        self.n_cs = len(self._dyn['u'])
+        self.jerk, self.group = self._dyn['u'], self._dyn['g']
+        self.first = first
+        self.n_state = layout.n_state
+        self.count = 3 * self.n_cs + n_mid
+        self.lazy = np.concatenate([np.zeros(3 * self.n_cs, dtype=bool), np.ones(n_mid, bool)])
+
+    def at(self, h, x_bar=None):
+        """
+        Return ((rows, cols, vals), lo, hi) of the rows at durations h (n_groups,) s.
+
+        With x_bar (a solution at h) the rows are linearised in h around it
+        (the cross terms of the state and duration changes dropped): the h
+        columns and the shifted bounds of the first-order expansion.
+        """
+        d, m = self._dyn, self._mid
+        n = self.n_cs
+        hs = h[d['g']]
+        h2, h3 = hs * hs / 2.0, hs ** 3 / 6.0
+        one = np.ones(n)
+        r_p = self.first + 3 * np.arange(n)
+        r_v, r_a = r_p + 1, r_p + 2
+        r_m = self.first + 3 * n + m['row']
+        hm = h[self._mid_g] * m['frac']      # the check point's time in its step
+        rows = [r_p] * 5 + [r_v] * 4 + [r_a] * 3 + [r_m] * 3
+        cols = [d['p1'], d['p0'], d['v0'], d['a0'], d['u'], d['v1'], d['v0'], d['a0'], d['u'],
+                d['a1'], d['a0'], d['u'], m['v'], m['a'], m['u']]
+        vals = [one, -one, -hs, -h2, -h3, one, -one, -hs, -h2, one, -one, -hs,
+                m['coef'], m['coef'] * hm, m['coef'] * hm * hm / 2.0]
+        rhs = np.zeros(3 * n)
+        shift = np.zeros(len(self._mid_lo))
+        if x_bar is not None:
+            v, a, u = x_bar[d['v0']], x_bar[d['a0']], x_bar[d['u']]
+            phi = (-(v + hs * a + h2 * u), -(a + hs * u), -u)
+            hcol = self.n_state + d['g']
+            rows += [r_p, r_v, r_a]
+            cols += [hcol] * 3
+            vals += list(phi)
+            rhs = np.stack([f * hs for f in phi], axis=1).ravel()
+            phi_m = m['coef'] * m['frac'] * (x_bar[m['a']] + hm * x_bar[m['u']])
+            rows.append(r_m)
+            cols.append(self.n_state + self._mid_g)
+            vals.append(phi_m)
+            # Entries of one row share its group: the sparse matrix sums them.
+            np.add.at(shift, m['row'], phi_m * h[self._mid_g])
+        coo = (np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+        return coo, np.concatenate([rhs, self._mid_lo + shift]), np.concatenate(
+            [rhs, self._mid_hi + shift])

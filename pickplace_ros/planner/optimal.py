@@ -77,6 +77,7 @@ import math
 import numpy as np
 
 from .phase_lp import BlendPhase, ChainLP, SegmentPhase
+from .phase_motion import exact_motion, peak_ratios, scale_factor
 from .profile import track_limits_many
 from .trajectory import PieceBuilder, Trajectory
 
@@ -371,90 +372,6 @@ def _cut_state(chain, fast, p, knot, h, states, number):
     return [float((x - chain.points[ph.index]) @ e), float(v @ e), float(a @ e)]
 
 
-def _transition(h):
-    return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
-
-
-def _integrate(start, steps, jerk):
-    """Return knot states (n + 1, 3, c) from start (3, c), steps (n,), jerk (n, c)."""
-    out = [start]
-    state = start
-    for h, u in zip(steps, jerk):
-        p, v, a = state
-        state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
-                          v + h * (a + 0.5 * h * u), a + h * u])
-        out.append(state)
-    return np.stack(out)
-
-
-def _repair(start, target, steps, jerk):
-    """
-    Return jerk (n, c) corrected by least norm so that start reaches target exactly.
-
-    The LP's equalities hold to its tolerance (~1e-9); re-integrating its
-    jerks from the exact start and correcting them keeps every junction
-    (and the place) exact, so the trajectory is continuous to rounding.
-    """
-    n = len(steps)
-    gamma = np.zeros((3, n))
-    acc = np.eye(3)
-    for i in range(n - 1, -1, -1):
-        h = steps[i]
-        gamma[:, i] = acc @ np.array([h ** 3 / 6.0, 0.5 * h * h, h])
-        acc = acc @ _transition(h)
-    end = _integrate(start, steps, jerk)[-1]
-    err = target - end
-    fix, *_ = np.linalg.lstsq(gamma, err, rcond=None)
-    return jerk + fix
-
-
-def _phase_motion(chain, jerks, h):
-    """
-    Return per phase (steps (n,), knots (n + 1, 3, c), jerk (n, c)), junctions exact.
-
-    The LP's jerks are integrated from the exact start of each phase.  A
-    segment ending in a blend needs no correction (it is on its line by
-    construction); a segment ending at rest is corrected to reach its end
-    waypoint exactly, and a blend to end exactly on its outgoing line with
-    velocity and acceleration along it.  The corrections are of the order of
-    the LP's tolerance; skipping them where not needed keeps very short
-    segments (blends meeting in the middle) free of large corrective jerks.
-    """
-    phases = chain.phases
-    out = []
-    start = np.zeros((3, 1))
-    for p, ph in enumerate(phases):
-        jerk = jerks[p]
-        steps = h[ph.groups]
-        knots = _integrate(start, steps, jerk)
-        target = None
-        if ph.kind == 'segment' and ph.end_rest:
-            target = np.array([[ph.length], [0.0], [0.0]])
-        elif ph.kind == 'segment' and knots[-1, 0, 0] < ph.end_min:
-            # Drift from the LP tolerance put the junction outside the sphere: move it in.
-            target = knots[-1].copy()
-            target[0, 0] = ph.end_min
-        elif ph.kind == 'blend':
-            along = knots[-1] @ ph.g_out
-            along[0] = min(along[0], phases[p + 1].start_max)
-            target = np.outer(along, ph.g_out)
-        if target is not None:
-            jerk = _repair(start, target, steps, jerk)
-            knots = _integrate(start, steps, jerk)
-            knots[-1] = target
-        out.append((steps, knots, jerk))
-        end = knots[-1]
-        if p + 1 < len(phases):
-            nxt = phases[p + 1]
-            if nxt.kind == 'blend':
-                start = np.outer([end[0, 0] - ph.length, end[1, 0], end[2, 0]], nxt.g_in)
-            elif ph.kind == 'blend':
-                start = (end @ ph.g_out)[:, None]
-            else:
-                start = np.zeros((3, 1))
-    return out
-
-
 def _build(chain, motion, lam, limits, input_radii):
     """Return the Trajectory of the motion with time scaled by lam >= 1."""
     dim = chain.points.shape[1]
@@ -483,25 +400,14 @@ def motion_peaks(chain, motion, limits):
     """
     Return exact peak |v|, |a|, |j| per axis over the limits of a phase motion.
 
-    motion: as from :func:`_phase_motion`.  Per step and axis the velocity is
-    quadratic: its extremum inside the step (where the acceleration crosses
-    zero) is found in closed form.  A dict as Trajectory.limit_report gives.
+    motion: as from :func:`.phase_motion.exact_motion`; a dict as
+    Trajectory.limit_report gives.
     """
-    v_peak = a_peak = j_peak = 0.0
-    for ph, (steps, knots, jerk) in zip(chain.phases, motion):
-        basis = chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis
-        v, a = knots[:, 1] @ basis.T, knots[:, 2] @ basis.T     # (n + 1, D)
-        u = jerk @ basis.T                                      # (n, D)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ts = np.where(u != 0.0, -a[:-1] / u, -1.0)
-        inside = (ts > 0.0) & (ts < steps[:, None])
-        ts = np.where(inside, ts, 0.0)
-        vs = np.where(inside, v[:-1] + ts * (a[:-1] + 0.5 * ts * u), 0.0)
-        v_peak = np.maximum(v_peak, np.abs(np.vstack([v, vs])).max(axis=0))
-        a_peak = np.maximum(a_peak, np.abs(a).max(axis=0))
-        j_peak = np.maximum(j_peak, np.abs(u[steps > 0.0]).max(axis=0, initial=0.0))
     vmax, amax, jmax = limits_of(limits)
-    return {'velocity': v_peak / vmax, 'acceleration': a_peak / amax, 'jerk': j_peak / jmax}
+    axes = [(chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis,
+             vmax, amax, jmax) for ph in chain.phases]
+    v, a, j = peak_ratios(axes, motion)
+    return {'velocity': v, 'acceleration': a, 'jerk': j}
 
 
 def limits_of(lim):
@@ -512,11 +418,7 @@ def limits_of(lim):
 
 def time_scale(report):
     """Return the least lam >= 1 that brings a limit report within the limits."""
-    lam = max(1.0, float(np.max(report['velocity'])),
-              float(np.max(report['acceleration'])) ** 0.5,
-              float(np.max(report['jerk'])) ** (1.0 / 3.0))
-    # The scaled peaks land on the limits up to rounding: a hair more keeps them within.
-    return lam * (1.0 + 1e-12) if lam > 1.0 else lam
+    return scale_factor(report['velocity'], report['acceleration'], report['jerk'])
 
 
 def _geometry_ok(chain, traj, balls, per_piece=16):
@@ -583,7 +485,7 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
         found = _optimise_windows(chain, fast)
         if found is None:
             return fallback("no feasible LP from the fast plan's durations")
-        motion = _phase_motion(chain, *found)
+        motion = exact_motion(chain.phases, found[1], found[0])
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         # The solver or the repair failed numerically: never worse than fast.
         return fallback(f'the optimiser failed: {exc}')

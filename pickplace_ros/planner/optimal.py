@@ -46,8 +46,8 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    the total time minimised inside a trust region, and the new durations
    accepted only if the exact LP is feasible for them (else the trust region
    shrinks).  Every accepted iterate is a feasible trajectory, so stopping
-   early is safe.  Paths of more than WINDOW_BLENDS blends are optimised in
-   windows of that many, cut inside segments with the state there fixed,
+   early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
+   windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
    in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
@@ -94,8 +94,12 @@ TRUST_MIN = 2e-3
 TRUST_MAX = 0.5
 MAX_LPS = 24
 CONVERGED = 1e-3
-#: Blends per LP window on long paths, and passes over the windows (cuts alternating).
-WINDOW_BLENDS = 8
+#: Blends of the longest chain solved as one LP; blends per LP window on longer paths,
+#: and passes over the windows (cuts alternating).
+#: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
+#: a chain that fits in one LP is better solved whole than in passes.)
+WHOLE_BLENDS = 8
+WINDOW_BLENDS = 4
 PASSES = 3
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
@@ -209,11 +213,11 @@ def _optimise(lp, seed):
     rho = TRUST_START
     while budget[0] > 2 and rho >= TRUST_MIN:
         budget[0] -= 1
-        h_new = lp.solve_step(h, x, rho)
-        if h_new is None:
+        step = lp.solve_step(h, x, rho)
+        if step is None:
             rho *= 0.3
             continue
-        h_new = np.maximum(h_new, 0.0)
+        h_new = np.maximum(step[lp.n_state:], 0.0)
         gain = 1.0 - float(lp.group_steps @ h_new) / total
         if gain < CONVERGED:
             break
@@ -292,8 +296,8 @@ def _optimise_windows(chain, fast):
     """
     Return (jerks per phase, h) of the optimised chain, or None.
 
-    Up to WINDOW_BLENDS blends the whole chain is one LP.  Longer chains are
-    optimised in windows of that many blends, cut inside segments (at a
+    Up to WHOLE_BLENDS blends the whole chain is one LP.  Longer chains are
+    optimised in windows of WINDOW_BLENDS blends, cut inside segments (at a
     boundary between two step groups) with the state there fixed: first at
     the fast plan's state, then, with the cuts moved by half a window, at the
     previous pass's; PASSES passes in all.  The cost grows linearly with the
@@ -306,11 +310,12 @@ def _optimise_windows(chain, fast):
     seg_phase = [p for p, ph in enumerate(phases) if ph.kind == 'segment']
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[-1])
-    offsets = [0] if n_blends <= WINDOW_BLENDS else [
+    windowed = n_blends > WHOLE_BLENDS
+    offsets = [0] if not windowed else [
         (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
     for number, offset in enumerate(offsets):
         cuts = []
-        if n_blends > WINDOW_BLENDS:
+        if windowed:
             # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
             target = offset if offset > 0 else WINDOW_BLENDS
             for p in seg_phase[1:-1]:

@@ -264,10 +264,12 @@ class ChainLP:
 
     def solve_step(self, h, x, rho):
         """
-        Return durations (n_groups,) minimising the linearised total time, or None.
+        Return the solution (n_var,) minimising the linearised total time, or None.
 
         h: the current durations, x: a feasible solution for them, rho: the
-        trust region (relative change of every h at most rho).
+        trust region (relative change of every h at most rho).  The new
+        durations are the solution's last n_groups entries; its states hold
+        the dynamics only to first order (see :func:`.phase_motion.exact_motion`).
         """
         h = np.asarray(h, dtype=float)
         # Relative, with a floor: a group shrunk to nothing may grow back.
@@ -276,8 +278,17 @@ class ChainLP:
         A, lo, hi = self._rows(h, x_bar=x, h_poly=h_hi)
         cost = np.zeros(self.n_var)
         cost[self.n_state:] = self.group_steps
-        sol = self._solve(cost, A, lo, hi, np.append(self.lb, h_lo), np.append(self.ub, h_hi))
-        return None if sol is None else sol[self.n_state:]
+        return self._solve(cost, A, lo, hi, np.append(self.lb, h_lo), np.append(self.ub, h_hi))
+
+    def holds(self, h, x):
+        """Return whether x (n_var,) satisfies every row and bound at durations h, s."""
+        A, lo, hi = self._rows(np.asarray(h, dtype=float))
+        r = A @ x
+        scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
+        state = x[:self.n_state]
+        return bool(np.all(r <= hi + VIOLATION * scale) and np.all(r >= lo - VIOLATION * scale)
+                    and np.all(state <= self.ub + VIOLATION * (1.0 + np.abs(self.ub)))
+                    and np.all(state >= self.lb - VIOLATION * (1.0 + np.abs(self.lb))))
 
     def states(self, x):
         """Return per phase (pos, vel, acc (n + 1, c), jerk (n, c)) from a solution x."""

@@ -198,3 +198,51 @@ def test_polygon_inside_its_disc(seed):
         y = np.linalg.pinv(w) @ (basis @ [np.cos(ang), np.sin(ang)])
         y *= radius * np.cos(np.pi / phase_lp.SIDES) / np.linalg.norm(w @ y)
         assert (rows @ y <= radius * (1 + 1e-9)).all()
+
+
+def _zigzag_lps(monkeypatch):
+    """Plan the zig-zag in optimal mode; return (the ChainLP it built, its final durations)."""
+    built = []
+
+    class Recording(phase_lp.ChainLP):
+        def solve_fixed(self, h, smooth=False):
+            x = super().solve_fixed(h, smooth)
+            if x is not None:
+                built.append((self, np.array(h)))
+            return x
+
+    monkeypatch.setattr(optimal, 'ChainLP', Recording)
+    _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    return built[-1]
+
+
+def test_working_set_answer_holds_every_row(monkeypatch):
+    """
+    An LP solved over a working set of its rows still satisfies all of them.
+
+    Started from an empty working set (no limit, polygon or check row), the
+    first answer breaks rows it left out; the violated rows are added until
+    none is, so the answer holds every row and bound.
+    """
+    lp, h = _zigzag_lps(monkeypatch)
+    lp._working = np.zeros_like(lp._lazy)
+    x = lp.solve_fixed(h)
+    assert x is not None
+    assert lp.holds(h, x)
+    A, lo, hi = lp._rows(h)
+    # The rows that bound the answer include lazy ones the empty working set left out.
+    r = A @ x
+    assert np.any(lp._lazy & ((r > hi - 1e-9) | (r < lo + 1e-9)))
+
+
+def test_working_set_proves_infeasibility(monkeypatch):
+    """
+    Durations 3 % shorter than the optimum's are infeasible with any working set (exact).
+
+    Without the rows left out (the blends' limits) they are feasible, so an
+    answer taken from the working set alone would be wrong.
+    """
+    lp, h = _zigzag_lps(monkeypatch)
+    assert lp.solve_fixed(0.97 * h) is None
+    lp._working = np.zeros_like(lp._lazy)
+    assert lp.solve_fixed(0.97 * h) is None

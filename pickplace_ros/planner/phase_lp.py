@@ -280,15 +280,22 @@ class ChainLP:
         cost[self.n_state:] = self.group_steps
         return self._solve(cost, A, lo, hi, np.append(self.lb, h_lo), np.append(self.ub, h_hi))
 
-    def holds(self, h, x):
-        """Return whether x (n_var,) satisfies every row and bound at durations h, s."""
+    def holds(self, h, x, tol=1e-7):
+        """
+        Return whether x (n_var,) satisfies every row and bound at durations h, s.
+
+        tol: relative to 1 + |bound|.  HiGHS holds its tolerance (1e-9) on
+        its scaled rows; unscaled, the dynamics rows (coefficients down to
+        h^3 / 6) keep a residual of about 1e-8, which the exact integration
+        of the result removes.
+        """
         A, lo, hi = self._rows(np.asarray(h, dtype=float))
         r = A @ x
         scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
         state = x[:self.n_state]
-        return bool(np.all(r <= hi + VIOLATION * scale) and np.all(r >= lo - VIOLATION * scale)
-                    and np.all(state <= self.ub + VIOLATION * (1.0 + np.abs(self.ub)))
-                    and np.all(state >= self.lb - VIOLATION * (1.0 + np.abs(self.lb))))
+        return bool(np.all(r <= hi + tol * scale) and np.all(r >= lo - tol * scale)
+                    and np.all(state <= self.ub + tol * (1.0 + np.abs(self.ub)))
+                    and np.all(state >= self.lb - tol * (1.0 + np.abs(self.lb))))
 
     def states(self, x):
         """Return per phase (pos, vel, acc (n + 1, c), jerk (n, c)) from a solution x."""

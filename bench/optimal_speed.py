@@ -41,12 +41,10 @@ import time
 for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 from motion import suite  # noqa: E402
+import numpy as np  # noqa: E402
 from pickplace_ros.planner import plan  # noqa: E402
 from planning import LIMITS, random_path  # noqa: E402
 

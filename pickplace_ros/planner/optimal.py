@@ -39,7 +39,10 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    constant-jerk pieces becomes a group of STEPS_SEGMENT (segment) or
    STEPS_BLEND (blend) equal steps sharing one duration; a corner where fast
    stops gets a blend group of its own.  With the durations fixed,
-   feasibility is a sparse LP (HiGHS).
+   feasibility is a sparse LP (HiGHS), solved over a working set of its
+   inequality rows (those near binding at the previous solution, seeded
+   from the fast plan's states; violated rows are added and the LP solved
+   again, so the answer is exact: see :class:`.phase_lp.ChainLP`).
 2. The seed durations, scaled by the least factor of SEED_SCALES found
    feasible, are shortened by sequential linear programming: the dynamics
    are linearised in the durations around the current feasible solution,
@@ -51,7 +54,7 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
-   tolerance), the peaks of velocity between knots are found analytically and
+   tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
    time is scaled uniformly (v / lam, a / lam^2, j / lam^3, the same path) by
    the least lam that brings every axis within its limits; a dense check of
    the geometry follows.
@@ -67,8 +70,10 @@ polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
 durations are free, the number of steps is not); sequential LP finds a
-local optimum.  Planning takes tens of LPs: far slower than the closed-form
-modes.
+local optimum.  Planning takes tens of LPs per window, each solved from
+scratch (the LP budget is a count of LPs and of simplex iterations, never a
+time, so a plan does not depend on the machine's load): far slower than the
+closed-form modes (``bench/optimal_speed.py`` measures it).
 """
 
 import copy

@@ -106,6 +106,8 @@ CONVERGED = 1e-3
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 PASSES = 3
+#: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan.
+CRUISE_TOL = 1e-9
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
@@ -301,20 +303,36 @@ def _optimise_windows(chain, fast):
     """
     Return (jerks per phase, h) of the optimised chain, or None.
 
-    Up to WHOLE_BLENDS blends the whole chain is one LP.  Longer chains are
-    optimised in windows of WINDOW_BLENDS blends, cut inside segments (at a
-    boundary between two step groups) with the state there fixed: first at
-    the fast plan's state, then, with the cuts moved by half a window, at the
-    previous pass's; PASSES passes in all.  The cost grows linearly with the
-    path.  Every window's result is feasible and joins its neighbours at the
-    shared cut states, so the chain stays feasible throughout.
+    The chain is first cut where the fast plan cruises (:func:`_cruise_cuts`)
+    into sections that are optimised independently.  A section of up to
+    WHOLE_BLENDS blends is one LP.  A longer one is optimised in windows of
+    WINDOW_BLENDS blends, cut inside segments (at a boundary between two
+    step groups) with the state there fixed: first at the fast plan's state,
+    then, with the cuts moved by half a window, at the previous pass's;
+    PASSES passes in all.  The cost grows linearly with the path.  Every
+    window's result is feasible and joins its neighbours at the shared cut
+    states, so the chain stays feasible throughout.
     """
-    phases = chain.phases
     h = chain.seed.copy()
     states = _fast_states(chain, fast, h)
-    seg_phase = [p for p, ph in enumerate(phases) if ph.kind == 'segment']
+    h, cruise = _cruise_cuts(chain, states, h)
+    bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
+        (len(chain.phases) - 1, None)]
+    for first, last in zip(bounds[:-1], bounds[1:]):
+        if not _optimise_section(chain, first, last, h, states):
+            return None
+    return [st[3] for st in states], h
+
+
+def _optimise_section(chain, first, last, h, states):
+    """
+    Optimise the phases between two cuts ((phase, None or (knot, state))) in place.
+
+    Returns False if a window of the first pass had no feasible LP.
+    """
+    phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
-    n_blends = int(blends_before[-1])
+    n_blends = int(blends_before[last[0]] - blends_before[first[0]])
     windowed = n_blends > WHOLE_BLENDS
     offsets = [0] if not windowed else [
         (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
@@ -322,22 +340,55 @@ def _optimise_windows(chain, fast):
         cuts = []
         if windowed:
             # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-            target = offset if offset > 0 else WINDOW_BLENDS
-            for p in seg_phase[1:-1]:
-                knot = _cut_knot(phases[p].groups)
+            target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+            for p in range(first[0] + 1, last[0]):
+                knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
                 if knot is None or blends_before[p] < target:
                     continue
                 if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
                     continue        # no fast state to cut at: fast crosses it in its blends
-                cuts.append((p, knot, _cut_state(chain, fast, p, knot, h, states, number)))
+                cuts.append((p, (knot, _knot_state(states, p, knot))))
                 target = blends_before[p] + WINDOW_BLENDS
-        bounds = [(0, None)] + [(p, (knot, state)) for p, knot, state in cuts] + [
-            (len(phases) - 1, None)]
-        for (p0, start), (p1, end) in zip(bounds[:-1], bounds[1:]):
+        ends = [first] + cuts + [last]
+        for (p0, start), (p1, end) in zip(ends[:-1], ends[1:]):
             ok = _solve_window(chain, p0, p1, start, end, h, states)
             if not ok and number == 0:
-                return None
-    return [st[3] for st in states], h
+                return False
+    return True
+
+
+def _cruise_cuts(chain, states, h):
+    """
+    Return (h, [(phase, knot)]): where the fast plan cruises, the chain separates.
+
+    A segment on which fast holds the track speed with zero acceleration
+    over a whole step group is cut at the group's middle knot, and the
+    group's steps after it get a group (and a duration in h) of their own:
+    the optimum leaves the previous blend and enters the next one at least
+    as fast, so it cruises there too, in the same state, and the problem on
+    either side is independent.
+    """
+    cuts = []
+    for p, ph in enumerate(chain.phases[1:-1], start=1):
+        if ph.kind != 'segment' or ('segment', ph.index) not in chain.fast_start:
+            continue
+        v, a = states[p][1][:, 0], states[p][2][:, 0]
+        cruise = (v >= ph.vt * (1.0 - CRUISE_TOL)) & (np.abs(a) <= CRUISE_TOL * ph.at)
+        for g in np.unique(ph.groups):
+            steps = np.flatnonzero(ph.groups == g)
+            if len(steps) > 1 and cruise[steps[0]:steps[-1] + 2].all():
+                mid = int(steps[len(steps) // 2])
+                ph.groups = ph.groups.copy()
+                ph.groups[mid:steps[-1] + 1] = len(h)
+                h = np.append(h, h[g])
+                cuts.append((p, mid))
+                break
+    return h, cuts
+
+
+def _knot_state(states, p, knot):
+    """Return the (s, v, a) of segment phase p at a knot."""
+    return [float(states[p][k][knot, 0]) for k in range(3)]
 
 
 def _fast_states(chain, fast, h):
@@ -369,17 +420,6 @@ def _fast_states(chain, fast, h):
             jerk = np.where(steps[:, None] > 0.0, np.diff(st[2], axis=0) / steps[:, None], 0.0)
         out.append(st + [jerk])
     return out
-
-
-def _cut_state(chain, fast, p, knot, h, states, number):
-    """Return (s, v, a) at a knot of segment phase p: from fast first, then the last pass."""
-    ph = chain.phases[p]
-    if number > 0:
-        return [states[p][k][knot, 0] for k in range(3)]
-    t = chain.fast_start[('segment', ph.index)] + float(np.sum(h[ph.groups[:knot]]))
-    x, v, a, _ = fast.sample(t)
-    e = chain.dirs[ph.index]
-    return [float((x - chain.points[ph.index]) @ e), float(v @ e), float(a @ e)]
 
 
 def _build(chain, motion, lam, limits, input_radii):

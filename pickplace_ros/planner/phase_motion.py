@@ -73,10 +73,11 @@ def _target(phases, p, end):
             return np.asarray(ph.end_state, dtype=float)[:, None]
         if ph.end_rest:
             return np.array([[ph.length], [0.0], [0.0]])
-        if p + 1 < len(phases) and end[0, 0] < ph.end_min:
-            # Drift from the LP tolerance put the junction outside the sphere: move it in.
+        if p + 1 < len(phases) and not ph.end_min <= end[0, 0] <= ph.length:
+            # Drift from the LP tolerance put the junction outside the sphere or past the
+            # corner (a blend of a tiny sphere, entered almost at rest): move it in.
             target = end.copy()
-            target[0, 0] = ph.end_min
+            target[0, 0] = min(max(end[0, 0], ph.end_min), ph.length)
             return target
         return None
     along = end @ ph.g_out

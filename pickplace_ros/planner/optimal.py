@@ -82,7 +82,7 @@ import math
 import numpy as np
 
 from .phase_lp import BlendPhase, ChainLP, SegmentPhase
-from .phase_motion import exact_motion, peak_ratios, scale_factor
+from .phase_motion import exact_motion, exact_peaks, scale_factor
 from .profile import track_limits_many
 from .trajectory import PieceBuilder, Trajectory
 
@@ -456,7 +456,7 @@ def motion_peaks(chain, motion, limits):
     vmax, amax, jmax = limits_of(limits)
     axes = [(chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis,
              vmax, amax, jmax) for ph in chain.phases]
-    v, a, j = peak_ratios(axes, motion)
+    v, a, j = exact_peaks(axes, motion)
     return {'velocity': v, 'acceleration': a, 'jerk': j}
 
 

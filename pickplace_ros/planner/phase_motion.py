@@ -20,7 +20,7 @@ tolerance, and a linearised step only to first order.  :func:`exact_motion`
 integrates the jerks exactly from the chain's start and makes every
 junction exact by a least-norm jerk correction where the chain must meet
 something (the place at rest, a fixed cut state, the outgoing line of a
-blend); :func:`peak_ratios` gives the exact peaks of the result over each
+blend); :func:`exact_peaks` gives the exact peaks of the result over each
 phase's own limits and :func:`scale_factor` the least uniform time scaling
 that keeps them.  A motion is a list, per phase, of (steps (n,) s, knots
 (n + 1, 3, c): position, velocity, acceleration, jerk (n, c)).
@@ -124,7 +124,7 @@ def exact_motion(phases, h, jerks):
     return out
 
 
-def peak_ratios(axes, motion):
+def exact_peaks(axes, motion):
     """
     Return the largest (|v|, |a|, |j|) over their limits of a motion, per axis.
 

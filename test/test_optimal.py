@@ -246,3 +246,34 @@ def test_working_set_proves_infeasibility(monkeypatch):
     assert lp.solve_fixed(0.97 * h) is None
     lp._working = np.zeros_like(lp._lazy)
     assert lp.solve_fixed(0.97 * h) is None
+
+
+def test_cruise_separates_the_path_at_no_cost(monkeypatch):
+    """
+    Where fast cruises the path is cut into independent sections, losing nothing.
+
+    Three long segments between small blends: fast holds the track speed on
+    the two middle ones, so the optimiser cuts there; the plan is checked
+    like every other and is no slower than the one optimised uncut
+    (measured 3.8449 s cut, 3.8464 s uncut, fast 4.1120 s).
+    """
+    pts = np.array([[0, 0, 0], [0.8, 0, 0], [0.8, 0.8, 0.2], [1.6, 0.8, 0.2], [1.6, 0, 0.4]],
+                   dtype=float)
+    radii = [0.0, 0.05, 0.05, 0.05, 0.0]
+    limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    found = []
+    cruise_cuts = optimal._cruise_cuts
+
+    def recording(chain, states, h):
+        h, cuts = cruise_cuts(chain, states, h)
+        found.append([chain.phases[p].index for p, _ in cuts])
+        return h, cuts
+
+    monkeypatch.setattr(optimal, '_cruise_cuts', recording)
+    fast, cut = _both(pts, radii, limits)
+    assert found == [[1, 2]]
+    monkeypatch.setattr(optimal, 'CRUISE_TOL', -1.0)       # nothing counts as cruising
+    uncut = plan(pts, radii, limits, mode='optimal')
+    assert found[-1] == [] and uncut.fallback is None
+    assert cut.duration <= uncut.duration * (1 + 1e-3)
+    assert cut.duration < 0.95 * fast.duration

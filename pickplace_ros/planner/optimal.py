@@ -83,7 +83,7 @@ import numpy as np
 
 from .phase_lp import BlendPhase, ChainLP, SegmentPhase
 from .phase_motion import exact_motion, exact_peaks, scale_factor
-from .profile import track_limits_many
+from .profile import ramp_distance, track_limits_many
 from .trajectory import PieceBuilder, Trajectory
 
 #: Steps per constant-jerk piece of the fast plan, on segments and in blends.
@@ -106,8 +106,10 @@ CONVERGED = 1e-3
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 PASSES = 3
-#: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan.
+#: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
+#: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
 CRUISE_TOL = 1e-9
+CRUISE_RAMPS = 1.0
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
@@ -362,22 +364,28 @@ def _cruise_cuts(chain, states, h):
     Return (h, [(phase, knot)]): where the fast plan cruises, the chain separates.
 
     A segment on which fast holds the track speed with zero acceleration
-    over a whole step group is cut at the group's middle knot, and the
-    group's steps after it get a group (and a duration in h) of their own:
-    the optimum leaves the previous blend and enters the next one at least
-    as fast, so it cruises there too, in the same state, and the problem on
-    either side is independent.
+    over a whole step group, the group's middle knot at least CRUISE_RAMPS
+    rest-to-cruise ramps from either end of the segment, is cut at that
+    knot, and the group's steps after it get a group (and a duration in h)
+    of their own: the optimum leaves the previous blend and enters the next
+    one at least as fast, so it cruises there too, in the same state, and
+    the problem on either side is independent.  (Measured: on the 100
+    waypoints of bench/optimal_speed.py the cut plan is 0.6 % slower than
+    the uncut one and takes 0.6 times its planning time; the sections' LP
+    budgets account for half the difference.)
     """
     cuts = []
     for p, ph in enumerate(chain.phases[1:-1], start=1):
         if ph.kind != 'segment' or ('segment', ph.index) not in chain.fast_start:
             continue
-        v, a = states[p][1][:, 0], states[p][2][:, 0]
+        s, v, a = states[p][0][:, 0], states[p][1][:, 0], states[p][2][:, 0]
         cruise = (v >= ph.vt * (1.0 - CRUISE_TOL)) & (np.abs(a) <= CRUISE_TOL * ph.at)
+        ramp = CRUISE_RAMPS * ramp_distance(0.0, ph.vt, ph.at, ph.jt)
         for g in np.unique(ph.groups):
             steps = np.flatnonzero(ph.groups == g)
-            if len(steps) > 1 and cruise[steps[0]:steps[-1] + 2].all():
-                mid = int(steps[len(steps) // 2])
+            mid = int(steps[len(steps) // 2])
+            if (len(steps) > 1 and cruise[steps[0]:steps[-1] + 2].all()
+                    and ramp <= s[mid] <= ph.length - ramp):
                 ph.groups = ph.groups.copy()
                 ph.groups[mid:steps[-1] + 1] = len(h)
                 h = np.append(h, h[g])

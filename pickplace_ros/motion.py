@@ -36,8 +36,9 @@ from pickplace_ros.setpoints import SetpointStreamer
 
 #: Tries at computing a stop before the stream overtakes its start (margin doubling each time).
 STOP_ATTEMPTS = 4
-#: First guess of a stop computation's duration, s (then the last one measured).
-STOP_COST_GUESS = 0.05
+#: First guess of a stop computation's duration, s (then the last one measured).  The
+#: setpoint publisher runs on while it computes, so a short guess costs a retry from later.
+STOP_COST_GUESS = 0.15
 #: Outcomes of a goal.
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
 

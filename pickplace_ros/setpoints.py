@@ -12,35 +12,44 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""~/setpoints: the running Stream's samples published as they fall due, from a timer."""
+"""~/setpoints: the running Stream handed to the setpoint publisher process, and its events."""
 
 from pickplace_ros import streaming
-from pickplace_ros.qos import SETPOINT_QOS
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from pickplace_ros.publisher_link import PublisherGone
+from pickplace_ros.publisher_link import PublisherLink
 
 
 class SetpointStreamer:
     """
-    The setpoint publisher of a node, its timer and the one running Stream.
+    The node's setpoint publisher (a process: see setpoint_process) and the one running Stream.
 
-    Every method but the timer callback is called with lock held (the
-    lock is shared with Motion).  on_phase(stream, index) is called on the
-    first sample of a goal's stream and of each of its phases;
-    on_end(stream) when its last sample is out.
+    Every method but the event handler is called with lock held (the lock
+    is shared with Motion); the event handler takes it.  on_phase(stream,
+    index) is called on the first sample of a goal's stream and of each of
+    its phases; on_end(stream) when its last sample is out.  callback_group
+    is not used: the publisher keeps its own time, outside the executor.
     """
 
     def __init__(self, node, lock, callback_group, on_error):
         """on_error(where) logs an exception being handled."""
         self._node = node
         self._lock = lock
-        self._group = callback_group
         self._on_error = on_error
-        self._timer = None
-        self._publisher = node.create_publisher(MultiDOFJointTrajectory, '~/setpoints',
-                                                SETPOINT_QOS)
+        self._sid = 0
         self.stream = None
         self.on_phase = None
         self.on_end = None
+        self._link = PublisherLink(node.resolve_topic_name('~/setpoints'),
+                                   f'{node.get_name()}_setpoints', node.get_namespace(),
+                                   self._on_event, self._on_gone)
+        # The process ends with the node's context (rclpy.shutdown), after the drain.
+        node.context.on_shutdown(self._link.close)
+        # Before the node's services exist: the first stream's lead is counted from its call.
+        try:
+            self._link.wait_ready()
+        except PublisherGone:
+            self._link.close()
+            raise
 
     def now_ns(self):
         """Return the node clock's time, ns."""
@@ -53,43 +62,61 @@ class SetpointStreamer:
 
     def start(self, plan, t0_ns, owner=None):
         """Make plan the running stream from t0_ns (ns on the node clock); return the Stream."""
+        previous = self.stream
+        if previous is not None and previous.progress is not None:
+            previous.settle(previous.next_index)
         stream = streaming.Stream(plan, t0_ns, owner)
-        previous, self.stream = self.stream, stream
-        # A stream that follows another at the same rate keeps its timer; else a new one,
-        # whose ticks fall half a period after the sample times become due (lead_start_ns).
-        if (self._timer is None or self._timer.is_canceled() or previous is None
-                or previous.rate != stream.rate):
-            if self._timer is not None:
-                self._node.destroy_timer(self._timer)
-            self._timer = self._node.create_timer(1.0 / stream.rate, self._on_timer,
-                                                  callback_group=self._group)
+        self._sid += 1
+        sid = stream.sid = self._sid
+        stream.progress = lambda: self._link.published(sid)
+        stream.tail_sink = self._replace_tail
+        self.stream = stream
+        self._link.start(sid, t0_ns, stream.header.frame_id, stream.joint_names[0],
+                         stream.times, stream.sample,
+                         stream.phase_starts() if owner is not None else None)
         return stream
 
-    def idle(self):
-        """Stop the timer (nothing left to stream)."""
-        if self._timer is not None:
-            self._timer.cancel()
+    def _replace_tail(self, stream, first, t_stop, times, sample, starts):
+        """Stream.tail_sink: the publisher takes the stop; return its first new sample or None."""
+        if stream.progress is None:
+            return None
+        return self._link.replace_tail(stream.sid, first, t_stop, times, sample,
+                                       starts if stream.owner is not None else None)
 
-    def _on_timer(self):
+    def idle(self):
+        """Stop publishing (nothing left to stream, or the node shuts down)."""
+        stream = self.stream
+        if stream is None or stream.progress is None:
+            return
+        try:
+            published = self._link.halt()
+        except (PublisherGone, OSError):
+            published = None
+        stream.settle(stream.next_index if published is None else published)
+
+    def _on_event(self, event):
         try:
             with self._lock:
-                stream = self.running()
-                if stream is not None:
-                    # Due samples follow from the clock, not from counting ticks: rcl timers
-                    # skip missed periods, and every sample must still go out once.
-                    self._publish_due(stream, self.now_ns())
-        except Exception:  # noqa: B902 (nothing may escape a callback)
-            self._on_error('setpoint timer')
+                stream = self.stream
+                if stream is None or stream.sid != event[1]:
+                    return
+                if event[0] == 'phase':
+                    if stream.owner is not None and self.on_phase is not None:
+                        self.on_phase(stream, event[2])
+                elif event[0] == 'end':
+                    self._ended(stream, event[2], event[3])
+        except Exception:  # noqa: B902 (nothing may escape the event thread)
+            self._on_error('setpoint publisher event')
 
-    def _publish_due(self, stream, now_ns):
-        for i in range(stream.next_index, stream.due(now_ns)):
-            self._publisher.publish(stream.setpoint(i))
-            # Advance per message: if a publish raises, nothing is sent twice.
-            stream.next_index = i + 1
-            if stream.owner is not None and stream.phase_changed(i) and self.on_phase:
-                self.on_phase(stream, i)
-        if stream.done:
-            self._node.get_logger().info(f'stream finished: {len(stream.times)} setpoints, '
-                                         f'{stream.times[-1]:.3f} s')
-            if self.on_end is not None:
-                self.on_end(stream)
+    def _ended(self, stream, published, lateness):
+        stream.settle(published)
+        median, p99, worst = (x * 1e3 for x in lateness)
+        self._node.get_logger().info(
+            f'stream finished: {len(stream.times)} setpoints, {stream.times[-1]:.3f} s; '
+            f'publication lateness median {median:.3f}, p99 {p99:.3f}, max {worst:.3f} ms')
+        if self.on_end is not None:
+            self.on_end(stream)
+
+    def _on_gone(self, status):
+        self._node.get_logger().error(
+            f'the setpoint publisher process ended (exit status {status}): no more setpoints')

@@ -16,7 +16,8 @@
 A setpoint stream: the samples of one plan, when each is due, and its stop.
 
 Pure bookkeeping on the node clock (integers in ns), no ROS entities: the
-node's Motion publishes what due() says and replaces the tail to stop.
+setpoint publisher (pickplace_ros.setpoint_process) publishes sample k at
+its due time t0 + times[k]; the node's Motion replaces the tail to stop.
 """
 
 import math
@@ -45,9 +46,8 @@ def lead_start_ns(now_ns, rate, count):
     """
     Return the start time (ns) of a stream of count samples at rate Hz planned at now_ns.
 
-    The lead is a whole number of periods: a timer created at now_ns ticks
-    half a period after the times at which the samples become due, so that
-    jitter of up to half a period either way changes nothing.
+    The lead is a whole number of periods, so that the sample times stay
+    on the grid of now_ns + k / rate.
     """
     periods = math.ceil((STREAM_LEAD + STREAM_LEAD_PER_SAMPLE * count) * rate)
     return now_ns + seconds_to_ns(periods / rate)
@@ -56,6 +56,18 @@ def lead_start_ns(now_ns, rate, count):
 def next_start_ns(end_ns, rate):
     """Return the start (ns) of a stream that follows one ending at end_ns: one period later."""
     return end_ns + seconds_to_ns(1.0 / rate)
+
+
+def due_times_ns(t0_ns, times):
+    """Return the due times (K,) int64 ns on the node clock of samples at times (K,) s from t0_ns."""
+    return t0_ns + np.round(np.asarray(times, dtype=float) * 1e9).astype(np.int64)
+
+
+def phase_starts(phase, waypoint):
+    """Return (K,) bool: True where a sample starts the stream or a phase (or another pose's)."""
+    starts = np.ones(len(phase), dtype=bool)
+    starts[1:] = (phase[1:] != phase[:-1]) | (waypoint[1:] != waypoint[:-1])
+    return starts
 
 
 def phases(trajectory, times):
@@ -117,6 +129,13 @@ class Stream:
     first sample not yet published.  owner: whoever started it (a goal, or
     None for a PlanPath call).  stopped_at: the trajectory time (s) from
     which a stop replaced the tail, or None.
+
+    Who publishes sets two hooks: progress() returns next_index as the
+    publisher counts it (until settle() fixes it), and tail_sink(stream,
+    first, t_stop, times, sample, starts) hands a stop's samples from
+    index first on to the publisher and returns the first sample it
+    replaced (the samples it had published by then), or None if samples
+    past t_stop were out.  Without them next_index is a plain attribute.
     """
 
     def __init__(self, plan, t0_ns, owner=None):
@@ -132,13 +151,29 @@ class Stream:
         self.header = messages.setpoint_header(plan.job.frame_id, self.stamp)
         self.joint_names = [plan.config.joint_name]
         self.phase, self.waypoint = phases(plan.trajectory, plan.times)
-        self.next_index = 0
         self.stopped_at = None
+        self.progress = None
+        self.tail_sink = None
+        self._published = 0
+
+    @property
+    def next_index(self):
+        """Return the first sample not yet published (the publisher's count while it runs)."""
+        return self._published if self.progress is None else self.progress()
+
+    @next_index.setter
+    def next_index(self, value):
+        self._published = value
+
+    def settle(self, published):
+        """Fix next_index at published: the publisher is done with this stream."""
+        self.progress = None
+        self._published = published
 
     @property
     def done(self):
-        """Return True once every sample is published."""
-        return self.next_index >= len(self.times)
+        """Return True once every sample is published (and the publisher said so)."""
+        return self.progress is None and self._published >= len(self.times)
 
     @property
     def end_ns(self):
@@ -155,15 +190,13 @@ class Stream:
         """Return the planned duration, s (before any stop)."""
         return float(self.plan.trajectory.duration)
 
-    def due(self, now_ns):
-        """
-        Return how many samples are due at now_ns (ns on the node clock).
+    def due_ns(self):
+        """Return the due times (K,) int64 ns of the samples on the node clock: t0 + times."""
+        return due_times_ns(self.t0_ns, self.times)
 
-        A sample is due half a period before its time, so that timer jitter
-        of up to half a period neither delays it by a period nor doubles up.
-        """
-        elapsed = (now_ns - self.t0_ns) * 1e-9
-        return int(np.searchsorted(self.times, elapsed + 0.5 / self.rate, side='right'))
+    def due(self, now_ns):
+        """Return how many samples are due at now_ns (ns on the node clock)."""
+        return int(np.searchsorted(self.due_ns(), now_ns, side='right'))
 
     def phase_changed(self, index):
         """Return True if sample index starts the stream or a phase (or another pose's)."""
@@ -172,9 +205,9 @@ class Stream:
         return (self.phase[index] != self.phase[index - 1]
                 or self.waypoint[index] != self.waypoint[index - 1])
 
-    def setpoint(self, index):
-        """Return the one-point setpoint message of sample index."""
-        return messages.setpoint_message(self.header, self.joint_names, self.points[index])
+    def phase_starts(self):
+        """Return (K,) bool, True where phase_changed: where a goal's feedback is due."""
+        return phase_starts(self.phase, self.waypoint)
 
     def last_pose(self):
         """Return (position (3,) m, quaternion (4,)) of the last sample: where it comes to rest."""
@@ -184,8 +217,7 @@ class Stream:
         """
         Return the trajectory time (s) to brake from: margin s after now_ns.
 
-        Never before the last published sample (samples go out up to half a
-        period early).
+        Never before the last published sample.
         """
         published = self.next_index
         last = float(self.times[published - 1]) if published else 0.0
@@ -203,20 +235,31 @@ class Stream:
         published = self.next_index
         if published and self.times[published - 1] > t_stop:
             return 'late'
-        if len(times) < published or not np.allclose(
-                times[:published], self.times[:published], rtol=0.0, atol=1e-9):
+        # Every sample up to t_stop may be out by the time the publisher takes the tail.
+        kept = min(int(np.searchsorted(self.times, t_stop, side='right')), len(self.times) - 1)
+        if len(times) < kept or not np.allclose(
+                times[:kept], self.times[:kept], rtol=0.0, atol=1e-9):
             return 'the stop trajectory is not on the running time base'
+        # Up to the (first) stop the phases are the plan's; after it, braking.
+        stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
+        phase, waypoint = phases(self.plan.trajectory, times)
+        stopping = times > stopped_at
+        phase[stopping] = STOPPING
+        before = np.flatnonzero(~stopping)
+        waypoint[stopping] = waypoint[before[-1]] if before.size else 0
+        if self.tail_sink is not None:
+            starts = phase_starts(phase, waypoint)
+            published = self.tail_sink(self, published, t_stop, times[published:],
+                                       type(sample)(*(a[published:] for a in sample)),
+                                       starts[published:])
+            if published is None:
+                return 'late'
         tail = messages.pose_trajectory_points(times, sample, start=published)
         self.sample = type(sample)(*(np.concatenate([old[:published], new[published:]])
                                      for old, new in zip(self.sample, sample)))
         self.points = self.points[:published] + tail
         self.times = times
         self.trajectory = stopped
-        # Up to the (first) stop the phases are the plan's; after it, braking.
-        self.stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
-        self.phase, self.waypoint = phases(self.plan.trajectory, times)
-        stopping = times > self.stopped_at
-        self.phase[stopping] = STOPPING
-        before = np.flatnonzero(~stopping)
-        self.waypoint[stopping] = self.waypoint[before[-1]] if before.size else 0
+        self.stopped_at = stopped_at
+        self.phase, self.waypoint = phase, waypoint
         return ''

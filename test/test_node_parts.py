@@ -208,16 +208,16 @@ def test_too_many_setpoints():
 # ------------------------------------------------------------------ streaming
 
 def test_due_arithmetic():
-    """Sample k is due from half a period before t0 + k / rate, each exactly once."""
+    """Sample k is due at t0 + k / rate (absolute deadlines), each exactly once."""
     plan = planned(config=defaults(update_rate=100.0))
     t0 = 5_000_000_000
     stream = Stream(plan, t0)
-    half = seconds_to_ns(0.005)
-    assert stream.due(t0 - half - 1) == 0
-    assert stream.due(t0 - half) == 1
+    assert stream.due(t0 - 1) == 0
+    assert stream.due(t0) == 1
     for k in (1, 7, 50):
-        at = t0 + seconds_to_ns(k / 100.0) - half
+        at = t0 + seconds_to_ns(k / 100.0)
         assert stream.due(at - 1) == k and stream.due(at) == k + 1
+    assert stream.due(stream.end_ns - 1) == len(plan.times) - 1
     assert stream.due(stream.end_ns) == len(plan.times)
     assert stream.due(stream.end_ns + 10**12) == len(plan.times)
     assert stream.stamp.sec == 5 and stream.stamp.nanosec == 0

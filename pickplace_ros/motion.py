@@ -34,7 +34,7 @@ from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
 
-#: Tries at computing a stop before the stream overtakes its start (margin doubling each time).
+#: Tries at computing a stop before the stream overtakes its start (margin growing each time).
 STOP_ATTEMPTS = 4
 #: First guess of a stop computation's duration, s (then the last one measured).  The
 #: setpoint publisher runs on while it computes, so a short guess costs a retry from later.
@@ -310,7 +310,9 @@ class Motion:
                 stream = self._running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * 2 ** attempt
+                # Twice the measured cost, growing by that again per retry (not doubling: the
+                # publisher does not wait, and a margin past the end stops nothing).
+                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * (1 + attempt)
                 t_stop = stream.stop_time(self._streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()

@@ -26,13 +26,21 @@ pickplace_ros.client and ends it at the end.
   every setpoint's arrival and publication time is recorded.
   Inter-arrival times, samples missing or repeated against the response's
   trajectory, and the delay between a setpoint's time (header.stamp +
-  time_from_start, node's system clock) and its arrival.
+  time_from_start, node's system clock) and its arrival; and the node's
+  own publication lateness (its setpoint publisher's 'stream finished'
+  line: publication time minus due time, every setpoint).
+- Stream while the node answers a large plan-only call: a 250 Hz stream
+  runs while a 10,000-waypoint plan is planned, sampled, converted and sent
+  (the stream_while_planning row).
 
-Run alone with ``scripts/ros-env python bench/node.py``.
+Run alone with ``scripts/ros-env python bench/node.py``; the stream part
+alone (500 and 1000 Hz, 3 runs each, and the large call) with
+``scripts/ros-env python bench/node.py --stream-only`` (about 3 minutes).
 """
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -52,6 +60,20 @@ RATES = (100.0, 250.0, 500.0, 1000.0)
 STREAM_PATH = np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.1], [0.8, 0.8, 0.2], [0.0, 0.8, 0.3],
                         [0.0, 0.0, 0.4], [0.8, 0.0, 0.5], [0.8, 0.8, 0.6]])
 STREAM_RADII = np.array([0.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.0])
+#: Rates of the stream-only run (Hz), and the targets of issue 13 there: node-side
+#: publication lateness p99 (s) at the highest rate.
+STREAM_ONLY_RATES = (500.0, 1000.0)
+LATENESS_TARGET = 0.2e-3
+#: The stream while a large plan-only call is answered: rate (Hz), the plan's waypoints and
+#: its update_rate (Hz; a 10,000-waypoint plan has more than MAX_SETPOINTS at 250 Hz, since
+#: each corner takes a tenth of a second or more), the longest lateness allowed (s).
+BUSY_RATE = 250.0
+BUSY_WAYPOINTS = 10000
+BUSY_PLAN_RATE = 100.0
+BUSY_TARGET = 5e-3
+#: The node's line at the end of each stream (pickplace_ros/setpoints.py).
+LATENESS_LINE = re.compile(r'stream finished: (\d+) setpoints.*publication lateness median '
+                           r'([-\d.naninf]+), p99 ([-\d.naninf]+), max ([-\d.naninf]+) ms')
 
 
 def _percentiles(x):
@@ -132,7 +154,59 @@ def _start_recorder(domain, out):
     return proc
 
 
-def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII):
+def node_lateness(session, seen, timeout=10.0):
+    """
+    Return (median, p99, max) s of the node's next 'stream finished' line after seen lines.
+
+    session: the PlannerSession whose node's stderr is read; nan if no new
+    line came within timeout s.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        found = LATENESS_LINE.findall(session.process.output()[1])
+        if len(found) > seen:
+            return tuple(float(x) * 1e-3 for x in found[seen][1:])
+        if time.monotonic() > deadline:
+            return (float('nan'),) * 3
+        time.sleep(0.1)
+
+
+def _finished_lines(session):
+    """Return how many 'stream finished' lines the node has written (0 without a session)."""
+    return len(LATENESS_LINE.findall(session.process.output()[1])) if session else 0
+
+
+def _set_rate(client, rate):
+    result = client.set_parameters({'update_rate': float(rate)})['update_rate']
+    if not result.successful:
+        raise RuntimeError(f'update_rate {rate}: {result.reason}')
+
+
+def _recorded(domain, run_stream, timeout):
+    """
+    Record the node's setpoints in a child process while run_stream() runs; return both.
+
+    run_stream() starts the stream and returns what it wants returned; the
+    recording ends when the setpoints have stopped for 1 s.  Returns
+    (run_stream's result, the recorded arrays t, stamp, sent, arrival).
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, 'stream.npz')
+        proc = _start_recorder(domain, out)
+        try:
+            result = run_stream()
+            proc.wait(timeout)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(5.0)
+        if proc.returncode != 0:
+            raise RuntimeError(f'setpoint recorder failed (exit status {proc.returncode})')
+        with np.load(out) as data:
+            return result, {key: data[key] for key in data.files}
+
+
+def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII, session=None):
     """
     Execute one plan at update_rate = rate (Hz) and record its stream; return a dict.
 
@@ -145,27 +219,20 @@ def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII):
     time, s, from the middleware's source timestamps), pub_gap (median, p99,
     max of the intervals between publication times, s), drift (see
     _drift, s), motion (s), gaps (all inter-arrival times, s, for the
-    histogram).
+    histogram), lateness (median, p99, max of the node's own publication
+    lateness, s: nan without session, the PlannerSession of the node).
     """
-    result = client.set_parameters({'update_rate': float(rate)})['update_rate']
-    if not result.successful:
-        raise RuntimeError(f'update_rate {rate}: {result.reason}')
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, 'stream.npz')
-        proc = _start_recorder(domain, out)
-        try:
-            response = client.plan(make_request(path, radii, execute=True), timeout=30.0)
-            if not response.success:
-                raise RuntimeError(f'plan_path failed: {response.message}')
-            proc.wait(response.motion_time + 60.0)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait(5.0)
-        if proc.returncode != 0:
-            raise RuntimeError(f'setpoint recorder failed (exit status {proc.returncode})')
-        with np.load(out) as data:
-            rec = {key: data[key] for key in data.files}
+    _set_rate(client, rate)
+    seen = _finished_lines(session)
+
+    def run_stream():
+        response = client.plan(make_request(path, radii, execute=True), timeout=30.0)
+        if not response.success:
+            raise RuntimeError(f'plan_path failed: {response.message}')
+        return response
+
+    response, rec = _recorded(domain, run_stream, 120.0)
+    lateness = node_lateness(session, seen) if session else (float('nan'),) * 3
     expected = messages.trajectory_to_arrays(response.trajectory)['t']
     t = rec['t']
     arrival = rec['arrival']
@@ -187,7 +254,84 @@ def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII):
         'motion': response.motion_time, 'gaps': gaps[:-1],
         't': t, 'delays': arrival - setpoint_time,
         'publish_lags': publish if len(publish) else np.full(t.size, np.nan),
+        'lateness': lateness,
     }
+
+
+def _once_in_order(t, rate):
+    """Return True if the stream's times (K,) s are k / rate for k = 0, 1, ... then the end."""
+    k = np.round(np.asarray(t[:-1]) * rate).astype(np.int64)
+    return bool(len(t) > 1 and k[0] == 0 and np.all(np.diff(k) == 1)
+                and np.allclose(t[:-1], k / rate, rtol=0.0, atol=1e-9) and t[-1] > t[-2])
+
+
+def busy_plan_path(n=BUSY_WAYPOINTS, seed=13):
+    """Return (waypoints (n, 3) m, radii (n,) m): a random walk of 2-4 mm steps, stops at each."""
+    return walk(n, 3, 0.002, 0.004, np.random.default_rng(seed)), np.zeros(n)
+
+
+def stream_while_planning(client, domain, session, rate=BUSY_RATE, waypoints=BUSY_WAYPOINTS):
+    """
+    Stream at rate Hz while the node answers a plan-only call of waypoints; return a dict.
+
+    The stream (the loop of STREAM_PATH, 8 times: about 45 s) starts; then
+    update_rate is set to BUSY_PLAN_RATE (the running stream keeps its
+    rate) and the plan-only call is made; when it has been answered, ~/stop
+    ends the stream.  Keys: rate, waypoints, points (setpoints in the
+    answer), call (its round trip, s), once_in_order (bool: every k once,
+    in order, then the rest), during (setpoints due while the call ran),
+    delay_max (their largest arrival delay, s), lateness (the node's
+    median, p99, max publication lateness over the whole stream, s), load.
+    """
+    _set_rate(client, rate)
+    seen = _finished_lines(session)
+    loop = np.vstack([STREAM_PATH[:-1] + [0.0, 0.0, 0.5 * i] for i in range(8)]
+                     + [STREAM_PATH[-1:] + [0.0, 0.0, 3.5]])
+    loop_radii = np.r_[0.0, np.full(len(loop) - 2, 0.1), 0.0]
+    pts, radii = busy_plan_path(waypoints)
+    big_request = make_request(pts, radii)
+    timing = {}
+
+    def run_stream():
+        started = client.plan(make_request(loop, loop_radii, execute=True), timeout=30.0)
+        if not started.success:
+            raise RuntimeError(f'plan_path failed: {started.message}')
+        _set_rate(client, BUSY_PLAN_RATE)
+        timing['start'] = time.time()
+        answer = client.plan(big_request, timeout=600.0)
+        timing['end'] = time.time()
+        if not answer.success:
+            raise RuntimeError(f'plan_path ({waypoints} waypoints) failed: {answer.message}')
+        client.stop()
+        return answer
+
+    answer, rec = _recorded(domain, run_stream, 900.0)
+    lateness = node_lateness(session, seen)
+    due = rec['stamp'] + rec['t']
+    during = (due >= timing['start']) & (due <= timing['end'])
+    delays = rec['arrival'] - due
+    return {'rate': rate, 'waypoints': waypoints, 'points': len(answer.trajectory.points),
+            'call': timing['end'] - timing['start'],
+            'once_in_order': _once_in_order(rec['t'], rate),
+            'during': int(np.sum(during)),
+            'delay_max': float(np.max(delays[during])) if np.any(during) else float('nan'),
+            'lateness': lateness, 'load': os.getloadavg()[0]}
+
+
+def busy_table(row):
+    """Return the stream_while_planning row as Markdown lines (times in ms)."""
+    median, p99, worst = (x * 1e3 for x in row['lateness'])
+    ok = row['once_in_order'] and worst <= BUSY_TARGET * 1e3
+    return [
+        '| stream [Hz] | plan-only call | setpoints in its answer | call [s] | load '
+        '| setpoints due during the call | every k once, in order | node lateness median / '
+        'p99 / max [ms] | largest arrival delay during the call [ms] '
+        f'| none later than {BUSY_TARGET * 1e3:g} ms at the node |',
+        '|---:|---|---:|---:|---:|---:|---|---|---:|---|',
+        f'| {row["rate"]:g} | {row["waypoints"]:,} waypoints at {BUSY_PLAN_RATE:g} Hz '
+        f'| {row["points"]} | {row["call"]:.2f} | {row["load"]:.1f} | {row["during"]} '
+        f'| {"yes" if row["once_in_order"] else "no"} | {median:.3f} / {p99:.3f} / {worst:.3f} '
+        f'| {row["delay_max"] * 1e3:.3f} | {"yes" if ok else "no"} |']
 
 
 def conversion_cost(client, n, seed=11, repeat=5):
@@ -244,6 +388,11 @@ def published_on_time(row):
     return row['publish'][1] < 1.0 / row['rate']
 
 
+def punctual(row):
+    """Return True if the node's own publication lateness p99 is at most LATENESS_TARGET."""
+    return row.get('lateness', [np.nan] * 3)[1] <= LATENESS_TARGET
+
+
 def _drift(delays):
     """Return the median of the last tenth of delays minus that of the first tenth (s)."""
     delays = np.asarray(delays, float)
@@ -253,20 +402,56 @@ def _drift(delays):
     return float(np.median(delays[-k:]) - np.median(delays[:k]))
 
 
-def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print):
+def stream_runs(session, domain, rates, repeats, progress=print):
+    """Stream repeats times at each of rates (Hz) from session's node; return the rows."""
+    streams = []
+    for rate in rates:
+        for run_number in range(1, repeats + 1):
+            row = stream(session.client, domain, rate, session=session)
+            row['run'] = run_number
+            row['load'] = os.getloadavg()[0]
+            streams.append(row)
+            progress(f'  node: stream {rate:6.0f} Hz run {run_number}: '
+                     f'{row["received"]}/{row["expected"]} setpoints, '
+                     f'missing {row["missing"]}, repeated {row["repeated"]}, '
+                     f'gap p99 {row["gap"][1] * 1e3:.3f} ms, '
+                     f'delay p99 {row["delay"][1] * 1e3:.3f} ms, '
+                     f'node lateness p99 {row["lateness"][1] * 1e3:.3f} ms')
+    return streams
+
+
+def busy_run(session, domain, progress=print):
+    """Measure stream_while_planning on session's node; return its row."""
+    progress(f'  node: stream at {BUSY_RATE:g} Hz while a {BUSY_WAYPOINTS:,}-waypoint plan-only '
+             'call is answered ...')
+    row = stream_while_planning(session.client, domain, session)
+    progress(f'  node: the call took {row["call"]:.2f} s ({row["points"]} setpoints); node '
+             f'lateness max {row["lateness"][2] * 1e3:.3f} ms, arrival delay max '
+             f'{row["delay_max"] * 1e3:.3f} ms')
+    return row
+
+
+def _session(progress):
+    """Start the node on a domain of its own, localhost only; return (session, domain)."""
+    domain = pick_domain_id()
+    # This process's own participant must also stay on localhost and on that domain.
+    os.environ.update(isolated_env(domain))
+    progress(f'  node: starting pickplace_planner (ROS_DOMAIN_ID={domain}, localhost only)')
+    return PlannerSession(domain, name='pickplace_bench'), domain
+
+
+def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print, busy=None):
     """
     Start the node, run the benchmarks, stop it; return (round trips, conversions, streams).
 
     Each rate is streamed repeats times, one after the other (rows keep
     their 'run' number, 1-based), since one run on a shared machine can
-    catch a load spike from outside.
+    catch a load spike from outside.  busy: a list to append the
+    stream_while_planning row to (None: not measured).
     """
-    domain = pick_domain_id()
-    # This process's own participant must also stay on localhost and on that domain.
-    os.environ.update(isolated_env(domain))
-    progress(f'  node: starting pickplace_planner (ROS_DOMAIN_ID={domain}, localhost only)')
-    trips, streams = [], []
-    with PlannerSession(domain, name='pickplace_bench') as session:
+    session, domain = _session(progress)
+    trips = []
+    with session:
         client = session.client
         client.set_parameters({'update_rate': 100.0})
         for n in (10, 100):
@@ -280,20 +465,23 @@ def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print):
             progress(f'  node: response of {row["points"]} setpoints: serialise '
                      f'{row["serialize"] * 1e3:.1f} ms, '
                      f'deserialise {row["deserialize"] * 1e3:.1f} ms')
-        for rate in rates:
-            for run_number in range(1, repeats + 1):
-                row = stream(client, domain, rate)
-                row['run'] = run_number
-                row['load'] = os.getloadavg()[0]
-                streams.append(row)
-                progress(f'  node: stream {rate:6.0f} Hz run {run_number}: '
-                         f'{row["received"]}/{row["expected"]} setpoints, '
-                         f'missing {row["missing"]}, repeated {row["repeated"]}, '
-                         f'gap p99 {row["gap"][1] * 1e3:.3f} ms, '
-                         f'delay p99 {row["delay"][1] * 1e3:.3f} ms')
+        streams = stream_runs(session, domain, rates, repeats, progress)
+        if busy is not None:
+            busy.append(busy_run(session, domain, progress))
         status = session.close()
     progress(f'  node: stopped (exit status {status})')
     return trips, conversions, streams
+
+
+def run_streams(rates=STREAM_ONLY_RATES, repeats=3, progress=print):
+    """Start the node, measure only its stream (rates, then the busy node); return both."""
+    session, domain = _session(progress)
+    with session:
+        streams = stream_runs(session, domain, rates, repeats, progress)
+        busy = busy_run(session, domain, progress)
+        status = session.close()
+    progress(f'  node: stopped (exit status {status})')
+    return streams, busy
 
 
 def round_trip_table(trips, conversions):
@@ -314,9 +502,9 @@ def stream_table(streams):
     """Return the stream table as Markdown lines (times in ms)."""
     lines = ['| rate [Hz] | run | load | setpoints | missing | repeated | inter-arrival median / '
              'p99 / max [ms] | publication interval median / p99 / max [ms] | delay median / '
-             'p99 / max [ms] | publication lag median / p99 / max [ms] | delay build-up [ms] '
-             '| holds the rate | p99 delay < 1 period |',
-             '|---:|---:|---:|---:|---:|---:|---|---|---|---|---:|---|---|']
+             'p99 / max [ms] | publication lag median / p99 / max [ms] | node lateness median '
+             '/ p99 / max [ms] | delay build-up [ms] | holds the rate | p99 delay < 1 period |',
+             '|---:|---:|---:|---:|---:|---:|---|---|---|---|---|---:|---|---|']
 
     def triple(x):
         return ' / '.join(f'{v * 1e3:.3f}' for v in x)
@@ -326,7 +514,7 @@ def stream_table(streams):
         lines.append(f'| {r["rate"]:g} | {r.get("run", 1)} | {r.get("load", float("nan")):.1f} | '
                      f'{r["received"]}/{r["expected"]} | {r["missing"]} | {r["repeated"]} | '
                      f'{triple(r["gap"])} | {triple(r["pub_gap"])} | {triple(r["delay"])} | '
-                     f'{triple(r["publish"])} | '
+                     f'{triple(r["publish"])} | {triple(r.get("lateness", [np.nan] * 3))} | '
                      f'{r["drift"] * 1e3:.3f} | {reason} | {"yes" if on_time(r) else "no"} |')
     return lines
 
@@ -356,7 +544,10 @@ def stream_verdict(streams):
         lines.append(f'- {rate:g} Hz: holds the rate in {held}/{len(sel)} runs; p99 delay below '
                      f'one period ({1e3 / rate:g} ms) in {timely}/{len(sel)} runs (worst p99 '
                      f'{max(r["delay"][1] for r in sel) * 1e3:.2f} ms); published with a p99 '
-                     f'lag below one period in {published}/{len(sel)} runs.')
+                     f'lag below one period in {published}/{len(sel)} runs; node-side '
+                     f'publication lateness p99 at most {LATENESS_TARGET * 1e3:g} ms in '
+                     f'{sum(punctual(r) for r in sel)}/{len(sel)} runs (worst p99 '
+                     f'{max(r.get("lateness", [np.nan] * 3)[1] for r in sel) * 1e3:.3f} ms).')
         if 2 * held < len(sel):
             slipped.append(rate)
         if 2 * timely < len(sel):
@@ -416,11 +607,19 @@ def main(argv=None):
     parser.add_argument('--calls', type=int, default=100)
     parser.add_argument('--repeats', type=int, default=3, help='streams per rate')
     parser.add_argument('--plot', default='')
+    parser.add_argument('--stream-only', action='store_true',
+                        help='only the stream: 500 and 1000 Hz, then during a large call')
     parser.add_argument('--record', default='', help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.record:
         return record_main(args.domain, args.record)
+    if args.stream_only:
+        streams, busy = run_streams(repeats=args.repeats)
+        print('\n'.join(stream_table(streams)))
+        print('\n'.join(stream_verdict(streams)))
+        print('\n'.join(busy_table(busy)))
+        return streams, busy
     trips, conversions, streams = run(args.calls, repeats=args.repeats)
     print('\n'.join(round_trip_table(trips, conversions)))
     print('\n'.join(stream_table(streams)))

@@ -310,9 +310,10 @@ class Motion:
                 stream = self._running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                # Twice the measured cost, growing by that again per retry (not doubling: the
-                # publisher does not wait, and a margin past the end stops nothing).
-                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * (1 + attempt)
+                # Twice the cost (the guess, then the last one measured), more only from the
+                # third try on: the publisher does not wait, and a margin past the end stops
+                # nothing.
+                margin = (2.0 * self._stop_cost + 1.0 / stream.rate) * max(1, attempt)
                 t_stop = stream.stop_time(self._streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()

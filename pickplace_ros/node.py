@@ -27,15 +27,18 @@ interface and the parts:
 - parameters: the parameters, their checks and the Config snapshot;
 - requests: request to plan (ROS checks, the planner call, its errors);
 - streaming: a stream's samples, when each is due, replacing its tail;
-- setpoints: the ~/setpoints publisher and its timer;
+- setpoints: the running stream handed to the setpoint publisher, a
+  process of its own (setpoint_process, over publisher_link) that
+  publishes each setpoint at its due time whatever this process does;
 - motion: the running stream, the goal queue and the stop;
 - actions: the ~/execute_path action server over motion;
 - views: the latched topics; spinning: executor and signal handling.
 
 Threading: the plan service, the stop service, the action server, the
-setpoint timer, the views and the parameter services sit in separate
-callback groups of a thread-pool executor, so plan-only calls, goals and
-parameter changes are served while a trajectory streams.
+views and the parameter services sit in separate callback groups of a
+thread-pool executor, so plan-only calls, goals and parameter changes are
+served while a trajectory streams; the setpoint publisher's events (a
+goal's phases, a stream's end) come from a thread of their own.
 """
 
 import gc
@@ -63,13 +66,13 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 NODE_NAME = 'pickplace_planner'
-#: Threads of the executor: timer, plan service, stop, views, parameters, a goal's execute
-#: callback, goal and cancel requests.
+#: Threads of the executor: plan service, stop, views, parameters, a goal's execute callback,
+#: goal and cancel requests.
 THREADS = 6
 #: Full (generation 2) garbage collections only after this many generation-1 ones (Python's
 #: default is 10).  A large plan builds ~10 objects per setpoint; with the default every few
 #: 100,000 of them start a full collection, a pause of up to ~0.2 s that grows with the heap
-#: and holds the interpreter lock, so the setpoint timer waits.  The node's objects are
+#: and holds the interpreter lock, so every other callback waits.  The node's objects are
 #: acyclic (reference counting frees them); generations 0 and 1 still run as usual.
 GC_FULL_AFTER = 1000
 
@@ -173,8 +176,8 @@ class PlannerNode(Node):
 def main(args=None):
     """Run the node until SIGINT or SIGTERM (any number, at any moment); return the status."""
     shutdown = ShutdownRequest().install()
-    # Callbacks share one interpreter lock: switch threads every 1 ms (default 5 ms)
-    # so that planning in a service thread delays the setpoint timer less.
+    # Callbacks share one interpreter lock: switch threads every 1 ms (default 5 ms) so that
+    # planning in a service thread delays the others (stop, feedback, plan-only calls) less.
     sys.setswitchinterval(0.001)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:

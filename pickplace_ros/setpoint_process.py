@@ -71,9 +71,9 @@ class PacedStream:
     """
     One stream as the publisher holds it: arrays, due times, what is out, its lateness.
 
-    sid: the node's number for it; times (K,) s, sample ((field names,
-    arrays) of a PoseSample, (K, ...) each); starts (K,) bool or None: the samples whose publication the
-    node wants to hear of (a goal's phases).
+    sid: the node's number for it; times (K,) s; sample: (field names,
+    arrays) of a PoseSample, (K, ...) each; starts: (K,) bool or None, the
+    samples whose publication the node wants to hear of (a goal's phases).
     """
 
     def __init__(self, sid, t0_ns, frame_id, joint_name, times, sample, starts):

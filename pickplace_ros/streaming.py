@@ -59,7 +59,7 @@ def next_start_ns(end_ns, rate):
 
 
 def due_times_ns(t0_ns, times):
-    """Return the due times (K,) int64 ns on the node clock of samples at times (K,) s from t0_ns."""
+    """Return the due times (K,) int64 ns (node clock) of samples at times (K,) s after t0_ns."""
     return t0_ns + np.round(np.asarray(times, dtype=float) * 1e9).astype(np.int64)
 
 

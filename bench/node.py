@@ -122,9 +122,14 @@ def record_main(domain, out, timeout=120.0):
 
     Prints 'ready' once the subscription is matched, records until no
     setpoint came for 1 s after the first one, and saves t, stamp, sent and
-    arrival (arrival on the system clock, s).
+    arrival (arrival on the system clock, s).  It runs under SCHED_FIFO
+    where allowed, as a controller would (setpoint_process.request_realtime):
+    the delays are then the node's and the middleware's, not the wait of a
+    normal process for a core on a busy machine.
     """
     os.environ.update(isolated_env(domain))
+    from pickplace_ros.setpoint_process import request_realtime
+    request_realtime()  # before rclpy: its threads inherit it
     from pickplace_ros.client import PlannerClient
 
     with PlannerClient(domain, name='pickplace_bench_recorder') as client:

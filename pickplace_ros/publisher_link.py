@@ -92,6 +92,9 @@ class PublisherLink:
         self._on_gone = on_gone
         self._closing = False
         self._ready = threading.Event()
+        #: The process's scheduling, as it reports it when ready (see setpoint_process).
+        self.scheduling = ''
+
         self._thread = threading.Thread(target=self._read_events, name='setpoint events',
                                         daemon=True)
         self._thread.start()
@@ -133,6 +136,7 @@ class PublisherLink:
             except (EOFError, OSError):
                 break
             if event[0] == 'ready':
+                self.scheduling = event[1]
                 self._ready.set()
             else:
                 self._on_event(event)

@@ -25,7 +25,7 @@ held up go out at once, in order, each once.
 
 The node (pickplace_ros.publisher_link) starts it with three file
 descriptors: commands (a duplex socket: 'start', 'tail' (answered),
-'halt' (answered), 'exit'), events (to the node: 'ready', 'phase' at the
+'halt' (answered), 'exit'), events (to the node: 'ready' (with the scheduling it got), 'phase' at the
 samples the node asked for, 'end' with the publication lateness), and
 counter (8 shared bytes: stream id << 32 | samples published), so the node
 knows at any moment what is out without waiting for an event.
@@ -38,6 +38,7 @@ import ctypes
 import gc
 import mmap
 from multiprocessing.connection import Connection
+import os
 import select
 import signal
 import sys
@@ -46,11 +47,17 @@ import time
 import numpy as np
 from pickplace_ros import messages
 from pickplace_ros import streaming
+from rclpy.serialization import serialize_message
 
 #: prctl option: the timer slack of this thread (Linux; default 50 us, the wake-up's lateness).
 PR_SET_TIMERSLACK = 29
 #: Timer slack asked for, ns.
 TIMER_SLACK_NS = 1000
+#: Real-time priority (SCHED_FIFO) asked for, where allowed: low among real-time tasks (kernel
+#: threads and drivers sit at 50 and above).  With the default policy a woken process waits
+#: its turn behind every runnable one: on 2 busy cores the wake-up came 3.5 ms late at p99,
+#: against 0.03 ms under SCHED_FIFO (a 1 kHz select() loop, load average 10).
+REALTIME_PRIORITY = 10
 #: Percentiles of the publication lateness reported at the end of a stream.
 LATENESS_PERCENTILES = (50.0, 99.0, 100.0)
 
@@ -100,13 +107,18 @@ class PacedStream:
         return self.next < len(self.times)
 
     def message(self, index):
-        """Return the setpoint message of sample index (built once, ahead of its time)."""
+        """
+        Return the setpoint message of sample index, serialised (built once, ahead of its time).
+
+        Serialised: at the deadline publish() only hands bytes to the
+        middleware (16 us here, against 60 us converting a message).
+        """
         if self._message is None or self._message[0] != index:
             point = messages.pose_trajectory_points(
                 self.times[index:index + 1], type(self.sample)(
                     *(a[index:index + 1] for a in self.sample)))[0]
-            self._message = index, messages.setpoint_message(self.header, self.joint_names,
-                                                             point)
+            self._message = index, serialize_message(
+                messages.setpoint_message(self.header, self.joint_names, point))
         return self._message[1]
 
     def replace_tail(self, first, t_stop, times, sample, starts):
@@ -193,6 +205,21 @@ class Pacer:
         return kind != 'exit'
 
 
+def request_realtime(priority=REALTIME_PRIORITY):
+    """
+    Put this process's thread (and the threads it starts later) under SCHED_FIFO at priority.
+
+    Returns what it got, as text: 'SCHED_FIFO priority <n>', or the default
+    policy and why (no permission: neither root nor CAP_SYS_NICE nor an
+    rtprio limit; another system).
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError) as exc:
+        return f'default scheduling (SCHED_FIFO refused: {exc})'
+    return f'SCHED_FIFO priority {priority}'
+
+
 def _quiet_timer_slack():
     """Ask the kernel to wake this thread within TIMER_SLACK_NS of a timeout (Linux)."""
     try:
@@ -213,6 +240,8 @@ def main(argv=None):
     parser.add_argument('--node', required=True)
     parser.add_argument('--namespace', default='/')
     args = parser.parse_args(argv)
+    # Before rclpy: the middleware's threads inherit the policy.
+    scheduling = request_realtime()
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -230,7 +259,7 @@ def main(argv=None):
         publisher = node.create_publisher(MultiDOFJointTrajectory, args.topic, SETPOINT_QOS)
         _quiet_timer_slack()
         gc.freeze()
-        events.send(('ready',))
+        events.send(('ready', scheduling))
         Pacer(publisher, commands, events, counter).run()
     except (BrokenPipeError, ConnectionResetError):
         pass  # the node is gone

@@ -50,6 +50,8 @@ class SetpointStreamer:
         except PublisherGone:
             self._link.close()
             raise
+        node.get_logger().info(f'setpoint publisher: process {self._link.process.pid}, '
+                               f'{self._link.scheduling}')
 
     def now_ns(self):
         """Return the node clock's time, ns."""

@@ -71,6 +71,8 @@ BUSY_RATE = 250.0
 BUSY_WAYPOINTS = 10000
 BUSY_PLAN_RATE = 100.0
 BUSY_TARGET = 5e-3
+#: How long the node may take to end, s: after a large plan it frees its objects for seconds.
+CLOSE_TIMEOUT = 60.0
 #: The node's line at the end of each stream (pickplace_ros/setpoints.py).
 LATENESS_LINE = re.compile(r'stream finished: (\d+) setpoints.*publication lateness median '
                            r'([-\d.naninf]+), p99 ([-\d.naninf]+), max ([-\d.naninf]+) ms')
@@ -473,7 +475,7 @@ def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print, busy=None)
         streams = stream_runs(session, domain, rates, repeats, progress)
         if busy is not None:
             busy.append(busy_run(session, domain, progress))
-        status = session.close()
+        status = session.close(timeout=CLOSE_TIMEOUT)
     progress(f'  node: stopped (exit status {status})')
     return trips, conversions, streams
 
@@ -484,7 +486,7 @@ def run_streams(rates=STREAM_ONLY_RATES, repeats=3, progress=print):
     with session:
         streams = stream_runs(session, domain, rates, repeats, progress)
         busy = busy_run(session, domain, progress)
-        status = session.close()
+        status = session.close(timeout=CLOSE_TIMEOUT)
     progress(f'  node: stopped (exit status {status})')
     return streams, busy
 
@@ -573,7 +575,7 @@ def stream_verdict(streams):
                     'the setpoints all arrive, but 1 % of them a period late or more.')
         if node_late:
             summary += (f' At {_hz(node_late)} Hz the node itself published them that late '
-                        '(the jitter of its Python timer on the shared cores).')
+                        '(its setpoint publisher held up on the shared cores).')
         rest = [r for r in late if r not in node_late]
         if rest:
             summary += (f' At {_hz(rest)} Hz the node published them on time, so the lateness '

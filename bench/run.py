@@ -244,7 +244,7 @@ def planning_section(times, sample_time, seg):
     return lines
 
 
-def node_section(trips, conversions, streams):
+def node_section(trips, conversions, streams, busy=None):
     """Return the Markdown lines of the node section."""
     runs = max(r.get('run', 1) for r in streams)
     lines = [
@@ -277,9 +277,12 @@ def node_section(trips, conversions, streams):
         f'3-D loop), {runs} run{"s" if runs != 1 else ""} per rate one after the other (load: '
         'the 1-minute load average '
         "at the end of the run). Delay: arrival (system clock) minus the setpoint's time "
-        '`header.stamp + time_from_start`; negative when a setpoint goes out early (the node '
-        "publishes up to half a period ahead). Publication lag: the middleware's source "
-        "timestamp (the node's publication time) minus the setpoint's time; publication "
+        '`header.stamp + time_from_start`, which is when the node\'s setpoint publisher (a '
+        'process of its own, SCHED_FIFO where allowed) publishes it; the recording '
+        'subscriber also runs under SCHED_FIFO where allowed, as a controller would. '
+        "Publication lag: the middleware's source "
+        "timestamp (the node's publication time) minus the setpoint's time; node lateness: "
+        "the node's own record of each publish() return minus its due time; publication "
         'interval: between successive source timestamps, so the node side and the receiving '
         'side can be told apart. Delay build-up: median delay of the last tenth '
         'of the setpoints minus that of the first tenth. A run holds the rate when every '
@@ -291,6 +294,13 @@ def node_section(trips, conversions, streams):
     lines += node.stream_table(streams)
     lines += [''] + node.stream_verdict(streams)
     lines += ['', '![inter-arrival histograms](stream_interarrival.png)']
+    for row in busy or ():
+        lines += ['', '#### While the node answers a large plan-only call', '',
+                  f'A stream at {row["rate"]:g} Hz runs while the node plans, samples, converts '
+                  f'and sends a {row["waypoints"]:,}-waypoint plan-only answer (rclpy converts '
+                  'it holding the interpreter lock of the node process, not of its setpoint '
+                  'publisher); then ~/stop ends the stream.', '']
+        lines += node.busy_table(row)
     return lines
 
 
@@ -417,8 +427,8 @@ def optimum_section(rows, refs):
 
 
 def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
-                 filename):
-    """Write docs/benchmarks.md."""
+                 filename, busy=None):
+    """Write docs/benchmarks.md (busy: node.run's stream_while_planning rows)."""
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     load = ', '.join(f'{x:.2f}' for x in info['load'])
     load_end = ', '.join(f'{x:.2f}' for x in os.getloadavg())
@@ -449,7 +459,7 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
     lines += motion_section(rows) + ['']
     lines += optimum_section(rows, refs) + ['']
     lines += planning_section(times, sample_time, seg) + ['']
-    lines += node_section(trips, conversions, streams) + ['']
+    lines += node_section(trips, conversions, streams, busy) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines))
 
@@ -488,12 +498,14 @@ def main(argv=None):
              f'per segment (ratio {seg["ratio"]:.1f})')
 
     progress('node: service round trip and setpoint stream')
-    trips, conversions, streams = node.run(args.calls, repeats=args.repeats, progress=progress)
+    busy = []
+    trips, conversions, streams = node.run(args.calls, repeats=args.repeats, progress=progress,
+                                           busy=busy)
     node.plot(streams, os.path.join(DOCS, 'stream_interarrival.png'))
 
     report = os.path.join(DOCS, 'benchmarks.md')
     write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
-                 time.monotonic() - progress.start, report)
+                 time.monotonic() - progress.start, report, busy)
     print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')
     return 0

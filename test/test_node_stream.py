@@ -19,11 +19,15 @@ Each test waits for its own stream to end, so the module's one node process
 is idle between tests.
 """
 
+import re
+import signal
 import time
 
 import numpy as np
 from pickplace_ros import messages
 from pickplace_ros.client import make_request
+from pickplace_ros.client import NodeProcess
+from pickplace_ros.setpoint_process import PacedStream
 import pytest
 from streamcheck import check_sequence
 from streamcheck import receive_all
@@ -34,6 +38,9 @@ SHORT_RADII = [0.0, 0.03, 0.0]
 #: About 1.6 s of motion: long enough to act on mid-stream.
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 LONG_RADII = [0.0, 0.1, 0.0]
+#: About 3.4 s of motion: a stop from 0.6 s comes to rest well before the end even when the
+#: stop takes its time to compute (the stream does not wait for it).
+STOPPABLE = np.array([[0.0, 0.0, 0.0], [1.5, 0.0, 0.0], [1.5, 1.5, 0.0]])
 
 
 def execute(client, recorder, positions, radii, timeout=None):
@@ -160,7 +167,7 @@ def test_stop_when_idle(client):
 
 def test_stop_mid_stream(client, recorder, limits):
     """Stop brings the stream to rest early, along the planned path, within the limits."""
-    first = client.plan(make_request(LONG, LONG_RADII, execute=True))
+    first = client.plan(make_request(STOPPABLE, LONG_RADII, execute=True))
     assert first.success, first.message
     time.sleep(0.6)
     stopped = client.stop()
@@ -186,3 +193,85 @@ def test_stop_mid_stream(client, recorder, limits):
     step = np.max(np.linalg.norm(np.diff(dense, axis=0), axis=1))
     assert max(gaps) <= step, 'the stop follows the planned path'
     assert not client.stop().success
+
+
+def test_stream_whole_while_a_large_answer_is_built(client, recorder):
+    """
+    A plan-only call of 1,000 waypoints mid-stream leaves the stream whole and unchanged.
+
+    The node converts that answer holding its interpreter lock; the setpoints come from the
+    publisher process all the same: every k once, in order, equal to the executed response.
+    """
+    first = client.plan(make_request(LONG, LONG_RADII, execute=True))
+    assert first.success, first.message
+    steps = np.random.default_rng(5).normal(size=(999, 3))
+    steps *= (0.003 / np.linalg.norm(steps, axis=1))[:, None]
+    large = client.plan(make_request(np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])),
+                        timeout=120.0)
+    assert large.success, large.message
+    recorded = receive_all(recorder, first, timeout=first.motion_time + 120.0)
+    msgs, _ = recorder.snapshot()
+    check_stream(recorded, msgs, first, 100.0, LONG[-1])
+
+
+# ------------------------------------------------------------------ the publisher process
+
+def _publisher_pid(node, timeout=60.0):
+    """Return the pid of a NodeProcess's setpoint publisher process, from the node's log."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        found = re.findall(r'setpoint publisher: process (\d+)', node.output()[1])
+        if found:
+            return int(found[0])
+        time.sleep(0.1)
+    raise AssertionError(f'no publisher process in the log: {node.output()[1][-2000:]}')
+
+
+def _ends(pid, timeout=30.0):
+    """Return True if process pid ends (or is a zombie) within timeout s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            with open(f'/proc/{pid}/stat') as stat:
+                if stat.read().rsplit(')', 1)[1].split()[0] == 'Z':
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL])
+def test_publisher_process_ends_with_the_node(ros_domain_id, sig):
+    """The publisher ends when the node does: by SIGINT (cleanly) or killed (end of file)."""
+    # A name of its own: the module's node keeps serving the other tests meanwhile.
+    with NodeProcess(ros_domain_id, ['-r', '__node:=pickplace_planner_ends']) as other:
+        pid = _publisher_pid(other)
+        assert not _ends(pid, timeout=0.5), 'the publisher runs with the node'
+        status = other.stop(sig, timeout=30.0)
+        assert _ends(pid), f'publisher process {pid} outlived the node'
+    assert status == (0 if sig == signal.SIGINT else -signal.SIGKILL)
+    if sig == signal.SIGINT:
+        assert 'Traceback' not in ''.join(other.output())
+
+
+def test_paced_stream_takes_a_tail_only_before_it_is_late():
+    """The publisher's copy of a stream: a stop's tail replaces only what is not out."""
+    fields = ('position', 'linear_velocity')
+    times = np.arange(10) / 10.0
+    old = (np.arange(30.0).reshape(10, 3), np.zeros((10, 3)))
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, (fields, old), None)
+    assert stream.due_ns[3] == 10**9 + 300_000_000
+    stream.next = 5
+    tail_times = np.arange(3, 8) / 10.0
+    tail = (np.full((5, 3), -1.0), np.ones((5, 3)))
+    # Sample 4 (0.4 s) is out: a stop from 0.35 s is late, from 0.45 s it is taken at 5.
+    assert stream.replace_tail(3, 0.35, tail_times, (fields, tail), None) is None
+    assert stream.replace_tail(3, 0.45, tail_times, (fields, tail), None) == 5
+    np.testing.assert_array_equal(stream.times, np.arange(8) / 10.0)
+    np.testing.assert_array_equal(stream.sample.position[:5], old[0][:5])
+    np.testing.assert_array_equal(stream.sample.position[5:], np.full((3, 3), -1.0))
+    assert len(stream.due_ns) == len(stream.lateness) == 8 and stream.pending
+    # Not from before the samples the node counted as out (first > next): refused.
+    later = tuple(a[3:] for a in tail)
+    assert stream.replace_tail(6, 0.65, tail_times[3:], (fields, later), None) is None

@@ -35,10 +35,9 @@ class SetpointStreamer:
         self._node = node
         self._lock = lock
         self._on_error = on_error
-        self._sid = 0
-        self.stream = None
-        self.on_phase = None
-        self.on_end = None
+        self._sid = 0  # the number of the last stream started
+        #: The running (or last) Stream; the callbacks (see the class docstring).
+        self.stream = self.on_phase = self.on_end = None
         self._link = PublisherLink(node.resolve_topic_name('~/setpoints'),
                                    f'{node.get_name()}_setpoints', node.get_namespace(),
                                    self._on_event, self._on_gone)

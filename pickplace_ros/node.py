@@ -43,10 +43,12 @@ goal's phases, a stream's end) come from a thread of their own.
 
 import gc
 import sys
+import threading
 import traceback
 
 from pickplace_interfaces.srv import PlanPath
 from pickplace_ros import messages
+from pickplace_ros import streaming
 from pickplace_ros.actions import GoalServer
 from pickplace_ros.motion import Motion
 from pickplace_ros.parameters import NodeParameters
@@ -83,6 +85,9 @@ class PlannerNode(Node):
     def __init__(self, node_name=NODE_NAME, **kwargs):
         super().__init__(node_name, **kwargs)
         self.settings = NodeParameters(self, self._log_exception)
+        # Meanwhile the setpoint publisher process starts (Motion waits for it).
+        warm_up = threading.Thread(target=streaming.warm_up_stop, name='warm up the stop')
+        warm_up.start()
         self.views = Views(self, MutuallyExclusiveCallbackGroup(), self._log_exception)
         self.motion = Motion(self, MutuallyExclusiveCallbackGroup(), self.views,
                              self._log_exception)
@@ -95,6 +100,7 @@ class PlannerNode(Node):
         # (which waits for its motion) holds nothing up.
         self.goals = GoalServer(self, self.motion, self.settings.config,
                                 MutuallyExclusiveCallbackGroup(), self._log_exception)
+        warm_up.join()
         config = self.settings.config()
         self.get_logger().info(
             f'ready: {self.resolve_service_name("~/plan_path")}, update_rate '

@@ -115,6 +115,10 @@ class PublisherLink:
         self._commands.send(('start', sid, t0_ns, frame_id, joint_name, times,
                              plain(sample), starts))
 
+    def hold(self, sid, t_stop, until_ns):
+        """Keep samples of stream sid past t_stop (s) back until until_ns at most (a stop)."""
+        self._commands.send(('hold', sid, t_stop, until_ns))
+
     def replace_tail(self, sid, first, t_stop, times, sample, starts):
         """Hand a stop's samples from index first on over; return the publisher's answer."""
         return self._ask(('tail', sid, first, t_stop, times, plain(sample), starts))

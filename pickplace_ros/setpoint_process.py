@@ -24,8 +24,9 @@ simulated), never at a sleep's drift; samples that fell due while it was
 held up go out at once, in order, each once.
 
 The node (pickplace_ros.publisher_link) starts it with three file
-descriptors: commands (a duplex socket: 'start', 'tail' (answered),
-'halt' (answered), 'exit'), events (to the node: 'ready' (with the scheduling it got), 'phase' at the
+descriptors: commands (a duplex socket: 'start', 'hold' (a stop is
+being computed: samples past its start wait, for a bounded time),
+'tail' (answered), 'halt' (answered), 'exit'), events (to the node: 'ready' (with the scheduling it got), 'phase' at the
 samples the node asked for, 'end' with the publication lateness), and
 counter (8 shared bytes: stream id << 32 | samples published), so the node
 knows at any moment what is out without waiting for an event.
@@ -97,9 +98,19 @@ class PacedStream:
         self.sample = sample
         self.starts = starts
         self.due_ns = streaming.due_times_ns(self.t0_ns, times)
+        #: (t_stop s, until ns): a stop from t_stop is being computed; samples past it wait
+        #: for its tail until then at most.
+        self.hold = None
         self.lateness = np.concatenate([lateness, np.zeros(len(times) - len(lateness),
                                                            dtype=np.int64)])
         self._message = None
+
+    def next_due_ns(self):
+        """Return when the next sample goes out, ns: its due time, or later while held."""
+        due = int(self.due_ns[self.next])
+        if self.hold is not None and self.times[self.next] > self.hold[0]:
+            return max(due, self.hold[1])
+        return due
 
     @property
     def pending(self):
@@ -158,7 +169,7 @@ class Pacer:
             stream = self.stream
             wait = None
             if stream is not None and stream.pending:
-                wait = max(0.0, (stream.due_ns[stream.next] - time.time_ns()) * 1e-9)
+                wait = max(0.0, (stream.next_due_ns() - time.time_ns()) * 1e-9)
             if wait is None or wait > 0.0:
                 ready, _, _ = select.select([self._commands], [], [], wait)
                 if ready:
@@ -169,7 +180,7 @@ class Pacer:
                 self._publish_due(stream)
 
     def _publish_due(self, stream):
-        while stream.pending and stream.due_ns[stream.next] <= time.time_ns():
+        while stream.pending and stream.next_due_ns() <= time.time_ns():
             index = stream.next
             self._publisher.publish(stream.message(index))
             stream.lateness[index] = time.time_ns() - stream.due_ns[index]
@@ -180,7 +191,7 @@ class Pacer:
             if not stream.pending:
                 self._events.send(('end', stream.sid, stream.next,
                                    lateness_summary(stream.lateness)))
-            elif stream.due_ns[stream.next] > time.time_ns():
+            elif stream.next_due_ns() > time.time_ns():
                 stream.message(stream.next)  # the next one, built while there is time
 
     def _command(self):
@@ -199,6 +210,9 @@ class Pacer:
             done = (stream.replace_tail(*rest) if stream is not None and stream.sid == sid
                     and stream.pending else None)
             self._commands.send(('tail', done))
+        elif kind == 'hold':
+            if self.stream is not None and self.stream.sid == command[1]:
+                self.stream.hold = command[2:]
         elif kind == 'halt':
             stream, self.stream = self.stream, None
             self._commands.send(('halt', None if stream is None else stream.next))

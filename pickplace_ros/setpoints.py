@@ -71,6 +71,7 @@ class SetpointStreamer:
         sid = stream.sid = self._sid
         stream.progress = lambda: self._link.published(sid)
         stream.tail_sink = self._replace_tail
+        stream.hold_sink = self._hold
         self.stream = stream
         self._link.start(sid, t0_ns, stream.header.frame_id, stream.joint_names[0],
                          stream.times, stream.sample,
@@ -83,6 +84,12 @@ class SetpointStreamer:
             return None
         return self._link.replace_tail(stream.sid, first, t_stop, times, sample,
                                        starts if stream.owner is not None else None)
+
+    def _hold(self, stream, t_stop):
+        """Stream.hold_sink: samples past t_stop wait for the stop (STOP_HOLD_LIMIT at most)."""
+        if stream.progress is not None:
+            self._link.hold(stream.sid, t_stop, stream.t0_ns + streaming.seconds_to_ns(
+                t_stop + streaming.STOP_HOLD_LIMIT))
 
     def idle(self):
         """Stop publishing (nothing left to stream, or the node shuts down)."""

@@ -21,6 +21,7 @@ its due time t0 + times[k]; the node's Motion replaces the tail to stop.
 """
 
 import math
+import time
 
 import numpy as np
 from pickplace_ros import messages
@@ -30,6 +31,9 @@ from pickplace_ros import messages
 #: setpoint is due, instead of delaying the first setpoints into a burst.
 STREAM_LEAD = 0.02
 STREAM_LEAD_PER_SAMPLE = 30e-6
+#: Longest a stop being computed keeps the samples past its start back, s (then they go
+#: out, late, and the stop is computed again from later).
+STOP_HOLD_LIMIT = 1.0
 #: Phases of a setpoint, as the action feedback names them.
 SEGMENT, BLEND, STOPPING = 'segment', 'blend', 'stopping'
 #: Two poses are the same when within this distance (m) and angle (rad).
@@ -119,6 +123,28 @@ def brake(trajectory, t_stop, rate):
     return stopped, times, sample
 
 
+def warm_up_stop():
+    """
+    Compute the stop of a small pose plan once; return how long it took (s).
+
+    The first stop computed in a process takes about ten times the next
+    (1.1 s against 0.12 s here: numpy's first use of its routines), and a
+    stop is computed while the stream runs on: its start is that much
+    later.  The node does this once at start.
+    """
+    from pickplace_ros.planner import Limits, plan_poses
+
+    start = time.perf_counter()
+    limits = Limits([1.0] * 6, [5.0] * 6, [50.0] * 6)
+    turn = math.sin(math.pi / 8), math.cos(math.pi / 8)
+    trajectory = plan_poses(
+        np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0], [0.3, 0.3, 0.1]]),
+        np.array([[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, *turn], [0.0, 0.0, 0.0, 1.0]]),
+        [0.0, 0.05, 0.0], [0.0, 0.2, 0.0], limits, mode='fast')
+    brake(trajectory, 0.5 * trajectory.duration, 100.0)
+    return time.perf_counter() - start
+
+
 class Stream:
     """
     The samples of one executing plan and its progress.
@@ -135,7 +161,9 @@ class Stream:
     first, t_stop, times, sample, starts) hands a stop's samples from
     index first on to the publisher and returns the first sample it
     replaced (the samples it had published by then), or None if samples
-    past t_stop were out.  Without them next_index is a plain attribute.
+    past t_stop were out; hold_sink(stream, t_stop) asks it to keep samples
+    past t_stop back while the stop is computed (see stop_time).  Without
+    them next_index is a plain attribute.
     """
 
     def __init__(self, plan, t0_ns, owner=None):
@@ -153,7 +181,7 @@ class Stream:
         self.phase, self.waypoint = phases(plan.trajectory, plan.times)
         self.stopped_at = None
         self.progress = None
-        self.tail_sink = None
+        self.tail_sink = self.hold_sink = None
         self._published = 0
 
     @property
@@ -217,11 +245,17 @@ class Stream:
         """
         Return the trajectory time (s) to brake from: margin s after now_ns.
 
-        Never before the last published sample.
+        Never before the last published sample.  With a publisher
+        (hold_sink), samples past it wait for the stop's tail, for
+        STOP_HOLD_LIMIT s at most: a stop that takes longer to compute than
+        the margin delays them instead of starting later.
         """
         published = self.next_index
         last = float(self.times[published - 1]) if published else 0.0
-        return max((now_ns - self.t0_ns) * 1e-9 + margin, last)
+        t_stop = max((now_ns - self.t0_ns) * 1e-9 + margin, last)
+        if self.hold_sink is not None:
+            self.hold_sink(self, t_stop)
+        return t_stop
 
     def replace_tail(self, stopped, times, sample, t_stop):
         """

@@ -275,3 +275,19 @@ def test_paced_stream_takes_a_tail_only_before_it_is_late():
     # Not from before the samples the node counted as out (first > next): refused.
     later = tuple(a[3:] for a in tail)
     assert stream.replace_tail(6, 0.65, tail_times[3:], (fields, later), None) is None
+
+
+def test_paced_stream_holds_past_a_stop_being_computed():
+    """While a stop from t_stop is computed, later samples wait for its tail (bounded)."""
+    times = np.arange(10) / 10.0
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times,
+                         (('position',), (np.zeros((10, 3)),)), None)
+    stream.next = 3
+    assert stream.next_due_ns() == 10**9 + 300_000_000
+    stream.hold = (0.35, 5 * 10**9)
+    assert stream.next_due_ns() == 10**9 + 300_000_000  # 0.3 s: before the stop, not held
+    stream.next = 4
+    assert stream.next_due_ns() == 5 * 10**9  # 0.4 s: past it, held until the limit
+    tail = (('position',), (np.ones((6, 3)),))
+    assert stream.replace_tail(4, 0.35, np.arange(4, 10) / 10.0, tail, None) == 4
+    assert stream.hold is None and stream.next_due_ns() == 10**9 + 400_000_000

@@ -277,7 +277,7 @@ def node_section(trips, conversions, streams, busy=None):
         f'3-D loop), {runs} run{"s" if runs != 1 else ""} per rate one after the other (load: '
         'the 1-minute load average '
         "at the end of the run). Delay: arrival (system clock) minus the setpoint's time "
-        '`header.stamp + time_from_start`, which is when the node\'s setpoint publisher (a '
+        "`header.stamp + time_from_start`, which is when the node's setpoint publisher (a "
         'process of its own, SCHED_FIFO where allowed) publishes it; the recording '
         'subscriber also runs under SCHED_FIFO where allowed, as a controller would. '
         "Publication lag: the middleware's source "

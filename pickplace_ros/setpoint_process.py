@@ -26,10 +26,11 @@ held up go out at once, in order, each once.
 The node (pickplace_ros.publisher_link) starts it with three file
 descriptors: commands (a duplex socket: 'start', 'hold' (a stop is
 being computed: samples past its start wait, for a bounded time),
-'tail' (answered), 'halt' (answered), 'exit'), events (to the node: 'ready' (with the scheduling it got), 'phase' at the
-samples the node asked for, 'end' with the publication lateness), and
-counter (8 shared bytes: stream id << 32 | samples published), so the node
-knows at any moment what is out without waiting for an event.
+'tail' (answered), 'halt' (answered), 'exit'), events (to the node:
+'ready' with the scheduling it got, 'phase' at the samples the node
+asked for, 'end' with the publication lateness), and counter (8 shared
+bytes: stream id << 32 | samples published), so the node knows at any
+moment what is out without waiting for an event.
 Messages on the sockets are pickled tuples (multiprocessing.connection).
 """
 

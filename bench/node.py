@@ -39,6 +39,7 @@ alone (500 and 1000 Hz, 3 runs each, and the large call) with
 """
 
 import argparse
+import gc
 import os
 import re
 import subprocess
@@ -132,6 +133,9 @@ def record_main(domain, out, timeout=120.0):
     os.environ.update(isolated_env(domain))
     from pickplace_ros.setpoint_process import request_realtime
     request_realtime()  # before rclpy: its threads inherit it
+    # The recorder keeps every message (some 15 objects each): a full collection over them
+    # took ~35 ms, a delay of its own at 1 kHz.  Nothing it keeps is cyclic.
+    gc.disable()
     from pickplace_ros.client import PlannerClient
 
     with PlannerClient(domain, name='pickplace_bench_recorder') as client:

@@ -15,6 +15,7 @@
 """~/setpoints: the running Stream handed to the setpoint publisher process, and its events."""
 
 from pickplace_ros import streaming
+from pickplace_ros.callbacks import guarded
 from pickplace_ros.publisher_link import PublisherGone
 from pickplace_ros.publisher_link import PublisherLink
 
@@ -103,18 +104,15 @@ class SetpointStreamer:
         stream.settle(stream.next_index if published is None else published)
 
     def _on_event(self, event):
-        try:
-            with self._lock:
-                stream = self.stream
-                if stream is None or stream.sid != event[1]:
-                    return
-                if event[0] == 'phase':
-                    if stream.owner is not None and self.on_phase is not None:
-                        self.on_phase(stream, event[2])
-                elif event[0] == 'end':
-                    self._ended(stream, event[2], event[3])
-        except Exception:  # noqa: B902 (nothing may escape the event thread)
-            self._on_error('setpoint publisher event')
+        with guarded(self._on_error, 'setpoint publisher event'), self._lock:
+            stream = self.stream
+            if stream is None or stream.sid != event[1]:
+                return
+            if event[0] == 'phase':
+                if stream.owner is not None and self.on_phase is not None:
+                    self.on_phase(stream, event[2])
+            elif event[0] == 'end':
+                self._ended(stream, event[2], event[3])
 
     def _ended(self, stream, published, lateness):
         stream.settle(published)

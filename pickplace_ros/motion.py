@@ -38,10 +38,11 @@ from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
 
-#: Tries at computing a stop before the stream overtakes its start (margin doubling each time).
+#: Tries at computing a stop before the stream overtakes its start (margin growing each time).
 STOP_ATTEMPTS = 4
-#: First guess of a stop computation's duration, s (then the last one measured).
-STOP_COST_GUESS = 0.05
+#: First guess of a stop computation's duration, s (then the last one measured).  The
+#: setpoint publisher runs on while it computes, so a short guess costs a retry from later.
+STOP_COST_GUESS = 0.15
 #: Outcomes of a goal.
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
 
@@ -221,7 +222,10 @@ class Stopper:
                 stream = self.streamer.running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                margin = (2.0 * self.cost + 1.0 / stream.rate) * 2 ** attempt
+                # Twice the cost (the guess, then the last one measured), more only from the
+                # third try on: the publisher does not wait long, and a margin past the end
+                # stops nothing.
+                margin = (2.0 * self.cost + 1.0 / stream.rate) * max(1, attempt)
                 t_stop = stream.stop_time(self.streamer.now_ns(), margin)
                 running = stream.trajectory
             start = time.perf_counter()

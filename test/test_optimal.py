@@ -198,3 +198,82 @@ def test_polygon_inside_its_disc(seed):
         y = np.linalg.pinv(w) @ (basis @ [np.cos(ang), np.sin(ang)])
         y *= radius * np.cos(np.pi / phase_lp.SIDES) / np.linalg.norm(w @ y)
         assert (rows @ y <= radius * (1 + 1e-9)).all()
+
+
+def _zigzag_lps(monkeypatch):
+    """Plan the zig-zag in optimal mode; return (the ChainLP it built, its final durations)."""
+    built = []
+
+    class Recording(phase_lp.ChainLP):
+        def solve_fixed(self, h, smooth=False):
+            x = super().solve_fixed(h, smooth)
+            if x is not None:
+                built.append((self, np.array(h)))
+            return x
+
+    monkeypatch.setattr(optimal, 'ChainLP', Recording)
+    _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    return built[-1]
+
+
+def test_working_set_answer_holds_every_row(monkeypatch):
+    """
+    An LP solved over a working set of its rows still satisfies all of them.
+
+    Started from an empty working set (no limit, polygon or check row), the
+    first answer breaks rows it left out; the violated rows are added until
+    none is, so the answer holds every row and bound.
+    """
+    lp, h = _zigzag_lps(monkeypatch)
+    lp._working = np.zeros_like(lp._lazy)
+    x = lp.solve_fixed(h)
+    assert x is not None
+    assert lp.holds(h, x)
+    A, lo, hi = lp._rows(h)
+    # The rows that bound the answer include lazy ones the empty working set left out.
+    r = A @ x
+    assert np.any(lp._lazy & ((r > hi - 1e-9) | (r < lo + 1e-9)))
+
+
+def test_working_set_proves_infeasibility(monkeypatch):
+    """
+    Durations 3 % shorter than the optimum's are infeasible with any working set (exact).
+
+    Without the rows left out (the blends' limits) they are feasible, so an
+    answer taken from the working set alone would be wrong.
+    """
+    lp, h = _zigzag_lps(monkeypatch)
+    assert lp.solve_fixed(0.97 * h) is None
+    lp._working = np.zeros_like(lp._lazy)
+    assert lp.solve_fixed(0.97 * h) is None
+
+
+def test_cruise_separates_the_path_at_no_cost(monkeypatch):
+    """
+    Where fast cruises the path is cut into independent sections, losing nothing.
+
+    Three long segments between small blends: fast holds the track speed on
+    the two middle ones, so the optimiser cuts there; the plan is checked
+    like every other and is no slower than the one optimised uncut
+    (measured 3.8449 s cut, 3.8464 s uncut, fast 4.1120 s).
+    """
+    pts = np.array([[0, 0, 0], [0.8, 0, 0], [0.8, 0.8, 0.2], [1.6, 0.8, 0.2], [1.6, 0, 0.4]],
+                   dtype=float)
+    radii = [0.0, 0.05, 0.05, 0.05, 0.0]
+    limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
+    found = []
+    cruise_cuts = optimal._cruise_cuts
+
+    def recording(chain, states, h):
+        h, cuts = cruise_cuts(chain, states, h)
+        found.append([chain.phases[p].index for p, _ in cuts])
+        return h, cuts
+
+    monkeypatch.setattr(optimal, '_cruise_cuts', recording)
+    fast, cut = _both(pts, radii, limits)
+    assert found == [[1, 2]]
+    monkeypatch.setattr(optimal, 'CRUISE_TOL', -1.0)       # nothing counts as cruising
+    uncut = plan(pts, radii, limits, mode='optimal')
+    assert found[-1] == [] and uncut.fallback is None
+    assert cut.duration <= uncut.duration * (1 + 1e-3)
+    assert cut.duration < 0.95 * fast.duration

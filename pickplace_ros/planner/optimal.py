@@ -39,19 +39,22 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    constant-jerk pieces becomes a group of STEPS_SEGMENT (segment) or
    STEPS_BLEND (blend) equal steps sharing one duration; a corner where fast
    stops gets a blend group of its own.  With the durations fixed,
-   feasibility is a sparse LP (HiGHS).
+   feasibility is a sparse LP (HiGHS), solved over a working set of its
+   inequality rows (those near binding at the previous solution, seeded
+   from the fast plan's states; violated rows are added and the LP solved
+   again, so the answer is exact: see :class:`.phase_lp.ChainLP`).
 2. The seed durations, scaled by the least factor of SEED_SCALES found
    feasible, are shortened by sequential linear programming: the dynamics
    are linearised in the durations around the current feasible solution,
    the total time minimised inside a trust region, and the new durations
    accepted only if the exact LP is feasible for them (else the trust region
    shrinks).  Every accepted iterate is a feasible trajectory, so stopping
-   early is safe.  Paths of more than WINDOW_BLENDS blends are optimised in
-   windows of that many, cut inside segments with the state there fixed,
+   early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
+   windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
    in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
-   tolerance), the peaks of velocity between knots are found analytically and
+   tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
    time is scaled uniformly (v / lam, a / lam^2, j / lam^3, the same path) by
    the least lam that brings every axis within its limits; a dense check of
    the geometry follows.
@@ -67,8 +70,10 @@ polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
 durations are free, the number of steps is not); sequential LP finds a
-local optimum.  Planning takes tens of LPs: far slower than the closed-form
-modes.
+local optimum.  Planning takes tens of LPs per window, each solved from
+scratch (the LP budget is a count of LPs and of simplex iterations, never a
+time, so a plan does not depend on the machine's load): far slower than the
+closed-form modes (``bench/optimal_speed.py`` measures it).
 """
 
 import copy
@@ -77,7 +82,8 @@ import math
 import numpy as np
 
 from .phase_lp import BlendPhase, ChainLP, SegmentPhase
-from .profile import track_limits_many
+from .phase_motion import exact_motion, exact_peaks, scale_factor
+from .profile import ramp_distance, track_limits_many
 from .trajectory import PieceBuilder, Trajectory
 
 #: Steps per constant-jerk piece of the fast plan, on segments and in blends.
@@ -93,9 +99,17 @@ TRUST_MIN = 2e-3
 TRUST_MAX = 0.5
 MAX_LPS = 24
 CONVERGED = 1e-3
-#: Blends per LP window on long paths, and passes over the windows (cuts alternating).
-WINDOW_BLENDS = 8
+#: Blends of the longest chain solved as one LP; blends per LP window on longer paths,
+#: and passes over the windows (cuts alternating).
+#: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
+#: a chain that fits in one LP is better solved whole than in passes.)
+WHOLE_BLENDS = 8
+WINDOW_BLENDS = 4
 PASSES = 3
+#: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
+#: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
+CRUISE_TOL = 1e-9
+CRUISE_RAMPS = 1.0
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
@@ -208,11 +222,11 @@ def _optimise(lp, seed):
     rho = TRUST_START
     while budget[0] > 2 and rho >= TRUST_MIN:
         budget[0] -= 1
-        h_new = lp.solve_step(h, x, rho)
-        if h_new is None:
+        step = lp.solve_step(h, x, rho)
+        if step is None:
             rho *= 0.3
             continue
-        h_new = np.maximum(h_new, 0.0)
+        h_new = np.maximum(step[lp.n_state:], 0.0)
         gain = 1.0 - float(lp.group_steps @ h_new) / total
         if gain < CONVERGED:
             break
@@ -269,6 +283,13 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
     for ph in phases:
         ph.groups = np.searchsorted(glob, ph.groups)
     lp = ChainLP(phases, len(glob))
+    guess = np.zeros(lp.n_var)
+    for (p, first, last), idx in zip(ranges, lp.index):
+        for k in range(3):
+            guess[idx[k]] = states[p][k][first:last + 1]
+        guess[idx[3]] = states[p][3][first:last]
+    guess[lp.n_state:] = h[glob]
+    lp.guess_working_set(h[glob], guess)
     found = _optimise(lp, h[glob])
     if found is None:
         return False
@@ -284,137 +305,128 @@ def _optimise_windows(chain, fast):
     """
     Return (jerks per phase, h) of the optimised chain, or None.
 
-    Up to WINDOW_BLENDS blends the whole chain is one LP.  Longer chains are
-    optimised in windows of that many blends, cut inside segments (at a
-    boundary between two step groups) with the state there fixed: first at
-    the fast plan's state, then, with the cuts moved by half a window, at the
-    previous pass's; PASSES passes in all.  The cost grows linearly with the
-    path.  Every window's result is feasible and joins its neighbours at the
-    shared cut states, so the chain stays feasible throughout.
+    The chain is first cut where the fast plan cruises (:func:`_cruise_cuts`)
+    into sections that are optimised independently.  A section of up to
+    WHOLE_BLENDS blends is one LP.  A longer one is optimised in windows of
+    WINDOW_BLENDS blends, cut inside segments (at a boundary between two
+    step groups) with the state there fixed: first at the fast plan's state,
+    then, with the cuts moved by half a window, at the previous pass's;
+    PASSES passes in all.  The cost grows linearly with the path.  Every
+    window's result is feasible and joins its neighbours at the shared cut
+    states, so the chain stays feasible throughout.
+    """
+    h = chain.seed.copy()
+    states = _fast_states(chain, fast, h)
+    h, cruise = _cruise_cuts(chain, states, h)
+    bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
+        (len(chain.phases) - 1, None)]
+    for first, last in zip(bounds[:-1], bounds[1:]):
+        if not _optimise_section(chain, first, last, h, states):
+            return None
+    return [st[3] for st in states], h
+
+
+def _optimise_section(chain, first, last, h, states):
+    """
+    Optimise the phases between two cuts ((phase, None or (knot, state))) in place.
+
+    Returns False if a window of the first pass had no feasible LP.
     """
     phases = chain.phases
-    h = chain.seed.copy()
-    states = [[np.zeros((len(ph.groups) + 1, ph.dim)) for _ in range(3)]
-              + [np.zeros((len(ph.groups), ph.dim))] for ph in phases]
-    seg_phase = [p for p, ph in enumerate(phases) if ph.kind == 'segment']
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
-    n_blends = int(blends_before[-1])
-    offsets = [0] if n_blends <= WINDOW_BLENDS else [
+    n_blends = int(blends_before[last[0]] - blends_before[first[0]])
+    windowed = n_blends > WHOLE_BLENDS
+    offsets = [0] if not windowed else [
         (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
     for number, offset in enumerate(offsets):
         cuts = []
-        if n_blends > WINDOW_BLENDS:
+        if windowed:
             # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-            target = offset if offset > 0 else WINDOW_BLENDS
-            for p in seg_phase[1:-1]:
-                knot = _cut_knot(phases[p].groups)
+            target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+            for p in range(first[0] + 1, last[0]):
+                knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
                 if knot is None or blends_before[p] < target:
                     continue
                 if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
                     continue        # no fast state to cut at: fast crosses it in its blends
-                cuts.append((p, knot, _cut_state(chain, fast, p, knot, h, states, number)))
+                cuts.append((p, (knot, _knot_state(states, p, knot))))
                 target = blends_before[p] + WINDOW_BLENDS
-        bounds = [(0, None)] + [(p, (knot, state)) for p, knot, state in cuts] + [
-            (len(phases) - 1, None)]
-        for (p0, start), (p1, end) in zip(bounds[:-1], bounds[1:]):
+        ends = [first] + cuts + [last]
+        for (p0, start), (p1, end) in zip(ends[:-1], ends[1:]):
             ok = _solve_window(chain, p0, p1, start, end, h, states)
             if not ok and number == 0:
-                return None
-    return [st[3] for st in states], h
+                return False
+    return True
 
 
-def _cut_state(chain, fast, p, knot, h, states, number):
-    """Return (s, v, a) at a knot of segment phase p: from fast first, then the last pass."""
-    ph = chain.phases[p]
-    if number > 0:
-        return [states[p][k][knot, 0] for k in range(3)]
-    t = chain.fast_start[('segment', ph.index)] + float(np.sum(h[ph.groups[:knot]]))
-    x, v, a, _ = fast.sample(t)
-    e = chain.dirs[ph.index]
-    return [float((x - chain.points[ph.index]) @ e), float(v @ e), float(a @ e)]
-
-
-def _transition(h):
-    return np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
-
-
-def _integrate(start, steps, jerk):
-    """Return knot states (n + 1, 3, c) from start (3, c), steps (n,), jerk (n, c)."""
-    out = [start]
-    state = start
-    for h, u in zip(steps, jerk):
-        p, v, a = state
-        state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
-                          v + h * (a + 0.5 * h * u), a + h * u])
-        out.append(state)
-    return np.stack(out)
-
-
-def _repair(start, target, steps, jerk):
+def _cruise_cuts(chain, states, h):
     """
-    Return jerk (n, c) corrected by least norm so that start reaches target exactly.
+    Return (h, [(phase, knot)]): where the fast plan cruises, the chain separates.
 
-    The LP's equalities hold to its tolerance (~1e-9); re-integrating its
-    jerks from the exact start and correcting them keeps every junction
-    (and the place) exact, so the trajectory is continuous to rounding.
+    A segment on which fast holds the track speed with zero acceleration
+    over a whole step group, the group's middle knot at least CRUISE_RAMPS
+    rest-to-cruise ramps from either end of the segment, is cut at that
+    knot, and the group's steps after it get a group (and a duration in h)
+    of their own: the optimum leaves the previous blend and enters the next
+    one at least as fast, so it cruises there too, in the same state, and
+    the problem on either side is independent.  (Measured: on the 100
+    waypoints of bench/optimal_speed.py the cut plan is 0.6 % slower than
+    the uncut one and takes 0.6 times its planning time; the sections' LP
+    budgets account for half the difference.)
     """
-    n = len(steps)
-    gamma = np.zeros((3, n))
-    acc = np.eye(3)
-    for i in range(n - 1, -1, -1):
-        h = steps[i]
-        gamma[:, i] = acc @ np.array([h ** 3 / 6.0, 0.5 * h * h, h])
-        acc = acc @ _transition(h)
-    end = _integrate(start, steps, jerk)[-1]
-    err = target - end
-    fix, *_ = np.linalg.lstsq(gamma, err, rcond=None)
-    return jerk + fix
+    cuts = []
+    for p, ph in enumerate(chain.phases[1:-1], start=1):
+        if ph.kind != 'segment' or ('segment', ph.index) not in chain.fast_start:
+            continue
+        s, v, a = states[p][0][:, 0], states[p][1][:, 0], states[p][2][:, 0]
+        cruise = (v >= ph.vt * (1.0 - CRUISE_TOL)) & (np.abs(a) <= CRUISE_TOL * ph.at)
+        ramp = CRUISE_RAMPS * ramp_distance(0.0, ph.vt, ph.at, ph.jt)
+        for g in np.unique(ph.groups):
+            steps = np.flatnonzero(ph.groups == g)
+            mid = int(steps[len(steps) // 2])
+            if (len(steps) > 1 and cruise[steps[0]:steps[-1] + 2].all()
+                    and ramp <= s[mid] <= ph.length - ramp):
+                ph.groups = ph.groups.copy()
+                ph.groups[mid:steps[-1] + 1] = len(h)
+                h = np.append(h, h[g])
+                cuts.append((p, mid))
+                break
+    return h, cuts
 
 
-def _phase_motion(chain, jerks, h):
+def _knot_state(states, p, knot):
+    """Return the (s, v, a) of segment phase p at a knot."""
+    return [float(states[p][k][knot, 0]) for k in range(3)]
+
+
+def _fast_states(chain, fast, h):
     """
-    Return per phase (steps (n,), knots (n + 1, 3, c), jerk (n, c)), junctions exact.
+    Return per phase [pos, vel, acc (n + 1, c), jerk (n, c)]: the fast plan at the knots.
 
-    The LP's jerks are integrated from the exact start of each phase.  A
-    segment ending in a blend needs no correction (it is on its line by
-    construction); a segment ending at rest is corrected to reach its end
-    waypoint exactly, and a blend to end exactly on its outgoing line with
-    velocity and acceleration along it.  The corrections are of the order of
-    the LP's tolerance; skipping them where not needed keeps very short
-    segments (blends meeting in the middle) free of large corrective jerks.
+    The seed durations h split fast's own pieces, so on the phases fast
+    has these are its exact states (in the phase's coordinates).  A blend
+    fast does not have (it stops there) is at rest at the corner, a segment
+    it crosses inside its blends at its start: only a guess.
     """
-    phases = chain.phases
     out = []
-    start = np.zeros((3, 1))
-    for p, ph in enumerate(phases):
-        jerk = jerks[p]
+    for ph in chain.phases:
+        n = len(ph.groups)
         steps = h[ph.groups]
-        knots = _integrate(start, steps, jerk)
-        target = None
-        if ph.kind == 'segment' and ph.end_rest:
-            target = np.array([[ph.length], [0.0], [0.0]])
-        elif ph.kind == 'segment' and knots[-1, 0, 0] < ph.end_min:
-            # Drift from the LP tolerance put the junction outside the sphere: move it in.
-            target = knots[-1].copy()
-            target[0, 0] = ph.end_min
-        elif ph.kind == 'blend':
-            along = knots[-1] @ ph.g_out
-            along[0] = min(along[0], phases[p + 1].start_max)
-            target = np.outer(along, ph.g_out)
-        if target is not None:
-            jerk = _repair(start, target, steps, jerk)
-            knots = _integrate(start, steps, jerk)
-            knots[-1] = target
-        out.append((steps, knots, jerk))
-        end = knots[-1]
-        if p + 1 < len(phases):
-            nxt = phases[p + 1]
-            if nxt.kind == 'blend':
-                start = np.outer([end[0, 0] - ph.length, end[1, 0], end[2, 0]], nxt.g_in)
-            elif ph.kind == 'blend':
-                start = (end @ ph.g_out)[:, None]
+        t0 = chain.fast_start.get((ph.kind, ph.index))
+        if t0 is None:
+            st = [np.zeros((n + 1, ph.dim)) for _ in range(3)]
+        else:
+            times = np.minimum(t0 + np.concatenate([[0.0], np.cumsum(steps)]), fast.duration)
+            x, v, a, _ = fast.sample(times)
+            if ph.kind == 'segment':
+                e = chain.dirs[ph.index]
+                st = [((x - chain.points[ph.index]) @ e)[:, None], (v @ e)[:, None],
+                      (a @ e)[:, None]]
             else:
-                start = np.zeros((3, 1))
+                st = [(x - chain.points[ph.index]) @ ph.basis, v @ ph.basis, a @ ph.basis]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            jerk = np.where(steps[:, None] > 0.0, np.diff(st[2], axis=0) / steps[:, None], 0.0)
+        out.append(st + [jerk])
     return out
 
 
@@ -446,25 +458,14 @@ def motion_peaks(chain, motion, limits):
     """
     Return exact peak |v|, |a|, |j| per axis over the limits of a phase motion.
 
-    motion: as from :func:`_phase_motion`.  Per step and axis the velocity is
-    quadratic: its extremum inside the step (where the acceleration crosses
-    zero) is found in closed form.  A dict as Trajectory.limit_report gives.
+    motion: as from :func:`.phase_motion.exact_motion`; a dict as
+    Trajectory.limit_report gives.
     """
-    v_peak = a_peak = j_peak = 0.0
-    for ph, (steps, knots, jerk) in zip(chain.phases, motion):
-        basis = chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis
-        v, a = knots[:, 1] @ basis.T, knots[:, 2] @ basis.T     # (n + 1, D)
-        u = jerk @ basis.T                                      # (n, D)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ts = np.where(u != 0.0, -a[:-1] / u, -1.0)
-        inside = (ts > 0.0) & (ts < steps[:, None])
-        ts = np.where(inside, ts, 0.0)
-        vs = np.where(inside, v[:-1] + ts * (a[:-1] + 0.5 * ts * u), 0.0)
-        v_peak = np.maximum(v_peak, np.abs(np.vstack([v, vs])).max(axis=0))
-        a_peak = np.maximum(a_peak, np.abs(a).max(axis=0))
-        j_peak = np.maximum(j_peak, np.abs(u[steps > 0.0]).max(axis=0, initial=0.0))
     vmax, amax, jmax = limits_of(limits)
-    return {'velocity': v_peak / vmax, 'acceleration': a_peak / amax, 'jerk': j_peak / jmax}
+    axes = [(chain.dirs[ph.index][:, None] if ph.kind == 'segment' else ph.basis,
+             vmax, amax, jmax) for ph in chain.phases]
+    v, a, j = exact_peaks(axes, motion)
+    return {'velocity': v, 'acceleration': a, 'jerk': j}
 
 
 def limits_of(lim):
@@ -475,11 +476,7 @@ def limits_of(lim):
 
 def time_scale(report):
     """Return the least lam >= 1 that brings a limit report within the limits."""
-    lam = max(1.0, float(np.max(report['velocity'])),
-              float(np.max(report['acceleration'])) ** 0.5,
-              float(np.max(report['jerk'])) ** (1.0 / 3.0))
-    # The scaled peaks land on the limits up to rounding: a hair more keeps them within.
-    return lam * (1.0 + 1e-12) if lam > 1.0 else lam
+    return scale_factor(report['velocity'], report['acceleration'], report['jerk'])
 
 
 def _geometry_ok(chain, traj, balls, per_piece=16):
@@ -546,7 +543,7 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
         found = _optimise_windows(chain, fast)
         if found is None:
             return fallback("no feasible LP from the fast plan's durations")
-        motion = _phase_motion(chain, *found)
+        motion = exact_motion(chain.phases, found[1], found[0])
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         # The solver or the repair failed numerically: never worse than fast.
         return fallback(f'the optimiser failed: {exc}')

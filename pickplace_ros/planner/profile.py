@@ -305,10 +305,7 @@ class SegmentProfile:
 
     def __init__(self, length, v0, v1, vpeak, durations, jerks):
         """Store the phase table; durations and jerks are sequences of 7 floats (s, m/s^3)."""
-        self.length = length
-        self.v0 = v0
-        self.v1 = v1
-        self.vpeak = vpeak
+        self.length, self.v0, self.v1, self.vpeak = length, v0, v1, vpeak
         self.durations = np.asarray(durations, dtype=float)
         self.jerks = np.asarray(jerks, dtype=float)
         self._bounds = None

@@ -504,12 +504,13 @@ def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, fi
 
 
 def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
-                 filename, previous=(), busy=None):
+                 filename, previous=(), busy=None, mode_times=None):
     """
     Write docs/benchmarks.md.
 
     previous: the lines of compare_with_previous_run; busy: node.run's
-    stream_while_planning rows.
+    stream_while_planning rows; mode_times: bench/planning.py's per-mode
+    planning times, if any.
     """
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     load = ', '.join(f'{x:.2f}' for x in info['load'])
@@ -541,6 +542,8 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
     lines += motion_section(rows) + ['']
     lines += optimum_section(rows, refs) + ['']
     lines += planning_section(times, sample_time, seg) + ['']
+    if mode_times:
+        lines += planning.modes_section(mode_times) + ['']
     lines += node_section(trips, conversions, streams, busy) + ['']
     lines += list(previous) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
@@ -575,6 +578,8 @@ def main(argv=None):
     results = planning.main(['--sizes', ','.join(str(n) for n in SIZES)])
     times = {n: results[n] for n in SIZES}
     plot_planning(times, os.path.join(DOCS, 'planning_time.png'))
+    progress('planning time per mode, 3-D paths and poses')
+    mode_times = planning.compare_modes()['new']
     progress('per-segment cost against Ruckig')
     seg = planning.segment_cost(repeat=5)
     progress(f'  segment_profile {seg["ours_us"]:.2f} us, Ruckig {seg["ruckig_us"]:.2f} us '
@@ -589,7 +594,7 @@ def main(argv=None):
     report = os.path.join(DOCS, 'benchmarks.md')
     previous = compare_with_previous_run(rows, refs, times, seg, trips, conversions, streams)
     write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
-                 time.monotonic() - progress.start, report, previous, busy)
+                 time.monotonic() - progress.start, report, previous, busy, mode_times)
     print('\n'.join(previous), flush=True)
     print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')

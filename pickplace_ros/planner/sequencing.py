@@ -42,13 +42,21 @@ planners use):
    leaves every segment feasible.  Cost O(n).
 """
 
-from .kernel import phase_cubics, ramp_distance
-from .profile import max_reachable_speed, segment_duration, segment_profile
+import math
+
+import numpy as np
+
+from . import segment_batch
+from .kernel import phase_cubics_many, ramp_distance, ramp_distance_many
+from .profile import max_reachable_speed, segment_profile
 from .tolerances import FIT_SLACK
-from .trajectory import PieceBuilder, Trajectory
+from .trajectory import N_COEFFS, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
 STOP_SWITCH_PASSES = 4
+#: A segment's seven constant-jerk phases: their jerks in units of the track's j_max.
+_SEGMENT_JERK_SIGNS = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+_SEGMENT_PHASES = _SEGMENT_JERK_SIGNS.size
 
 
 def fits(v0, v1, length, a_max, j_max):
@@ -67,24 +75,30 @@ def _reach(path, k, v_from, length):
                                path.j_track[k])
 
 
-def segment_time(path, k, v0, v1, length):
-    """Return the time in s of segment k's profile from v0 to v1 (m/s) over length (m)."""
-    return segment_duration(max(0.0, length), v0, v1, path.v_track[k], path.a_track[k],
-                            path.j_track[k])
+def _fits_many(v0, v1, length, a_max, j_max):
+    """Return fits elementwise: (K,) bool for arrays (K,) of speeds, lengths and limits."""
+    return ramp_distance_many(v0, v1, a_max, j_max) <= length * (1.0 + FIT_SLACK)
+
+
+def _track_arrays(path):
+    """Return (lengths, v_track, a_track, j_track) of path as arrays (M - 1,)."""
+    return tuple(np.asarray(x, dtype=float)
+                 for x in (path.lengths, path.v_track, path.a_track, path.j_track))
 
 
 def stop_everywhere_time(path):
     """Return the motion time in s of stopping at every waypoint of path."""
-    return sum(segment_time(path, k, 0.0, 0.0, path.lengths[k])
-               for k in range(path.segment_count))
+    lengths, v_track, a_track, j_track = _track_arrays(path)
+    zeros = np.zeros(path.segment_count)
+    return sum(segment_batch.durations(lengths, zeros, zeros, v_track, a_track,
+                                       j_track).tolist())
 
 
 def speeds_fast(path, corners):
     """
     Choose blend speeds for the time-optimal blend; see the module docstring.
 
-    corners: list (M) of None (the ends) or the
-    :class:`~pickplace_ros.planner.fast_blend.Corner` at each waypoint.
+    corners: the path's :class:`~pickplace_ros.planner.fast_blend.Corners`.
     Returns (start, end): lists (M - 1) of each segment's boundary speeds.
     """
     n = path.segment_count
@@ -93,17 +107,23 @@ def speeds_fast(path, corners):
     head = [0.0] * n
     tail = [0.0] * n
     caps_in, caps_out = path.corner_caps_all()
+    inner_in = np.array(caps_in[1:n])
+    scaled = [0.0] + (corners.joint_scales(inner_in, np.array(caps_out[1:n]))
+                      * inner_in).tolist() + [0.0]
+    # Where the segment before is long enough, v_in is the scaled cap: search v_out for all
+    # those corners at once and use the result where the sweep finds that v_in.
+    guess = [math.nan] + corners.max_speeds_out(np.arange(n - 1), np.array(scaled[1:n]),
+                                                np.array(caps_out[1:n])).tolist()
     for m in range(1, n):
-        corner = corners[m]
+        corner = corners.each[m]
         if corner.blocked:
             continue
         k = m - 1
-        cap_in, cap_out = caps_in[m], caps_out[m]
-        lam = corner.joint_scale(cap_in, cap_out)
+        cap_out = caps_out[m]
         avail = path.lengths[k] - head[k]
-        v_in = min(lam * cap_in, _reach(path, k, start[k], avail))
-        v_out = corner.max_speed(v_in, cap_out, 'out')
-        if v_out is None:
+        v_in = min(scaled[m], _reach(path, k, start[k], avail))
+        v_out = guess[m] if v_in == scaled[m] else corner.max_speed(v_in, cap_out, 'out')
+        if v_out is None or v_out != v_out:  # None, or NaN from the batch: 0 does not fit
             v_in = corner.max_speed(0.0, v_in, 'in')
             v_out = corner.max_speed(v_in, cap_out, 'out')
         d_in, d_out = corner.reach(v_in, v_out)
@@ -120,11 +140,11 @@ def speeds_fast(path, corners):
             continue
         if end[k] > start[k]:
             end[k] = _reach(path, k, start[k], avail)
-            tail[k], head[k + 1] = corners[k + 1].reach(end[k], start[k + 1])
+            tail[k], head[k + 1] = corners.each[k + 1].reach(end[k], start[k + 1])
         else:
             start[k] = _reach(path, k, end[k], avail)
             if k > 0:
-                tail[k - 1], head[k] = corners[k].reach(end[k - 1], start[k])
+                tail[k - 1], head[k] = corners.each[k].reach(end[k - 1], start[k])
     # A switch changes the neighbours' comparisons: revisit those until none changes.
     todo = range(1, n)
     for _ in range(STOP_SWITCH_PASSES):
@@ -145,29 +165,65 @@ def _stop_where_faster(path, corners, start, end, head, tail, todo):
     stopping is therefore faster: compare both locally, with the outer
     speeds of the two adjacent segments fixed, and keep the faster.
     todo: the corners to examine, in order.  Returns the switched corners.
+
+    Of what a switch changes, corner m reads only what a switch at m - 1
+    sets to 0 (its out-speed start[m - 1] and reserved length head[m - 1]),
+    so both outcomes of every comparison are computed at once, and the pass
+    in order picks the one its predecessor's choice calls for.
     """
+    todo = list(todo)
+    arrays = _track_arrays(path) + tuple(np.asarray(x, dtype=float)
+                                         for x in (start, end, head, tail))
+    faster = _stop_faster_many(corners, arrays, todo, False).tolist()
+    faster_after = _stop_faster_many(corners, arrays, todo, True).tolist()
     switched = []
-    for m in todo:
-        a, b = end[m - 1], start[m]
-        if a <= 0.0 and b <= 0.0:
-            continue
-        k0, k1 = m - 1, m
-        len0 = path.lengths[k0] - head[k0]
-        len1 = path.lengths[k1] - tail[k1]
-        if not (fits(start[k0], 0.0, len0, path.a_track[k0], path.j_track[k0])
-                and fits(0.0, end[k1], len1, path.a_track[k1], path.j_track[k1])):
-            continue
-        t_blend = corners[m].exact_time(a, b)
-        d_in, d_out = 0.5 * a * t_blend, 0.5 * b * t_blend
-        blended = (t_blend + segment_time(path, k0, start[k0], a, len0 - d_in)
-                   + segment_time(path, k1, b, end[k1], len1 - d_out))
-        stopped = (segment_time(path, k0, start[k0], 0.0, len0)
-                   + segment_time(path, k1, 0.0, end[k1], len1))
-        if stopped < blended:
+    for m, stop, stop_after in zip(todo, faster, faster_after):
+        if switched and switched[-1] == m - 1:
+            stop = stop_after
+        if stop:
             end[m - 1] = start[m] = 0.0
-            tail[k0] = head[k1] = 0.0
+            tail[m - 1] = head[m] = 0.0
             switched.append(m)
     return switched
+
+
+def _stop_faster_many(corners, arrays, todo, after_switch):
+    """
+    Return (T,) bool: whether stopping at each corner of todo (T,) beats its blend.
+
+    arrays: (lengths, v_track, a_track, j_track, start, end, head, tail) as
+    arrays; after_switch: compare as if the previous corner had switched to
+    a stop (its out-speed and reserved length 0).
+    """
+    m = np.asarray(todo, dtype=int)
+    lengths, v_track, a_track, j_track, start, end, head, tail = arrays
+    k0, k1 = m - 1, m
+    a, b = end[k0], start[k1]
+    zeros = np.zeros(m.size)
+    v_from = zeros if after_switch else start[k0]
+    len0 = lengths[k0] - (zeros if after_switch else head[k0])
+    len1 = lengths[k1] - tail[k1]
+    # Blending where stopping does not fit either is kept, as is a corner already at rest.
+    ok = (~((a <= 0.0) & (b <= 0.0))
+          & _fits_many(v_from, zeros, len0, a_track[k0], j_track[k0])
+          & _fits_many(zeros, end[k1], len1, a_track[k1], j_track[k1]))
+    out = np.zeros(m.size, dtype=bool)
+    rows = np.flatnonzero(ok)
+    if rows.size == 0:
+        return out
+    k0, k1, a, b, len0, len1, zeros, v_from = (
+        x[rows] for x in (k0, k1, a, b, len0, len1, zeros, v_from))
+    t_blend = corners.exact_time(k0, a, b)
+    d_in, d_out = 0.5 * a * t_blend, 0.5 * b * t_blend
+    # Four segment times per corner: blended in and out, stopped in and out.
+    ks = np.concatenate((k0, k1, k0, k1))
+    times = segment_batch.durations(
+        np.maximum(0.0, np.concatenate((len0 - d_in, len1 - d_out, len0, len1))),
+        np.concatenate((v_from, b, v_from, zeros)),
+        np.concatenate((a, end[k1], zeros, end[k1])), v_track[ks], a_track[ks], j_track[ks])
+    t_in, t_out, s_in, s_out = times.reshape(4, rows.size)
+    out[rows] = s_in + s_out < t_blend + t_in + t_out
+    return out
 
 
 def speeds_equal(path, caps, head, tail):
@@ -191,49 +247,84 @@ def speeds_equal(path, caps, head, tail):
     return v
 
 
-class Blend:
+class Blends:
     """
-    One blend to lay down between two segments.
+    The blends of one plan, all laid down at once.
 
-    d_in, d_out: the lengths it takes from the end of the incoming and the
-    start of the outgoing segment (axes' units); add: callable(builder)
-    that adds its pieces to a :class:`~pickplace_ros.planner.trajectory.PieceBuilder`.
+    corners: (B,) the waypoint of each blend, increasing; d_in, d_out: (B,)
+    the lengths each takes from the end of its incoming and the start of its
+    outgoing segment (axes' units); durations (Q,) s and coeffs (Q, 7, D):
+    every blend piece, a blend's pieces consecutive and in time order;
+    owner (Q,): the position in corners of each piece's blend.  A blend may
+    have no pieces (speeds that need no blend).
     """
 
-    __slots__ = ('d_in', 'd_out', 'add')
+    __slots__ = ('corners', 'd_in', 'd_out', 'durations', 'coeffs', 'owner')
 
-    def __init__(self, d_in, d_out, add):
-        self.d_in = d_in
-        self.d_out = d_out
-        self.add = add
+    def __init__(self, corners, d_in, d_out, durations, coeffs, owner):
+        self.corners = np.asarray(corners, dtype=int).reshape(-1)
+        self.d_in = np.asarray(d_in, dtype=float).reshape(-1)
+        self.d_out = np.asarray(d_out, dtype=float).reshape(-1)
+        self.durations = np.asarray(durations, dtype=float).reshape(-1)
+        self.coeffs = np.asarray(coeffs, dtype=float)
+        self.owner = np.asarray(owner, dtype=int).reshape(-1)
+
+    @classmethod
+    def none(cls, dim):
+        """Return no blends at all (D = dim axes): the motion rests at every waypoint."""
+        return cls([], [], [], [], np.zeros((0, N_COEFFS, dim)), [])
+
+
+def _segment_tables(path, start, end, length):
+    """Return the phase durations (S, 7) of every segment; RuntimeError names a bad one."""
+    v_track, a_track, j_track = (np.asarray(x, dtype=float)
+                                 for x in (path.v_track, path.a_track, path.j_track))
+    try:
+        return segment_batch.phase_durations(length, start, end, v_track, a_track, j_track)[3]
+    except ValueError:
+        pass
+    # A planner defect, not bad input: say where (the first segment the scalar solver rejects).
+    for k in range(path.segment_count):
+        try:
+            segment_profile(length[k], start[k], end[k], v_track[k], a_track[k], j_track[k])
+        except ValueError as exc:
+            raise RuntimeError(f'segment {k}: {exc}') from exc
+    raise RuntimeError('segment profiles: rejected in a batch, accepted one by one')
 
 
 def assemble(path, mode, start, end, blends):
     """
     Turn chosen speeds and blends into polynomial pieces and a Trajectory.
 
-    start, end: lists (M - 1) of segment boundary speeds; blends: list (M)
-    of None (no blend: the ends, or a stop) or a :class:`Blend` per
-    waypoint; mode: the law's name, stored on the Trajectory.
+    start, end: (M - 1) segment boundary speeds (m/s or units/s);
+    blends: the :class:`Blends` of the plan (waypoints without one are
+    passed at rest: the ends, or a stop); mode: the law's name, stored on
+    the Trajectory.  Every segment's profile and piece is computed at once.
     """
     n = path.segment_count
-    builder = PieceBuilder(path.points.shape[1])
-    head = 0.0
-    for k in range(n):
-        blend = blends[k + 1] if k + 1 < n else None
-        tail = 0.0 if blend is None else blend.d_in
-        e = path.directions[k]
-        length = path.lengths[k] - head - tail
-        try:
-            prof = segment_profile(max(0.0, length), start[k], end[k], path.v_track[k],
-                                   path.a_track[k], path.j_track[k])
-        except ValueError as exc:  # a planner defect, not bad input: say where
-            raise RuntimeError(f'segment {k}: {exc}') from exc
-        dur, rows, _ = phase_cubics(prof.durations, prof.jerks, start[k])
-        builder.add_track('segment', k, path.points[k] + e * head, dur, e, rows)
-        if blend is not None:
-            blend.add(builder)
-        head = 0.0 if blend is None else blend.d_out
-    durations, coeffs, kinds, indices = builder.build()
+    dim = path.points.shape[1]
+    start = np.asarray(start, dtype=float)
+    end = np.asarray(end, dtype=float)
+    head = np.zeros(n)
+    tail = np.zeros(n)
+    tail[blends.corners - 1] = blends.d_in
+    head[blends.corners] = blends.d_out
+    length = np.maximum(0.0, np.asarray(path.lengths) - head - tail)
+    table = _segment_tables(path, start, end, length)
+    jerks = np.asarray(path.j_track)[:, None] * _SEGMENT_JERK_SIGNS
+    rows, kept = phase_cubics_many(table, jerks, start)
+    e = path.directions
+    seg = np.zeros((n, _SEGMENT_PHASES, N_COEFFS, dim))
+    seg[:, :, :4] = rows[:, :, :, None] * e[:, None, None, :]
+    seg[:, :, 0] += (path.points[:-1] + e * head[:, None])[:, None, :]
+    seg_index = np.broadcast_to(np.arange(n)[:, None], kept.shape)[kept]
+    # Segment k is slot 2k, the blend at waypoint m slot 2m - 1: the order of the motion.
+    slots = np.concatenate((2 * seg_index, 2 * blends.corners[blends.owner] - 1))
+    order = np.argsort(slots, kind='stable')
+    durations = np.concatenate((table[kept], blends.durations))[order]
+    coeffs = np.concatenate((seg[kept], blends.coeffs))[order]
+    is_blend = order >= seg_index.size
+    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order].tolist()
+    kinds = ['blend' if b else 'segment' for b in is_blend.tolist()]
     return Trajectory(durations, coeffs, kinds, indices, path.points, path.input_radii,
                       path.limits, mode)

@@ -21,10 +21,14 @@ when the previous motion has come to rest, its first setpoint exactly one
 period after the previous one's last, if its first pose is where that one
 came to rest (else it is aborted, naming both poses).  The stop (~/stop, or
 cancelling the running goal) replaces the stream's tail: one call.  All
-state is guarded by one lock; the stop is computed outside it.
+state is guarded by one lock; the stop is computed outside it (Stopper).
+Motion starts streams and hands over from one to the next; GoalQueue keeps
+the goals waiting; Stopper computes and splices the stop.
 """
 
 from collections import deque
+from dataclasses import dataclass
+from dataclasses import field
 import threading
 import time
 
@@ -34,14 +38,16 @@ from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
 
-#: Tries at computing a stop before the stream overtakes its start (margin doubling each time).
+#: Tries at computing a stop before the stream overtakes its start (margin growing each time).
 STOP_ATTEMPTS = 4
-#: First guess of a stop computation's duration, s (then the last one measured).
-STOP_COST_GUESS = 0.05
+#: First guess of a stop computation's duration, s (then the last one measured).  The
+#: setpoint publisher runs on while it computes, so a short guess costs a retry from later.
+STOP_COST_GUESS = 0.15
 #: Outcomes of a goal.
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
 
 
+@dataclass(eq=False)  # goals are compared (queued, removed) by identity
 class Goal:
     """
     One accepted ExecutePath goal: its plan (or why there is none) and its outcome.
@@ -49,19 +55,18 @@ class Goal:
     handle: the rclpy ServerGoalHandle; plan: a requests.Plan or None with
     error the reason.  stream: its Stream once started; outcome, message:
     set when it ends (finished is then set); cancel_requested: a cancel was
-    accepted.
+    accepted; executing: its execute callback has been started.
     """
 
-    def __init__(self, handle, plan, error=''):
-        self.handle = handle
-        self.plan = plan
-        self.error = error
-        self.stream = None
-        self.outcome = None
-        self.message = ''
-        self.cancel_requested = False
-        self.executing = False
-        self.finished = threading.Event()
+    handle: object
+    plan: object
+    error: str = ''
+    stream: object = None
+    outcome: str | None = None
+    message: str = ''
+    cancel_requested: bool = False
+    executing: bool = False
+    finished: threading.Event = field(default_factory=threading.Event)
 
 
 def _pose_text(position, quaternion):
@@ -185,6 +190,81 @@ class GoalQueue:
         return len(goals)
 
 
+@dataclass(eq=False)
+class Stopper:
+    """
+    The stop of the running stream: computed outside the lock, the tail replaced under it.
+
+    lock and streamer: Motion's; on_stopped(stream, cancel), called with the
+    lock held once the stream's tail is replaced, returns how many queued
+    goals the stop dropped; cost: the last stop computation's duration, s
+    (the margin of the next one follows from it).
+    """
+
+    lock: threading.Lock
+    streamer: SetpointStreamer
+    on_stopped: object
+    cost: float = STOP_COST_GUESS
+
+    def stop(self, cancel=None):
+        """
+        Bring the running stream to rest along its path; return (success, message).
+
+        The stop (streaming.brake) is computed outside the lock, from a
+        t_stop a margin ahead (the expected computation time), so the stream
+        keeps its rate meanwhile; if the computation outlasts the margin it
+        is redone with a larger one.  Then the stream's tail is replaced.
+        cancel: the goal being cancelled (it must be the running one), or
+        None for ~/stop, which also aborts every queued goal.
+        """
+        for attempt in range(STOP_ATTEMPTS):
+            with self.lock:
+                stream = self.streamer.running()
+                if stream is None or (cancel is not None and stream.owner is not cancel):
+                    return False, 'nothing is streaming'
+                # Twice the cost (the guess, then the last one measured), more only from the
+                # third try on: the publisher does not wait long, and a margin past the end
+                # stops nothing.
+                margin = (2.0 * self.cost + 1.0 / stream.rate) * max(1, attempt)
+                t_stop = stream.stop_time(self.streamer.now_ns(), margin)
+                running = stream.trajectory
+            start = time.perf_counter()
+            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
+            self.cost = max(time.perf_counter() - start, 0.5 * self.cost)
+            with self.lock:
+                if self.streamer.stream is not stream or stream.done:
+                    if cancel is None and self.streamer.running() is not None:
+                        continue  # the next goal started meanwhile: stop means stop
+                    return True, self._ended_first(stream)
+                if stream.trajectory is not running:
+                    continue  # another stop came first: brake from its plan
+                reason = stream.replace_tail(stopped, times, sample, t_stop)
+                if reason == 'late':
+                    continue  # slower than the margin: samples past t_stop are out
+                if reason:
+                    return False, f'stop failed: {reason}; the stream continues'
+                dropped = self.on_stopped(stream, cancel)
+                end_ns, now_ns = stream.end_ns, self.streamer.now_ns()
+            # A t_stop past the end (the margin) stops at the end: say so.
+            return True, stopping_message(stopped, min(t_stop, stopped.duration), end_ns, now_ns,
+                                          len(times), dropped)
+        return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
+                       'the stream continues')
+
+    def _ended_first(self, stream):
+        """
+        Answer a stop whose stream came to rest by itself while the stop was computed.
+
+        The motion is at rest where the stream's last setpoint put it (its
+        place, or an earlier stop's rest); no goal waits (the next would have
+        started, and been stopped). Lock held.
+        """
+        end = float(stream.times[-1])
+        rested = stream.trajectory.stop_trajectory(end)
+        return stopping_message(rested, end, stream.end_ns, self.streamer.now_ns(),
+                                len(stream.times), 0)
+
+
 class Motion:
     """The setpoint stream of a node and the queue of goals behind it (see the module)."""
 
@@ -196,7 +276,7 @@ class Motion:
         self._streamer.on_phase = self._on_phase
         self._streamer.on_end = self._ended
         self.queue = GoalQueue()
-        self._stop_cost = STOP_COST_GUESS
+        self._stopper = Stopper(self._lock, self._streamer, self._stopped)
         #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
         #: on_start(goal): a goal began streaming (lock held); queue.on_end: one ended.
@@ -294,66 +374,15 @@ class Motion:
                 stream.end_ns, following.plan.rate), following)
 
     def stop(self, cancel=None):
-        """
-        Bring the running stream to rest along its path; return (success, message).
+        """Bring the running stream to rest along its path; return (success, message)."""
+        return self._stopper.stop(cancel)
 
-        The stop (streaming.brake) is computed outside the lock, from a
-        t_stop a margin ahead (the expected computation time), so the stream
-        keeps its rate meanwhile; if the computation outlasts the margin it
-        is redone with a larger one.  Then the stream's tail is replaced.
-        cancel: the goal being cancelled (it must be the running one), or
-        None for ~/stop, which also aborts every queued goal.
-        """
-        margin = 0.0
-        for _ in range(STOP_ATTEMPTS):
-            with self._lock:
-                stream = self._running()
-                if stream is None or (cancel is not None and stream.owner is not cancel):
-                    return False, 'nothing is streaming'
-                # Twice the cost last measured (a retry has just measured it), and at least
-                # twice the margin that was too short: not both compounded (a cold first
-                # stop took 0.5 s, and 2 x 0.5 x 2 s let a 3.3 s motion run to its end).
-                margin = max(2.0 * self._stop_cost + 1.0 / stream.rate, 2.0 * margin)
-                t_stop = stream.stop_time(self._streamer.now_ns(), margin)
-                running = stream.trajectory
-            start = time.perf_counter()
-            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
-            self._stop_cost = max(time.perf_counter() - start, 0.5 * self._stop_cost)
-            with self._lock:
-                if self._streamer.stream is not stream or stream.done:
-                    if cancel is None and self._running() is not None:
-                        continue  # the next goal started meanwhile: stop means stop
-                    return True, self._ended_first(stream, cancel)
-                if stream.trajectory is not running:
-                    continue  # another stop came first: brake from its plan
-                reason = stream.replace_tail(stopped, times, sample, t_stop)
-                if reason == 'late':
-                    continue  # slower than the margin: samples past t_stop are out
-                if reason:
-                    return False, f'stop failed: {reason}; the stream continues'
-                dropped = self.queue.abort_all('dropped from the queue by ~/stop') if (
-                    cancel is None) else 0
-                self._publish_views(stream)
-                end_ns, now_ns = stream.end_ns, self._streamer.now_ns()
-            # A t_stop past the end (the margin) stops at the end: say so.
-            return True, stopping_message(stopped, min(t_stop, stopped.duration), end_ns, now_ns,
-                                          len(times), dropped)
-        return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
-                       'the stream continues')
-
-    def _ended_first(self, stream, cancel):
-        """
-        Answer a stop whose stream came to rest by itself while the stop was computed.
-
-        The motion is at rest where the stream's last setpoint put it (its
-        place, or an earlier stop's rest): that is the answer (lock held).
-        """
-        end = float(stream.times[-1])
-        rested = stream.trajectory.stop_trajectory(end)
-        dropped = self.queue.abort_all('dropped from the queue by ~/stop') if (
-            cancel is None) else 0
-        return stopping_message(rested, end, stream.end_ns, self._streamer.now_ns(),
-                                len(stream.times), dropped)
+    def _stopped(self, stream, cancel):
+        """Drop the queue unless cancel, publish the views: the tail is replaced (lock held)."""
+        dropped = 0 if cancel is not None else self.queue.abort_all(
+            'dropped from the queue by ~/stop')
+        self._publish_views(stream)
+        return dropped
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""

@@ -339,14 +339,12 @@ def _corner_limits(path, law):
     lam = np.stack(rate_scales(theta[rows], normal[rows], limits.velocity[3:],
                                limits.acceleration[3:], limits.jerk[3:], v0[rows], w[rows]),
                    axis=1)
-    for row, (lv, la, lj) in zip(rows.tolist(), lam.tolist()):
-        limited = []
-        for full, factor in zip((limits.velocity, limits.acceleration, limits.jerk),
-                                (lv, la, lj)):
-            arr = full.copy()
-            arr[3:] *= factor
-            limited.append(arr)
-        out[row + 1] = tuple(limited)
+    # Every scaled limit at once (R, 3 kinds, 6 axes): the rotation axes times their factor.
+    full = np.stack([limits.velocity, limits.acceleration, limits.jerk])
+    scaled = np.broadcast_to(full, (rows.size,) + full.shape).copy()
+    scaled[:, :, 3:] *= lam[:, :, None]
+    for row, (v, a, j) in zip(rows.tolist(), scaled):
+        out[row + 1] = (v, a, j)
     return out
 
 
@@ -374,15 +372,13 @@ class PoseTrajectory(MotionTrajectory):
 
     def __init__(self, path, orientations, input_index, radii, angles):
         self.path = path
-        self.duration = path.duration
-        self.limits = path.limits
-        self.mode = path.mode
-        self.intervals = path.intervals
+        # The 6-D plan's own timing and bookkeeping are this trajectory's.
+        self.duration, self.limits, self.mode, self.intervals = (
+            path.duration, path.limits, path.mode, path.intervals)
         self.positions = path.waypoints[:, :3]
-        self.orientations = np.asarray(orientations, dtype=float)
         self.input_index = np.asarray(input_index)
-        self.effective_blend_radii = np.asarray(radii, dtype=float)
-        self.effective_blend_angles = np.asarray(angles, dtype=float)
+        self.orientations, self.effective_blend_radii, self.effective_blend_angles = (
+            np.asarray(x, dtype=float) for x in (orientations, radii, angles))
         self._rot = path.waypoints[:, 3:]
         self._starts = np.array([iv[2] for iv in self.intervals])
         self._refs = np.array([iv[1] for iv in self.intervals], dtype=int)

@@ -44,9 +44,8 @@ import numpy as np
 
 from .kernel import phase_cubics, ramp_phases, ramp_time
 from .kernel import ramp_distance as _ramp_distance
-from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, LENGTH_SLACK_ABS,
-                         PEAK_NEWTON_MAX_STEPS, PEAK_NEWTON_PRECISION, SPEED_ROUNDING,
-                         SPEED_SLACK)
+from .tolerances import (AXIS_COMPONENT_PRECISION, LENGTH_SLACK, PEAK_NEWTON_MAX_STEPS,
+                         PEAK_NEWTON_PRECISION, SPEED_ROUNDING, SPEED_SLACK)
 
 
 def _check_limits(a_max, j_max):
@@ -103,7 +102,8 @@ def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     v >= v_from, so this is the root of the acceleration-limited quadratic or
     of the jerk-limited cubic (2*v_from + x^2)*x = length*sqrt(j),
     x = sqrt(v - v_from). By time reversal it is also the largest start speed
-    from which the speed can drop to v_from within length.
+    from which the speed can drop to v_from within length.  The bound holds
+    in floating point too: ramp_distance(v_from, result) <= length exactly.
     Raises ValueError if v_from > vmax by more than rounding, or length < 0.
     """
     _check_limits(a_max, j_max)
@@ -118,7 +118,15 @@ def max_reachable_speed(v_from, length, v_max, a_max, j_max):
     else:
         x = _cubic_root(2.0 * u, length * math.sqrt(j_max))
         w = u + x * x
-    return min(max(w, u), v_max)
+    w = min(max(w, u), v_max)
+    # The root is exact only to rounding, and segment_profile recomputes the ramp from the two
+    # speeds, where w - u may have lost most of its digits (w and u 1e-12 apart): step w down
+    # until that very computation fits, so the caller's segment is never too short by rounding.
+    step = math.ulp(w)
+    while w > u and _ramp_distance(u, w, a_max, j_max) > length:
+        w = max(u, w - step)
+        step *= 2.0
+    return w
 
 
 def _start_gap_distance(dv, w, a_max, j_max):
@@ -213,12 +221,25 @@ def _two_ramp_distance(y, vh, vl, delta, a_max, j_max, c, sj):
     return f, df
 
 
+def peak_bounds(vh, v_max, a_max, j_max, sqrt):
+    """
+    Return (c, sqrt(j_max), y_hi, y_b) of the peak-speed solve, y = sqrt(vp - vh).
+
+    c = a_max^2 / j_max (m/s) is the speed change at which a ramp reaches
+    a_max; y_hi = sqrt(v_max - vh) bounds y, y_b = sqrt(c) is where the
+    higher ramp becomes acceleration-limited.  sqrt: math.sqrt for floats,
+    numpy.sqrt for arrays (the batch solver shares this).
+    """
+    c = a_max * a_max / j_max
+    return c, sqrt(j_max), sqrt(v_max - vh), sqrt(c)
+
+
 def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     """Return the _PeakSolution of the time-optimal profile (inputs already validated)."""
     vh, vl = (v0, v1) if v0 >= v1 else (v1, v0)
     delta = vh - vl
     direct = _ramp_distance(vl, vh, a_max, j_max)
-    if length < direct * (1.0 - LENGTH_SLACK) - LENGTH_SLACK_ABS:
+    if length < direct * (1.0 - LENGTH_SLACK):
         if delta <= SPEED_ROUNDING * vh:
             return _PeakSolution(vh, 0.0, 0.0)  # one speed: no ramp (see SPEED_ROUNDING)
         raise ValueError(
@@ -229,10 +250,7 @@ def _solve_peak(length, v0, v1, v_max, a_max, j_max):
     if (_ramp_distance(v0, v_max, a_max, j_max)
             + _ramp_distance(v_max, v1, a_max, j_max) <= length):
         return _PeakSolution(v_max, v_max - v0, v_max - v1)
-    c = a_max * a_max / j_max
-    sj = math.sqrt(j_max)
-    y_hi = math.sqrt(v_max - vh)
-    yb = math.sqrt(c)
+    c, sj, y_hi, yb = peak_bounds(vh, v_max, a_max, j_max, math.sqrt)
     if yb < y_hi and _two_ramp_distance(yb, vh, vl, delta, a_max, j_max, c, sj)[0] <= length:
         # Both ramps acceleration-limited: vp^2 + c*vp + k = 0 with vp >= vh + c >= c.
         k = 0.5 * (vh + vl) * c - 0.5 * (vh * vh + vl * vl) - a_max * length
@@ -289,10 +307,7 @@ class SegmentProfile:
 
     def __init__(self, length, v0, v1, vpeak, durations, jerks):
         """Store the phase table; durations and jerks are sequences of 7 floats (s, m/s^3)."""
-        self.length = length
-        self.v0 = v0
-        self.v1 = v1
-        self.vpeak = vpeak
+        self.length, self.v0, self.v1, self.vpeak = length, v0, v1, vpeak
         self.durations = np.asarray(durations, dtype=float)
         self.jerks = np.asarray(jerks, dtype=float)
         self._bounds = None

@@ -233,7 +233,9 @@ class Stopper:
             self.cost = max(time.perf_counter() - start, 0.5 * self.cost)
             with self.lock:
                 if self.streamer.stream is not stream or stream.done:
-                    return False, 'nothing is streaming (the stream ended meanwhile)'
+                    if cancel is None and self.streamer.running() is not None:
+                        continue  # the next goal started meanwhile: stop means stop
+                    return True, self._ended_first(stream)
                 if stream.trajectory is not running:
                     continue  # another stop came first: brake from its plan
                 reason = stream.replace_tail(stopped, times, sample, t_stop)
@@ -243,9 +245,24 @@ class Stopper:
                     return False, f'stop failed: {reason}; the stream continues'
                 dropped = self.on_stopped(stream, cancel)
                 end_ns, now_ns = stream.end_ns, self.streamer.now_ns()
-            return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
+            # A t_stop past the end (the margin) stops at the end: say so.
+            return True, stopping_message(stopped, min(t_stop, stopped.duration), end_ns, now_ns,
+                                          len(times), dropped)
         return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
                        'the stream continues')
+
+    def _ended_first(self, stream):
+        """
+        Answer a stop whose stream came to rest by itself while the stop was computed.
+
+        The motion is at rest where the stream's last setpoint put it (its
+        place, or an earlier stop's rest); no goal waits (the next would have
+        started, and been stopped). Lock held.
+        """
+        end = float(stream.times[-1])
+        rested = stream.trajectory.stop_trajectory(end)
+        return stopping_message(rested, end, stream.end_ns, self.streamer.now_ns(),
+                                len(stream.times), 0)
 
 
 class Motion:

@@ -37,6 +37,10 @@ Units are stated per entry; "relative" ones multiply the quantity compared.
 LENGTH_SLACK = 1e-9
 #: Relative slack on boundary speeds outside [0, v_max] treated as rounding (profile).
 SPEED_SLACK = 1e-12
+#: Boundary speeds of a segment this close (relative) are one speed when the segment is too
+#: short to ramp between them: the ramp of a rounding-level difference needs the square
+#: root of it (speeds 3e-17 m/s apart, 2e-10 m; test_found_seeds.py), no length slack does.
+SPEED_ROUNDING = 1e-14
 #: Relative slack on a ramp that fits a length "exactly" (speed sweeps); below LENGTH_SLACK.
 FIT_SLACK = 1e-12
 #: Margin taken off the closed-form joint blend scale, then the factor (1 - this) by which

@@ -37,6 +37,7 @@ Messages on the sockets are pickled tuples (multiprocessing.connection).
 import argparse
 from collections import namedtuple
 import ctypes
+import dataclasses
 import gc
 import mmap
 from multiprocessing.connection import Connection
@@ -154,15 +155,21 @@ class PacedStream:
         return done
 
 
+@dataclasses.dataclass
 class Pacer:
-    """The publishing loop: commands between deadlines, samples at them (see the module)."""
+    """
+    The publishing loop: commands between deadlines, samples at them (see the module).
 
-    def __init__(self, publisher, commands, events, counter):
-        self._publisher = publisher
-        self._commands = commands
-        self._events = events
-        self._counter = counter
-        self.stream = None
+    publisher: the ~/setpoints publisher; commands, events: the node's two
+    Connections; counter: the shared (1,) int64 (sid << 32 | samples out);
+    stream: the running Stream or None.
+    """
+
+    publisher: object
+    commands: Connection
+    events: Connection
+    counter: object
+    stream: object = None
 
     def run(self):
         """Publish until told to exit (or the node goes away: end of file on commands)."""
@@ -172,7 +179,7 @@ class Pacer:
             if stream is not None and stream.pending:
                 wait = max(0.0, (stream.next_due_ns() - time.time_ns()) * 1e-9)
             if wait is None or wait > 0.0:
-                ready, _, _ = select.select([self._commands], [], [], wait)
+                ready, _, _ = select.select([self.commands], [], [], wait)
                 if ready:
                     if not self._command():
                         return
@@ -183,40 +190,40 @@ class Pacer:
     def _publish_due(self, stream):
         while stream.pending and stream.next_due_ns() <= time.time_ns():
             index = stream.next
-            self._publisher.publish(stream.message(index))
+            self.publisher.publish(stream.message(index))
             stream.lateness[index] = time.time_ns() - stream.due_ns[index]
             stream.next = index + 1
-            self._counter[0] = (stream.sid << 32) | stream.next
+            self.counter[0] = (stream.sid << 32) | stream.next
             if stream.starts is not None and stream.starts[index]:
-                self._events.send(('phase', stream.sid, index))
+                self.events.send(('phase', stream.sid, index))
             if not stream.pending:
-                self._events.send(('end', stream.sid, stream.next,
-                                   lateness_summary(stream.lateness)))
+                self.events.send(('end', stream.sid, stream.next,
+                                  lateness_summary(stream.lateness)))
             elif stream.next_due_ns() > time.time_ns():
                 stream.message(stream.next)  # the next one, built while there is time
 
     def _command(self):
         """Carry out one command; return False on 'exit' or end of file."""
         try:
-            command = self._commands.recv()
+            command = self.commands.recv()
         except EOFError:
             return False
         kind = command[0]
         if kind == 'start':
             self.stream = PacedStream(*command[1:])
-            self._counter[0] = self.stream.sid << 32
+            self.counter[0] = self.stream.sid << 32
         elif kind == 'tail':
             sid, rest = command[1], command[2:]
             stream = self.stream
             done = (stream.replace_tail(*rest) if stream is not None and stream.sid == sid
                     and stream.pending else None)
-            self._commands.send(('tail', done))
+            self.commands.send(('tail', done))
         elif kind == 'hold':
             if self.stream is not None and self.stream.sid == command[1]:
                 self.stream.hold = command[2:]
         elif kind == 'halt':
             stream, self.stream = self.stream, None
-            self._commands.send(('halt', None if stream is None else stream.next))
+            self.commands.send(('halt', None if stream is None else stream.next))
         return kind != 'exit'
 
 

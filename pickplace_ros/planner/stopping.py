@@ -453,6 +453,25 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
                           deviation=path_deviation(traj, t_stop, brake, limits))
 
 
+def _rest(original, brake_start, curve, brake):
+    """
+    Return where a stop rests: (duration s, sigma_end s or None, position (D,), orientation).
+
+    orientation is the (4,) rest quaternion of a pose plan, else None;
+    sigma_end is the plan time of the rest configuration (None for a brake).
+    """
+    if brake is not None:
+        orientation = None if brake.q0 is None else brake.end_orientation.copy()
+        return brake_start + brake.duration, None, brake.end_position.copy(), orientation
+    duration = brake_start + (0.0 if curve is None else curve.duration)
+    sigma_end = brake_start + (0.0 if curve is None else curve.distance)
+    end = original.sample(sigma_end)
+    orientation = getattr(end, 'orientation', None)
+    if orientation is not None:
+        orientation = np.array(orientation, dtype=float)
+    return duration, sigma_end, np.array(end[0], dtype=float), orientation
+
+
 class StopTrajectory(MotionTrajectory):
     """
     A plan followed until braking starts, then brought to rest within the limits.
@@ -498,21 +517,10 @@ class StopTrajectory(MotionTrajectory):
         self.input_index = getattr(original, 'input_index', None)
         self.flat_uniform = original.flat_uniform
         self.found = True
-        if brake is not None:
-            self.duration = self.brake_start + brake.duration
-            self.sigma_end = None
-            self.end_position = brake.end_position.copy()
-            if brake.q0 is not None:
-                self.end_orientation = brake.end_orientation.copy()
-        else:
-            braking = 0.0 if curve is None else curve.duration
-            self.duration = self.brake_start + braking
-            self.sigma_end = self.brake_start + (0.0 if curve is None else curve.distance)
-            end = original.sample(self.sigma_end)
-            self.end_position = np.array(end[0], dtype=float)
-            orientation = getattr(end, 'orientation', None)
-            if orientation is not None:
-                self.end_orientation = np.array(orientation, dtype=float)
+        self.duration, self.sigma_end, self.end_position, orientation = _rest(
+            original, self.brake_start, curve, brake)
+        if orientation is not None:
+            self.end_orientation = orientation
         self.rest_time = self.duration
         self.waypoints = np.vstack([original.sample(0.0)[0], self.end_position])
 

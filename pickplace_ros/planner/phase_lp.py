@@ -53,22 +53,11 @@ Constraints, per phase kind:
   free); blend -> segment likewise with g_out and the segment's start.
 """
 
-import warnings
-
 import numpy as np
 from scipy import sparse
-from scipy.optimize import Bounds, LinearConstraint, milp
 
+from . import lp_solver
 from .phase_rows import ChainLayout, DynamicRows, StaticRows
-
-# HiGHS status 0 is "optimal" (for a zero objective: feasible).
-_OPTIMAL = 0
-# Tight feasibility: the rows' residuals become the trajectory's drift from its LP states.
-# (1e-9; at 1e-10 the dual simplex can crawl for a minute on an infeasible LP.)  milp
-# (an LP when nothing is integral) takes two-sided rows, which linprog would double; it
-# passes HiGHS's own options on and warns that it does not know them.
-_OPTIONS = {'primal_feasibility_tolerance': 1e-9, 'dual_feasibility_tolerance': 1e-7,
-            'presolve': True}
 
 
 class SegmentPhase:
@@ -180,6 +169,7 @@ class ChainLP:
         self._dynamic = DynamicRows(phases, layout, self._static.count)
         self._lazy = np.concatenate([self._static.lazy, self._dynamic.lazy])
         self._working = None        # the working set (lazy rows kept), None: all of them
+        self._basis = None          # the last optimal basis (lp_solver.Basis), a warm start
 
     def _rows(self, h, x_bar=None, h_poly=None):
         """Return (A csr, lo, hi) of all rows at durations h (linearised with x_bar)."""
@@ -215,9 +205,12 @@ class ChainLP:
             active[:] = True
         scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
         for attempt in range(LAZY_ROUNDS):
-            x = _highs(cost, A[active], lo[active], hi[active], lb, ub)
+            rows = np.flatnonzero(active)
+            x, basis = _highs(cost, A[rows], lo[rows], hi[rows], lb, ub, rows, self._basis)
             if x is None:
                 return None
+            # The next LP (nearby durations, the same or more rows) starts from here.
+            self._basis = basis
             r = A @ x
             violated = ((r > hi + VIOLATION * scale) | (r < lo - VIOLATION * scale)) & ~active
             if not violated.any():
@@ -226,8 +219,11 @@ class ChainLP:
             # towards them too); the last round takes every row, so its answer holds them all.
             active = (active | violated | _near(r, lo, hi) if attempt < LAZY_ROUNDS - 2
                       else np.ones_like(active))
-        # Keep the rows near binding for the next LP (they move little between iterates).
-        self._working = (_near(r, lo, hi) | violated)[:len(self._lazy)] & self._lazy
+        # Keep the rows near binding for the next LP (they move little between iterates),
+        # and every row kept so far: a growing working set lets the next LP start from
+        # this one's basis.
+        kept = np.zeros_like(self._lazy) if self._working is None else self._working
+        self._working = kept | ((_near(r, lo, hi) | violated)[:len(self._lazy)] & self._lazy)
         return x
 
     def solve_fixed(self, h, smooth=False):
@@ -310,19 +306,13 @@ def _near(r, lo, hi):
     return (r > hi - band) | (r < lo + band)
 
 
-def _highs(cost, A, lo, hi, lb, ub):
-    """Return the solution of min cost x, lo <= A x <= hi, lb <= x <= ub by HiGHS, or None."""
+def _highs(cost, A, lo, hi, lb, ub, rows=None, basis=None):
+    """Return (x or None, basis) of min cost x, lo <= A x <= hi, lb <= x <= ub by HiGHS."""
     # Proving infeasibility can take HiGHS a hundred times a feasible solve's iterations;
     # past a generous cap the durations count as infeasible, which only shrinks the trust
     # region.  A count, not a time: the plan must not depend on the machine's load.
-    options = dict(_OPTIONS, simplex_iteration_limit=ITERATIONS_PER_ROW * A.shape[0] + 1000)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', RuntimeWarning)
-        res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub),
-                   options=options)
-    if res.status != _OPTIMAL or res.x is None:
-        return None
-    return res.x
+    return lp_solver.solve(cost, A, lo, hi, lb, ub, ITERATIONS_PER_ROW * A.shape[0] + 1000,
+                           rows, basis)
 
 
 #: Simplex iterations allowed per constraint row (a feasible solve takes about 0.3).

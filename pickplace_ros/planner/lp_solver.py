@@ -1,0 +1,141 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One sparse LP solved by HiGHS, warm-started from a previous basis (the optimal mode's solver).
+
+The optimal mode solves tens of LPs per window that differ a little (the
+durations move the dynamics coefficients, the working set gains rows): from
+scratch each takes hundreds of dual simplex iterations, from the previous
+optimal basis a few tens.  scipy's ``milp`` cannot take a basis, so the
+solver talks to the HiGHS binding that scipy ships (``scipy.optimize.
+_highspy._core``, no new dependency); where that private module is missing
+it falls back to ``milp`` (cold starts only, the same answers to the LP's
+tolerance).
+
+A :class:`Basis` names its rows (ids of the caller's global row list), so a
+basis found on one working set starts an LP on a larger one: rows in both
+keep their status, a new row starts basic (its slack).  The iteration cap is a count, never a time, so a
+result does not depend on the machine's load.
+"""
+
+import warnings
+
+import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+try:        # scipy >= 1.15 ships the HiGHS binding it uses itself.
+    from scipy.optimize._highspy import _core
+except ImportError:     # pragma: no cover - an older scipy: milp, cold
+    _core = None
+
+#: Tight feasibility: the rows' residuals become the trajectory's drift from its LP states.
+#: (1e-9; at 1e-10 the dual simplex can crawl for a minute on an infeasible LP.)
+PRIMAL_TOLERANCE = 1e-9
+DUAL_TOLERANCE = 1e-7
+#: Whether the direct binding is used (tests switch it off to compare with milp).
+DIRECT = _core is not None
+# HiGHS's MatrixFormat::kColwise and ObjSense::kMinimize.
+_COLWISE, _MINIMIZE = 1, 1
+#: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
+COUNTS = {'lps': 0, 'iterations': 0}
+
+
+class Basis:
+    """
+    A simplex basis with named rows: rows (r,) ids, n_col, and HiGHS's own HighsBasis.
+
+    Kept as HiGHS's object: handing it back unchanged (the same rows) costs
+    nothing, converting its statuses to Python a millisecond.
+    """
+
+    def __init__(self, rows, n_col, highs_basis):
+        self.rows = np.asarray(rows, dtype=int)
+        self.n_col = n_col
+        self.highs_basis = highs_basis
+
+    def on(self, rows, n_col):
+        """Return a HighsBasis for the rows (sorted ids), or None (it does not fit them)."""
+        if n_col != self.n_col:
+            return None
+        if np.array_equal(rows, self.rows):
+            return self.highs_basis
+        old = self.highs_basis.row_status
+        pos = np.minimum(np.searchsorted(self.rows, rows), len(self.rows) - 1)
+        known = self.rows[pos] == rows
+        basic = _core.HighsBasisStatus.kBasic
+        row_status = [old[i] if k else basic for i, k in zip(pos.tolist(), known.tolist())]
+        col_status = self.highs_basis.col_status
+        # One basic variable per row: a new row brings its slack, but a row that left at
+        # a bound leaves one too many; then start cold.
+        if row_status.count(basic) + col_status.count(basic) != len(rows):
+            return None
+        out = _core.HighsBasis()
+        out.col_status, out.row_status, out.valid = col_status, row_status, True
+        return out
+
+
+def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
+    """
+    Return (x (n,) or None, Basis or None): min cost x, lo <= A x <= hi, lb <= x <= ub.
+
+    A: sparse (r, n); infinite bounds allowed.  rows: (r,) sorted ids of
+    A's rows in the caller's numbering (for the returned basis); basis: a
+    Basis to start from (its rows mapped onto these), or None (a cold
+    start, with presolve).  x is None unless HiGHS proves optimality within
+    iteration_limit simplex iterations.
+    """
+    if not DIRECT:
+        return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
+    rows = np.arange(A.shape[0]) if rows is None else np.asarray(rows, dtype=int)
+    highs = _core._Highs()
+    for name, value in (('output_flag', False), ('primal_feasibility_tolerance',
+                                                  PRIMAL_TOLERANCE),
+                        ('dual_feasibility_tolerance', DUAL_TOLERANCE),
+                        ('simplex_iteration_limit', int(iteration_limit))):
+        highs.setOptionValue(name, value)
+    start = None if basis is None else basis.on(rows, A.shape[1])
+    # Presolve would discard a starting basis; from scratch it halves the time.
+    highs.setOptionValue('presolve', 'on' if start is None else 'off')
+    A = A.tocsc()
+    inf = _core.kHighsInf
+    highs.passModel(A.shape[1], A.shape[0], A.nnz, _COLWISE, _MINIMIZE, 0.0,
+                    np.asarray(cost, dtype=float), np.maximum(lb, -inf), np.minimum(ub, inf),
+                    np.maximum(lo, -inf), np.minimum(hi, inf), A.indptr.astype(np.int32),
+                    A.indices.astype(np.int32), A.data.astype(float),
+                    np.zeros(A.shape[1], dtype=np.int32))
+    if start is not None and highs.setBasis(start) != _core.HighsStatus.kOk:
+        highs.setOptionValue('presolve', 'on')
+    highs.run()
+    COUNTS['lps'] += 1
+    COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
+    if highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
+        return None, None
+    return (np.array(highs.getSolution().col_value),
+            Basis(rows, A.shape[1], highs.getBasis()))
+
+
+def _milp(cost, A, lo, hi, lb, ub, iteration_limit):
+    """Return the solution by scipy's milp (an LP when nothing is integral), or None."""
+    options = {'primal_feasibility_tolerance': PRIMAL_TOLERANCE,
+               'dual_feasibility_tolerance': DUAL_TOLERANCE, 'presolve': True,
+               'simplex_iteration_limit': int(iteration_limit)}
+    with warnings.catch_warnings():
+        # milp passes HiGHS's own options on and warns that it does not know them.
+        warnings.simplefilter('ignore', RuntimeWarning)
+        res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub),
+                   options=options)
+    if res.status != 0 or res.x is None:
+        return None
+    return res.x

@@ -48,6 +48,8 @@ DUAL_TOLERANCE = 1e-7
 DIRECT = _core is not None
 # HiGHS's MatrixFormat::kColwise and ObjSense::kMinimize.
 _COLWISE, _MINIMIZE = 1, 1
+# HiGHS's simplex_dual_edge_weight_strategy values.
+_DEVEX, _STEEPEST_EDGE = 1, 2
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
 COUNTS = {'lps': 0, 'iterations': 0}
 
@@ -106,8 +108,12 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
                         ('simplex_iteration_limit', int(iteration_limit))):
         highs.setOptionValue(name, value)
     start = None if basis is None else basis.on(rows, A.shape[1])
-    # Presolve would discard a starting basis; from scratch it halves the time.
+    # Presolve would discard a starting basis; from scratch it halves the time.  From a
+    # given basis, dual steepest edge first computes its weights (a solve per row, most
+    # of a warm LP's time); Devex starts from unit weights.
     highs.setOptionValue('presolve', 'on' if start is None else 'off')
+    highs.setOptionValue('simplex_dual_edge_weight_strategy',
+                         _STEEPEST_EDGE if start is None else _DEVEX)
     A = A.tocsc()
     inf = _core.kHighsInf
     highs.passModel(A.shape[1], A.shape[0], A.nnz, _COLWISE, _MINIMIZE, 0.0,
@@ -117,6 +123,7 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
                     np.zeros(A.shape[1], dtype=np.int32))
     if start is not None and highs.setBasis(start) != _core.HighsStatus.kOk:
         highs.setOptionValue('presolve', 'on')
+        highs.setOptionValue('simplex_dual_edge_weight_strategy', _STEEPEST_EDGE)
     highs.run()
     COUNTS['lps'] += 1
     COUNTS['iterations'] += highs.getInfo().simplex_iteration_count

@@ -26,7 +26,7 @@ import os
 
 import numpy as np
 from pickplace_ros.cli import load_problem
-from pickplace_ros.planner import Limits, optimal, phase_lp, plan, plan_poses
+from pickplace_ros.planner import Limits, lp_solver, optimal, phase_lp, plan, plan_poses
 import pytest
 import trajcheck
 
@@ -277,3 +277,54 @@ def test_cruise_separates_the_path_at_no_cost(monkeypatch):
     assert found[-1] == [] and uncut.fallback is None
     assert cut.duration <= uncut.duration * (1 + 1e-3)
     assert cut.duration < 0.95 * fast.duration
+
+
+def test_warm_start_gives_the_cold_answer(monkeypatch):
+    """
+    An LP started from the last optimal basis finds what a cold start finds, in fewer iterations.
+
+    The zig-zag's last LP at 2 % longer durations is solved three ways: from
+    the basis of its solve at the optimum's (as the planner's iterates do),
+    from scratch by the direct binding, and by scipy's milp.  All three hold
+    every row; the warm start needs a fraction of the cold start's simplex
+    iterations (a count, not a time).
+    """
+    lp, h_opt = _zigzag_lps(monkeypatch)
+    h = 1.02 * h_opt
+    counts = {}
+    answers = {}
+    for how in ('warm', 'cold', 'milp'):
+        lp._basis = None
+        if how == 'warm':
+            assert lp.solve_fixed(h_opt) is not None
+        monkeypatch.setattr(lp_solver, 'DIRECT', how != 'milp')
+        before = lp_solver.COUNTS['iterations']
+        answers[how] = lp.solve_fixed(h)
+        counts[how] = lp_solver.COUNTS['iterations'] - before
+        assert answers[how] is not None and lp.holds(h, answers[how]), how
+    assert counts['milp'] == 0 and counts['cold'] > 0
+    assert counts['warm'] <= 0.5 * counts['cold'], counts
+
+
+def test_basis_carries_over_to_more_rows():
+    """A basis on rows {0, 2} starts an LP on rows {0, 1, 2} (the new row basic), not on {0}."""
+    cost = np.array([1.0, 1.0])
+    A = sparse_rows([[1.0, 1.0], [1.0, -1.0], [1.0, 0.0]])
+    lo, hi = np.array([1.0, -5.0, 0.2]), np.array([np.inf, 5.0, np.inf])
+    lb, ub = np.zeros(2), np.full(2, 10.0)
+    x, basis = lp_solver.solve(cost, A[[0, 2]], lo[[0, 2]], hi[[0, 2]], lb, ub, 100, [0, 2])
+    assert x is not None and x.sum() == pytest.approx(1.0)
+    start = basis.on(np.array([0, 1, 2]), 2)
+    assert start is not None
+    assert start.row_status[1] == lp_solver._core.HighsBasisStatus.kBasic
+    x2, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100, [0, 1, 2], basis)
+    assert x2 is not None and x2.sum() == pytest.approx(1.0) and x2[0] >= 0.2 - 1e-9
+    # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
+    assert basis.on(np.array([2]), 2) is None
+    assert basis.on(np.array([0, 2]), 3) is None
+
+
+def sparse_rows(rows):
+    """Return a dense list of rows as a CSR array."""
+    from scipy import sparse
+    return sparse.csr_array(np.array(rows, dtype=float))

@@ -26,8 +26,10 @@ tolerance).
 
 A :class:`Basis` names its rows (ids of the caller's global row list), so a
 basis found on one working set starts an LP on a larger one: rows in both
-keep their status, a new row starts basic (its slack).  The iteration cap is a count, never a time, so a
-result does not depend on the machine's load.
+keep their status, a new row starts basic (its slack).  From a given basis
+the dual simplex prices by Devex (steepest edge would first compute its
+weights, a solve per row: most of a warm LP's time).  The iteration cap is
+a count, never a time, so a result does not depend on the machine's load.
 """
 
 import warnings
@@ -108,9 +110,8 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
                         ('simplex_iteration_limit', int(iteration_limit))):
         highs.setOptionValue(name, value)
     start = None if basis is None else basis.on(rows, A.shape[1])
-    # Presolve would discard a starting basis; from scratch it halves the time.  From a
-    # given basis, dual steepest edge first computes its weights (a solve per row, most
-    # of a warm LP's time); Devex starts from unit weights.
+    # Presolve would discard a starting basis (from scratch it halves the time); Devex
+    # starts from unit weights where steepest edge would first compute its own.
     highs.setOptionValue('presolve', 'on' if start is None else 'off')
     highs.setOptionValue('simplex_dual_edge_weight_strategy',
                          _STEEPEST_EDGE if start is None else _DEVEX)

@@ -155,7 +155,10 @@ class ChainLP:
     them and the LP solved again with the violated ones added until none is
     (at most LAZY_ROUNDS times, then with every row).  Leaving out rows only
     relaxes the LP, so an infeasible answer is exact and a returned
-    solution satisfies every row.
+    solution satisfies every row.  The working set only grows, and every
+    LP starts from the previous optimal basis (:mod:`.lp_solver`): the
+    iterates move little, so a warm LP takes a few tens of simplex
+    iterations where a cold one takes hundreds.
     """
 
     def __init__(self, phases, n_groups):

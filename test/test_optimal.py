@@ -28,6 +28,7 @@ import numpy as np
 from pickplace_ros.cli import load_problem
 from pickplace_ros.planner import Limits, lp_solver, optimal, phase_lp, plan, plan_poses
 import pytest
+from scipy import sparse
 import trajcheck
 
 EXAMPLES = os.path.join(os.path.dirname(__file__), '..', 'config', 'examples')
@@ -309,7 +310,7 @@ def test_warm_start_gives_the_cold_answer(monkeypatch):
 def test_basis_carries_over_to_more_rows():
     """A basis on rows {0, 2} starts an LP on rows {0, 1, 2} (the new row basic), not on {0}."""
     cost = np.array([1.0, 1.0])
-    A = sparse_rows([[1.0, 1.0], [1.0, -1.0], [1.0, 0.0]])
+    A = sparse.csr_array([[1.0, 1.0], [1.0, -1.0], [1.0, 0.0]])
     lo, hi = np.array([1.0, -5.0, 0.2]), np.array([np.inf, 5.0, np.inf])
     lb, ub = np.zeros(2), np.full(2, 10.0)
     x, basis = lp_solver.solve(cost, A[[0, 2]], lo[[0, 2]], hi[[0, 2]], lb, ub, 100, [0, 2])
@@ -322,9 +323,3 @@ def test_basis_carries_over_to_more_rows():
     # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
     assert basis.on(np.array([2]), 2) is None
     assert basis.on(np.array([0, 2]), 3) is None
-
-
-def sparse_rows(rows):
-    """Return a dense list of rows as a CSR array."""
-    from scipy import sparse
-    return sparse.csr_array(np.array(rows, dtype=float))

@@ -104,10 +104,10 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
     rows = np.arange(A.shape[0]) if rows is None else np.asarray(rows, dtype=int)
     highs = _core._Highs()
-    for name, value in (('output_flag', False), ('primal_feasibility_tolerance',
-                                                  PRIMAL_TOLERANCE),
-                        ('dual_feasibility_tolerance', DUAL_TOLERANCE),
-                        ('simplex_iteration_limit', int(iteration_limit))):
+    options = (('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
+               ('dual_feasibility_tolerance', DUAL_TOLERANCE),
+               ('simplex_iteration_limit', int(iteration_limit)))
+    for name, value in options:
         highs.setOptionValue(name, value)
     start = None if basis is None else basis.on(rows, A.shape[1])
     # Presolve would discard a starting basis (from scratch it halves the time); Devex

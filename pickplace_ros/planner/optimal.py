@@ -88,7 +88,7 @@ from .trajectory import PieceBuilder, Trajectory
 
 #: Steps per constant-jerk piece of the fast plan, on segments and in blends.
 STEPS_SEGMENT = 2
-STEPS_BLEND = 2
+STEPS_BLEND = 3
 #: Steps of the blend group at a corner where the fast plan stops.
 STEPS_NEW_BLEND = 8
 #: Factors tried on the seed durations until the LP is feasible.

@@ -35,6 +35,7 @@ a count, never a time, so a result does not depend on the machine's load.
 import warnings
 
 import numpy as np
+from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 try:        # scipy >= 1.15 ships the HiGHS binding it uses itself.
@@ -48,8 +49,8 @@ PRIMAL_TOLERANCE = 1e-9
 DUAL_TOLERANCE = 1e-7
 #: Whether the direct binding is used (tests switch it off to compare with milp).
 DIRECT = _core is not None
-# HiGHS's MatrixFormat::kColwise and ObjSense::kMinimize.
-_COLWISE, _MINIMIZE = 1, 1
+# HiGHS's MatrixFormat::kRowwise and ObjSense::kMinimize.
+_ROWWISE, _MINIMIZE = 2, 1
 # HiGHS's simplex_dual_edge_weight_strategy values.
 _DEVEX, _STEEPEST_EDGE = 1, 2
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
@@ -75,16 +76,19 @@ class Basis:
             return None
         if np.array_equal(rows, self.rows):
             return self.highs_basis
+        # One basic variable per row: a new row brings its slack and a row that left
+        # basic took its own, but one that left at a bound leaves one too many (then
+        # start cold).
         old = self.highs_basis.row_status
-        pos = np.minimum(np.searchsorted(self.rows, rows), len(self.rows) - 1)
-        known = self.rows[pos] == rows
+        pos = np.minimum(np.searchsorted(rows, self.rows), len(rows) - 1)
+        kept = rows[pos] == self.rows
         basic = _core.HighsBasisStatus.kBasic
-        row_status = [old[i] if k else basic for i, k in zip(pos.tolist(), known.tolist())]
-        col_status = self.highs_basis.col_status
-        # One basic variable per row: a new row brings its slack, but a row that left at
-        # a bound leaves one too many; then start cold.
-        if row_status.count(basic) + col_status.count(basic) != len(rows):
+        if not kept.all() and any(old[i] != basic for i in np.flatnonzero(~kept).tolist()):
             return None
+        row_status = [basic] * len(rows)
+        for i in np.flatnonzero(kept).tolist():
+            row_status[pos[i]] = old[i]
+        col_status = self.highs_basis.col_status
         out = _core.HighsBasis()
         out.col_status, out.row_status, out.valid = col_status, row_status, True
         return out
@@ -115,9 +119,9 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
     highs.setOptionValue('presolve', 'on' if start is None else 'off')
     highs.setOptionValue('simplex_dual_edge_weight_strategy',
                          _STEEPEST_EDGE if start is None else _DEVEX)
-    A = A.tocsc()
+    A = sparse.csr_array(A)
     inf = _core.kHighsInf
-    highs.passModel(A.shape[1], A.shape[0], A.nnz, _COLWISE, _MINIMIZE, 0.0,
+    highs.passModel(A.shape[1], A.shape[0], A.nnz, _ROWWISE, _MINIMIZE, 0.0,
                     np.asarray(cost, dtype=float), np.maximum(lb, -inf), np.minimum(ub, inf),
                     np.maximum(lo, -inf), np.minimum(hi, inf), A.indptr.astype(np.int32),
                     A.indices.astype(np.int32), A.data.astype(float),

@@ -70,10 +70,12 @@ polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
 durations are free, the number of steps is not); sequential LP finds a
-local optimum.  Planning takes tens of LPs per window, each solved from
-scratch (the LP budget is a count of LPs and of simplex iterations, never a
-time, so a plan does not depend on the machine's load): far slower than the
-closed-form modes (``bench/optimal_speed.py`` measures it).
+local optimum.  Planning takes about twenty LPs per window, each started
+from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
+a count of LPs and of simplex iterations, never a time, so a plan does not
+depend on the machine's load): far slower than the closed-form modes
+(``bench/optimal_speed.py`` measures it; about half of it is HiGHS's
+simplex, a quarter the Python around each LP).
 """
 
 import copy

@@ -48,8 +48,11 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    are linearised in the durations around the current feasible solution,
    the total time minimised inside a trust region, and the new durations
    accepted only if the exact LP is feasible for them (else the trust region
-   shrinks).  Every accepted iterate is a feasible trajectory, so stopping
-   early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
+   shrinks).  The first few steps (the large ones) go unchecked, each
+   linearised around the last, and only their result is checked, slowed
+   down by 1, 3 or 10 % (:func:`_leap`); the small last steps are checked
+   one by one (:func:`_polish`).  Every accepted iterate is a feasible
+   trajectory, so stopping early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
    in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
@@ -114,6 +117,11 @@ CRUISE_TOL = 1e-9
 CRUISE_RAMPS = 1.0
 #: Uniform slow-downs tried on a step, as fractions of its predicted gain.
 BACK_OFF = (0.3, 0.7)
+#: The leap: unchecked SLP steps at most, the relative slow-downs tried on its result,
+#: and the trust region of the checked steps after it.
+LEAP_STEPS = 4
+LEAP_BACK_OFF = (0.01, 0.03, 0.1)
+POLISH_TRUST = 0.05
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -204,13 +212,15 @@ def _optimise(lp, seed):
     Return (h, x) of the shortest feasible durations found, or None.
 
     At most MAX_LPS linear programs are solved; every accepted iterate is
-    feasible, so running out of them only stops the improvement.
+    feasible, so running out of them only stops the improvement.  From the
+    first feasible seed, :func:`_leap` takes the large first steps without
+    checking each, then :func:`_polish` the small last ones, each checked.
     """
     budget = [MAX_LPS]
 
-    def fixed(h, smooth=False):
+    def fixed(h):
         budget[0] -= 1
-        return lp.solve_fixed(h, smooth=smooth)
+        return lp.solve_fixed(h)
 
     x = None
     for scale in SEED_SCALES:
@@ -220,8 +230,53 @@ def _optimise(lp, seed):
             break
     if x is None:
         return None
+    h, x = _leap(lp, h, x, budget, fixed)
+    h, x = _polish(lp, h, x, budget, fixed)
+    # The durations are final: take the smoothest feasible motion for them.
+    smooth = lp.solve_fixed(h, smooth=True)
+    return h, x if smooth is None else smooth
+
+
+def _leap(lp, h, x, budget, fixed):
+    """
+    Return a feasible (h, x) after up to LEAP_STEPS unchecked SLP steps, else (h, x) itself.
+
+    Each step is linearised around the previous (unchecked) one, so the
+    iterate drifts from feasibility only by the last step's second-order
+    error; it is then checked at LEAP_BACK_OFF slow-downs in turn.
+    (Measured on the random paths of 10 and 30 waypoints: the first two or
+    three steps of a window gain 20-30 % and land within 1-5 % of a
+    feasible point, where checking every step spent three LPs per step.)
+    """
     total = float(lp.group_steps @ h)
-    rho = TRUST_START
+    cur_h, cur_x, rho = h, x, TRUST_START
+    for _ in range(LEAP_STEPS):
+        if budget[0] <= 2 + len(LEAP_BACK_OFF):
+            break
+        budget[0] -= 1
+        step = lp.solve_step(cur_h, cur_x, rho)
+        if step is None:
+            break
+        new_h = np.maximum(step[lp.n_state:], 0.0)
+        gain = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
+        cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
+        if gain < CONVERGED:
+            break
+        rho = min(TRUST_MAX, rho * 1.5)
+    for back in LEAP_BACK_OFF:
+        scaled = cur_h * (1.0 + back)
+        if float(lp.group_steps @ scaled) >= total or budget[0] <= 1:
+            break
+        found = fixed(scaled)
+        if found is not None:
+            return scaled, found
+    return h, x
+
+
+def _polish(lp, h, x, budget, fixed):
+    """Return the (h, x) of checked SLP steps from a feasible (h, x) (trust POLISH_TRUST)."""
+    total = float(lp.group_steps @ h)
+    rho = POLISH_TRUST
     while budget[0] > 2 and rho >= TRUST_MIN:
         budget[0] -= 1
         step = lp.solve_step(h, x, rho)
@@ -245,11 +300,12 @@ def _optimise(lp, seed):
         if x_new is None:
             rho *= 0.3
             continue
+        gained = 1.0 - float(lp.group_steps @ scaled) / total
         h, x, total = scaled, x_new, float(lp.group_steps @ scaled)
         rho = min(TRUST_MAX, rho * 1.5)
-    # The durations are final: take the smoothest feasible motion for them.
-    smooth = lp.solve_fixed(h, smooth=True)
-    return h, x if smooth is None else smooth
+        if gained < CONVERGED:
+            break
+    return h, x
 
 
 def _cut_knot(groups):

@@ -20,7 +20,9 @@ Two tables from one run: the examples and the two extra cases of issue 11
 seeded random 3-D paths of 10, 30, 100 (``--sizes``) waypoints (the
 planning-time benchmark's paths and limits, ``bench/planning.py``) with the
 CPU time of ``optimal`` and of ``fast`` in the same run, their ratio and
-the growth exponent between consecutive sizes (log t2/t1 / log n2/n1).
+the growth exponent between consecutive sizes (log t2/t1 / log n2/n1), and
+the LPs and simplex iterations of one plan (``lp_solver.COUNTS``: counts,
+the same on every machine).
 Times are CPU seconds of this process (``time.process_time``) on one core
 (BLAS threads pinned to 1), the smallest of ``--repeat`` plans for paths
 of up to 10 waypoints; the targets are <= 50 ms for 10 waypoints and
@@ -45,7 +47,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from motion import suite  # noqa: E402
 import numpy as np  # noqa: E402
-from pickplace_ros.planner import plan  # noqa: E402
+from pickplace_ros.planner import lp_solver, plan  # noqa: E402
 from planning import LIMITS, random_path  # noqa: E402
 
 #: Issue 11's planning-time targets, s, by number of waypoints.
@@ -53,13 +55,15 @@ TARGETS = {10: 0.05, 100: 0.5}
 
 
 def cpu_plan(pts, radii, limits, mode, repeat):
-    """Return (trajectory, least CPU time of repeat plans in s)."""
+    """Return (trajectory, least CPU time of repeat plans in s, (LPs, simplex iterations))."""
     best, traj = np.inf, None
     for _ in range(repeat):
+        before = dict(lp_solver.COUNTS)
         t0 = time.process_time()
         traj = plan(pts, radii, limits, mode)
         best = min(best, time.process_time() - t0)
-    return traj, best
+        counts = tuple(lp_solver.COUNTS[k] - before[k] for k in ('lps', 'iterations'))
+    return traj, best, counts
 
 
 def example_rows(repeat):
@@ -69,9 +73,10 @@ def example_rows(repeat):
         if family not in ('examples', 'issue'):
             continue
         fast = plan(pts, radii, limits, 'fast')
-        best, cpu = cpu_plan(pts, radii, limits, 'optimal', repeat)
+        best, cpu, counts = cpu_plan(pts, radii, limits, 'optimal', repeat)
         rows.append({'name': name, 'n': len(pts), 'fast': fast.duration,
-                     'optimal': best.duration, 'cpu': cpu, 'fallback': best.fallback})
+                     'optimal': best.duration, 'cpu': cpu, 'fallback': best.fallback,
+                     'lps': counts[0], 'iterations': counts[1]})
     return rows
 
 
@@ -81,24 +86,28 @@ def size_rows(sizes, repeat):
     for n in sizes:
         pts, radii = random_path(n, np.random.default_rng(n))
         reps = repeat if n <= 10 else 1
-        fast, cpu_fast = cpu_plan(pts, radii, LIMITS, 'fast', reps)
-        best, cpu = cpu_plan(pts, radii, LIMITS, 'optimal', reps)
+        fast, cpu_fast, _ = cpu_plan(pts, radii, LIMITS, 'fast', reps)
+        best, cpu, counts = cpu_plan(pts, radii, LIMITS, 'optimal', reps)
         rows.append({'n': n, 'cpu': cpu, 'cpu_fast': cpu_fast, 'fast': fast.duration,
-                     'optimal': best.duration, 'fallback': best.fallback})
+                     'optimal': best.duration, 'fallback': best.fallback,
+                     'lps': counts[0], 'iterations': counts[1]})
         print(f'  {n} waypoints: {cpu:.2f} s', file=sys.stderr, flush=True)
     return rows
 
 
 def tables(examples, sizes):
     """Return the Markdown lines of both tables."""
-    lines = ['| case | N | fast [s] | optimal [s] | optimal/fast | planning [s] | fallback |',
-             '|---|---|---|---|---|---|---|']
+    lines = ['| case | N | fast [s] | optimal [s] | optimal/fast | planning [s] | LPs | '
+             'simplex iterations | fallback |',
+             '|---|---|---|---|---|---|---|---|---|']
     for r in examples:
         lines.append(f'| {r["name"]} | {r["n"]} | {r["fast"]:.4f} | {r["optimal"]:.4f} | '
-                     f'{r["optimal"] / r["fast"]:.4f} | {r["cpu"]:.3f} | {r["fallback"] or "-"} |')
+                     f'{r["optimal"] / r["fast"]:.4f} | {r["cpu"]:.3f} | {r["lps"]} | '
+                     f'{r["iterations"]} | {r["fallback"] or "-"} |')
     lines += ['', '| N | planning optimal [s] | planning fast [ms] | optimal/fast planning | '
-              'target [s] | growth exponent | motion fast [s] | motion optimal [s] |',
-              '|---|---|---|---|---|---|---|---|']
+              'target [s] | growth exponent | motion fast [s] | motion optimal [s] | LPs | '
+              'simplex iterations |',
+              '|---|---|---|---|---|---|---|---|---|---|']
     for i, r in enumerate(sizes):
         growth = '-'
         if i > 0:
@@ -108,7 +117,7 @@ def tables(examples, sizes):
         lines.append(f'| {r["n"]} | {r["cpu"]:.3f} | {1e3 * r["cpu_fast"]:.2f} | '
                      f'{r["cpu"] / r["cpu_fast"]:.0f} | '
                      f'{"-" if target is None else f"{target:g}"} | {growth} | '
-                     f'{r["fast"]:.3f} | {r["optimal"]:.3f} |')
+                     f'{r["fast"]:.3f} | {r["optimal"]:.3f} | {r["lps"]} | {r["iterations"]} |')
     return lines
 
 

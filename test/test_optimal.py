@@ -323,3 +323,25 @@ def test_basis_carries_over_to_more_rows():
     # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
     assert basis.on(np.array([2]), 2) is None
     assert basis.on(np.array([0, 2]), 3) is None
+
+
+def test_zigzag_plan_takes_few_lps():
+    """
+    The zig-zag's plan takes 14 LPs and about 1,900 simplex iterations (counts, not times).
+
+    Checked one by one from the fast plan's durations it took 33 LPs; the
+    leap (unchecked first steps) and warm starts cut both.  Bounds with room.
+    """
+    before = dict(lp_solver.COUNTS)
+    _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    lps = lp_solver.COUNTS['lps'] - before['lps']
+    iterations = lp_solver.COUNTS['iterations'] - before['iterations']
+    assert 0 < lps <= 20 and iterations <= 3000, (lps, iterations)
+
+
+def test_milp_fallback_plans_the_same(monkeypatch):
+    """Without scipy's HiGHS binding (milp, cold starts) the zig-zag plans alike, checked."""
+    fast, direct = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    monkeypatch.setattr(lp_solver, 'DIRECT', False)
+    _, cold = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    assert cold.duration == pytest.approx(direct.duration, rel=2e-3)

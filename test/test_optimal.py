@@ -26,7 +26,8 @@ import os
 
 import numpy as np
 from pickplace_ros.cli import load_problem
-from pickplace_ros.planner import Limits, lp_solver, optimal, phase_lp, plan, plan_poses
+from pickplace_ros.planner import (Limits, lp_solver, optimal, phase_lp, phase_motion, plan,
+                                   plan_poses)
 import pytest
 from scipy import sparse
 import trajcheck
@@ -345,3 +346,28 @@ def test_milp_fallback_plans_the_same(monkeypatch):
     monkeypatch.setattr(lp_solver, 'DIRECT', False)
     _, cold = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
     assert cold.duration == pytest.approx(direct.duration, rel=2e-3)
+
+
+def test_repair_with_two_live_steps_is_exact():
+    """
+    A phase left with two non-zero steps (the LP shrank the rest) still meets its end exactly.
+
+    Found by the soak (seed 3940, 4 axes): a segment of 8 groups, 6 at zero
+    length, was repaired by a 3 x 2 least-squares fit and jumped 6.4 um into
+    its blend.  Split steps give the repair its three unknowns; the repair
+    itself now refuses a fit that misses.
+    """
+    rng = np.random.default_rng(3940)
+    steps = np.array([0.0, 0.0, 0.0, 9.47e-3, 0.0, 9.47e-3])
+    jerk = rng.normal(0.0, 50.0, (6, 1))
+    start = np.array([[0.0], [0.3], [1.0]])
+    target = phase_motion.integrate(start, steps, jerk)[-1] + np.array([[8e-6], [8e-8], [2e-10]])
+    with pytest.raises(ArithmeticError):
+        phase_motion.repair(start, target, steps, jerk)
+    fine_steps, fine_jerk = phase_motion.refine(steps, jerk)
+    assert fine_steps.sum() == pytest.approx(steps.sum(), rel=1e-15)
+    assert np.allclose(phase_motion.integrate(start, fine_steps, fine_jerk)[-1],
+                       phase_motion.integrate(start, steps, jerk)[-1], rtol=0.0, atol=1e-15)
+    fixed = phase_motion.repair(start, target, fine_steps, fine_jerk)
+    end = phase_motion.integrate(start, fine_steps, fixed)[-1]
+    assert np.allclose(end, target, rtol=0.0, atol=1e-14)

@@ -45,6 +45,29 @@ def integrate(start, steps, jerk):
     return np.stack(out)
 
 
+#: Relative residual of a repaired end state above which the repair has failed, per unit of
+#: the state's scale (a correction that is exact up to rounding leaves ~1e-15).
+REPAIR_TOL = 1e-10
+
+
+def refine(steps, jerk):
+    """
+    Return (steps, jerk) with every step split in equal parts until >= 3 are non-zero.
+
+    A repair matches three end quantities (position, velocity,
+    acceleration) with one jerk per non-zero step, so it needs at least
+    three: with fewer (the LP shrank the other groups of the phase to zero)
+    the least-norm fix is only a least-squares fit and the junction jumps.
+    Splitting a step with its own jerk leaves the motion unchanged.
+    """
+    live = int(np.count_nonzero(steps > 0.0))
+    if live >= 3 or live == 0:
+        return steps, jerk
+    parts = -(-3 // live)
+    return (np.repeat(np.where(steps > 0.0, steps / parts, 0.0), parts),
+            np.repeat(jerk, parts, axis=0))
+
+
 def repair(start, target, steps, jerk):
     """
     Return jerk (n, c) corrected by least norm so that start reaches target exactly.
@@ -52,6 +75,8 @@ def repair(start, target, steps, jerk):
     The LP's equalities hold to its tolerance (~1e-9); re-integrating its
     jerks from the exact start and correcting them keeps every junction
     (and the place) exact, so the trajectory is continuous to rounding.
+    steps must hold >= 3 non-zero steps (:func:`refine`); raises
+    ArithmeticError if the corrected end still misses the target.
     """
     n = len(steps)
     gamma = np.zeros((3, n))
@@ -62,7 +87,12 @@ def repair(start, target, steps, jerk):
         acc = acc @ _transition(h)
     end = integrate(start, steps, jerk)[-1]
     fix, *_ = np.linalg.lstsq(gamma, target - end, rcond=None)
-    return jerk + fix
+    jerk = jerk + fix
+    miss = np.abs(integrate(start, steps, jerk)[-1] - target)
+    scale = 1.0 + np.abs(target) + np.abs(start)
+    if np.any(miss > REPAIR_TOL * scale):
+        raise ArithmeticError(f'a junction repair misses its state by {miss.max():.3g}')
+    return jerk
 
 
 def _target(phases, p, end):
@@ -108,6 +138,7 @@ def exact_motion(phases, h, jerks):
         knots = integrate(start, steps, jerk)
         target = _target(phases, p, knots[-1])
         if target is not None:
+            steps, jerk = refine(steps, jerk)
             jerk = repair(start, target, steps, jerk)
             knots = integrate(start, steps, jerk)
             knots[-1] = target

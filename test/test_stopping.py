@@ -81,13 +81,21 @@ def deviation_from_plan(traj, t_stop, t, p, count=20001):
     return float(trajcheck.distance_to_polyline(p[braking], ref).max())
 
 
+#: How far (m) a stop along the path may be from the polyline of 20001 plan samples.
+ON_PATH = 1e-6
+
+
 def check_stop_geometry(stop, traj, t, p, pts):
-    """Assert a stop on the path (time-scaling) or within its reported deviation (brake)."""
-    assert stop.method in ('time-scaling', 'brake')
+    """Assert a stop on the path (time-scaling, path brake) or within its reported deviation."""
+    assert stop.method in ('time-scaling', 'path-brake', 'brake')
     assert stop.found and stop.rest_time == stop.duration
-    if stop.method == 'time-scaling':
+    if stop.method != 'brake':
         assert stop.path_deviation == 0.0
         trajcheck.check_geometry(p, pts, traj.effective_blend_radii)
+        if stop.method == 'path-brake':
+            assert stop.brake_start == stop.t_stop
+            measured = deviation_from_plan(traj, stop.t_stop, t, p)
+            assert measured <= ON_PATH, f'the path brake is {measured} m off the path'
         return
     assert stop.brake_start == stop.t_stop and stop.path_deviation >= 0.0
     measured = deviation_from_plan(traj, stop.t_stop, t, p)
@@ -369,7 +377,7 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
         assert not np.any(getattr(got, name)[-1]), name
     np.testing.assert_array_equal(got.position[-1], stop.end_position)
     np.testing.assert_array_equal(got.orientation[-1], stop.end_orientation)
-    if stop.method == 'time-scaling':
+    if stop.method != 'brake':
         check_poses_along_the_plan(stop, traj, t, got)
     check_pose_rates(stop, h)
     return stop

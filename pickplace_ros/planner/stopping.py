@@ -87,6 +87,7 @@ import numpy as np
 
 from .braking import Brake
 from .interface import first_of, MotionTrajectory
+from .path_brake import path_brake
 from .kernel import phase_cubics, ramp_phases, ramp_time
 from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_PRECISION,
                          STOP_SCALE_PRECISION, STOP_SPEED_PRECISION)
@@ -108,6 +109,9 @@ MAX_BRAKING = 3.0
 #: A stop along the path is kept if it rests within this many times the per-axis brake's
 #: time (from t_stop): staying on the path (no deviation) is worth a somewhat longer stop.
 PATH_PREFERENCE = 10.0
+#: The path brake is tried where the best time-scaling rests later than the per-axis
+#: brake's time (a lower bound of every stop) by more than this fraction of it.
+PATH_BRAKE_GAIN = 0.01
 #: Samples of the brake and of the plan in the deviation measure (see path_deviation).
 DEVIATION_SAMPLES = 801
 #: The part of the remaining plan the brake is compared with, in brake durations from t_stop.
@@ -187,6 +191,7 @@ class _Problem:
 
     def __init__(self, traj, limits, rate):
         self.traj = traj
+        self.limits = limits
         self.vmax = np.asarray(limits.velocity, dtype=float)
         self.amax = np.asarray(limits.acceleration, dtype=float)
         self.jmax = np.asarray(limits.jerk, dtype=float)
@@ -214,11 +219,12 @@ class _Problem:
         grid = curve.state(tau)
         sigma_grid = t_b + grid[0]
         points = [(sigma_grid,) + grid[1:]]
-        # Both sides of the S-curve's own phase changes (s'' jumps there).
+        # Both sides of the curve's own phase changes (s'' jumps there), the plan read on the
+        # same side (a path brake's phase changes include the plan's boundaries).
         inner = curve.starts[1:]
         for side in ('left', 'right'):
             sig, s, ds, dds = curve.state(inner, side)
-            points.append((t_b + sig, s, ds, dds))
+            points.append((_left(t_b + sig) if side == 'left' else t_b + sig, s, ds, dds))
         # Where sigma crosses a piece boundary of the plan, both sides.
         crossed = self.bounds[(self.bounds > t_b) & (self.bounds < sigma_grid[-1])]
         left = None
@@ -229,7 +235,7 @@ class _Problem:
             tau_c = tau_c - (t_b + sig - crossed) / np.maximum(s, DIVISOR_FLOOR)
             _, s, ds, dds = curve.state(tau_c)
             points.append((crossed, s, ds, dds))
-            left = (_left(crossed), s, ds, dds)
+            left = (_left(crossed),) + curve.state(tau_c, 'left')[1:]
         return points, left
 
     def feasible(self, t_b, curve, rate):
@@ -447,6 +453,12 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
         curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b)
         if curve is not None and t_b + curve.duration < best_rest:
             best_rest, best_start, best_curve = t_b + curve.duration, t_b, curve
+    # The brake along the path (path_brake.py) where the time-scaling rests later than the
+    # per-axis brake, which no stop within the limits can beat (each axis time-optimal).
+    if best_rest > t_stop + brake.duration * (1.0 + PATH_BRAKE_GAIN):
+        curve = path_brake(problem, t_stop, min(best_rest, deadline) - t_stop, brake.duration)
+        if curve is not None and t_stop + curve.duration < best_rest:
+            return StopTrajectory(traj, t_stop, t_stop, curve, limits, method='path-brake')
     if best_rest <= deadline:
         return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
     return StopTrajectory(traj, t_stop, t_stop, None, limits, brake=brake,
@@ -502,13 +514,13 @@ class StopTrajectory(MotionTrajectory):
     """
 
     def __init__(self, original, t_stop, brake_start, curve, limits=None, brake=None,
-                 deviation=0.0):
+                 deviation=0.0, method=None):
         self.original = original
         self.t_stop = float(t_stop)
         self.brake_start = float(brake_start)
         self.curve = curve
         self.brake = brake
-        self.method = 'time-scaling' if brake is None else 'brake'
+        self.method = method or ('time-scaling' if brake is None else 'brake')
         self.path_deviation = float(deviation)
         self.limits = original.limits if limits is None else limits
         self.mode = original.mode

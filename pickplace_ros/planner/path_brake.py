@@ -1,0 +1,352 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A brake re-planned along the remaining path: a phase-plane LP on the plan's own time.
+
+The stop follows the planned path, y(tau) = x(sigma(tau)), with sigma the
+plan's time (s) as the path parameter, so x and its derivatives are the
+plan's own.  With s = sigma' (the path speed, 1 on the plan) and b = s^2 as
+a function of sigma (b_s, b_ss its sigma-derivatives)::
+
+    y'   = x' s
+    y''  = x'' b + x' b_s / 2
+    y''' = s (x''' b + 3 x'' b_s / 2 + x' b_ss / 2)
+
+so the velocity (b <= V^2 / x'^2) and the acceleration limits are linear in
+b, and the jerk limit is linear but for the factor s.  b is a chain of
+quadratics on a grid of sigma (every piece boundary of the plan a knot:
+inside an interval the plan is one polynomial piece), with (b, b_s) at the
+knots and b_ss per interval, linked by the exact double-integrator rows;
+the limits are rows at both ends and the middle of every interval.  The
+jerk rows use the previous iterate b_bar: |x''' b + ...| <= J / sqrt(b_bar)
+together with b <= b_bar is a sufficient condition for the true one (s <=
+sqrt(b_bar)), so the plan itself (b = 1) is feasible for the first LP and
+every iterate is feasible for the next: the iterates are feasible and
+decrease.  The objective, the integral of b, pushes the path speed down
+pointwise: rest as early along the path as the limits allow.  Start: b = 1,
+b_s = 0 at t_stop (the plan's velocity and acceleration, continuous), end
+b = b_s = 0 at the horizon (at rest by then at the latest).
+
+Why braking along the path can be impossible at once: at the start (s = 1,
+s' = 0) y''' = x''' + x' s''.  An axis at its jerk limit whose velocity has
+the sign opposite to its jerk (x'_i x'''_i < 0) forbids any s'' < 0, and one
+at a jerk limit with the acceleration against it (x''_i x'''_i < 0) lets
+the term 3 x'' s s' grow faster than x''' s^3 falls; on dense blends both
+recur every few milliseconds.  The LP therefore follows the plan (b = 1)
+through such phases and brakes between them; only where it finds no rest
+within the horizon does the stop leave the path (the per-axis brake).
+
+The LP's b is realised in time as a C^1 path speed s(tau): per interval the
+cubic Hermite of (s, s') at its knots (s = sqrt(b), s' = b_s / 2) whose
+integral is the interval's sigma length exactly, so every knot of sigma
+(and every plan boundary) is met exactly.  Near rest b vanishes like
+d^(4/3) (d the distance to go) and no chain of quadratics has a finite time
+to rest with zero acceleration, so the last part is a time-domain tail: from
+the last knot where s is still above TAIL_SPEED, s brakes to 0 by the 1-D
+time-optimal jerk-limited profile of :func:`.braking.axis_brakes` (s as the
+velocity, s' the acceleration) under a share TAIL_SHARE of the path
+direction's acceleration and jerk limits.  The result (a
+:class:`PathCurve`) is then checked densely (the caller's check, the same
+as for a time-scaling) and, where a peak between the LP's rows exceeds a
+limit, re-planned with limits reduced by MARGINS.
+"""
+
+import math
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+from .braking import axis_brakes
+from .tolerances import LEFT_SIDE_PRECISION
+
+#: Uniform grid intervals over the horizon (the plan's piece boundaries are added).
+GRID_INTERVALS = 100
+#: Horizon of the LP in the per-axis brake's durations (plan time from t_stop).
+HORIZON = 1.5
+#: Where in each interval the limits are rows (fractions; 1.0 on the left of the next knot).
+FRACTIONS = (0.0, 0.5, 1.0)
+#: Linearisations of the jerk rows (each LP's b the next one's b_bar).
+ITERATIONS = 3
+#: The jerk rows' b_bar is floored here (J / sqrt(b_bar) at most 1000 J).
+B_FLOOR = 1e-6
+#: The tail starts at the last knot with s above this (and s' small enough for its limits).
+TAIL_SPEED = 0.05
+#: Share of the path direction's acceleration and jerk limits the tail's s' and s'' take.
+TAIL_SHARE = 0.5
+#: Limit factors tried in turn when the dense check finds a peak between the LP's rows.
+MARGINS = (1.0, 0.9, 0.75)
+#: Newton steps on a Hermite piece's duration (from length / mean speed).
+HERMITE_NEWTON = 8
+# HiGHS status 0: optimal.
+_OPTIMAL = 0
+
+
+class PathCurve:
+    """
+    The path speed s = sigma' of a path brake: C^1, piecewise polynomial in tau.
+
+    durations: (P,) s, coeffs: (P, 6) per piece s(u) = sum c_n u^n (u in s
+    from the piece start).  Same interface as the S-curve of
+    :mod:`.stopping`: starts (P,) s, duration s, distance (sigma(T) -
+    sigma(0), s) and state(tau, side).
+    """
+
+    def __init__(self, durations, coeffs):
+        self.durations = np.asarray(durations, dtype=float)
+        self._c = np.asarray(coeffs, dtype=float)
+        self.starts = np.concatenate(([0.0], np.cumsum(self.durations)[:-1]))
+        self.duration = float(self.durations.sum())
+        self._ic = self._c / np.arange(1, self._c.shape[1] + 1)    # of the integral / u
+        lengths = self.durations * _horner(self._ic, self.durations)
+        self._sigma0 = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+        self.distance = float(lengths.sum())
+
+    def state(self, tau, side='right'):
+        """Return (sigma - sigma(0), s, s', s'') at times tau (K,) s; shapes (K,)."""
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, self.duration)
+        idx = np.clip(np.searchsorted(self.starts, tau, side=side) - 1, 0, self.starts.size - 1)
+        u = np.clip(tau - self.starts[idx], 0.0, self.durations[idx])
+        c = self._c[idx]
+        n = np.arange(c.shape[1])
+        sigma = self._sigma0[idx] + u * _horner(self._ic[idx], u)
+        s = _horner(c, u)
+        ds = _horner(c[:, 1:] * n[1:], u)
+        dds = _horner(c[:, 2:] * (n[2:] * n[1:-1]), u)
+        return sigma, s, ds, dds
+
+
+def _horner(coeffs, u):
+    """Return sum_n coeffs[:, n] u^n, coeffs (K, N), u (K,)."""
+    out = np.zeros_like(u, dtype=float)
+    for k in range(coeffs.shape[1] - 1, -1, -1):
+        out = out * u + coeffs[:, k]
+    return out
+
+
+def hermite_piece(length, ends):
+    """
+    Return (T s, coeffs (6,)) of the quintic s(u) through ends covering length, or None.
+
+    ends: ((s0, d0, e0), (s1, d1, e1)): path speed (1), its rate (1/s) and
+    second rate (1/s^2) at the ends; length: its integral (s of plan
+    time).  The integral of the quintic Hermite over T is T (s0 + s1) / 2 +
+    T^2 (d0 - d1) / 10 + T^3 (e0 + e1) / 120; T is its root next to length /
+    the mean speed, by Newton steps.
+    """
+    (s0, d0, e0), (s1, d1, e1) = ends
+    p, q, r = 0.5 * (s0 + s1), 0.1 * (d0 - d1), (e0 + e1) / 120.0
+    if p <= 0.0:
+        return None
+    t = length / p
+    for _ in range(HERMITE_NEWTON):
+        t -= (t * (p + t * (q + t * r)) - length) / (p + t * (2.0 * q + 3.0 * t * r))
+    if not t > 0.0 or abs(t * (p + t * (q + t * r)) - length) > 1e-12 * (1.0 + length):
+        return None
+    dp, m0, m1, n0, n1 = s1 - s0, t * d0, t * d1, t * t * e0, t * t * e1
+    a = np.array([s0, m0, 0.5 * n0,
+                  10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * n0 + 0.5 * n1,
+                  -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * n0 - n1,
+                  6.0 * dp - 3.0 * m0 - 3.0 * m1 - 0.5 * n0 + 0.5 * n1])
+    return t, a / t ** np.arange(6)
+
+
+def tail_pieces(s0, d0, a_s, j_s):
+    """Return [(T, coeffs (6,))] of the 1-D jerk-limited brake of s from (s0, d0) to rest."""
+    durations, jerks = axis_brakes([s0], [d0], [math.inf], [a_s], [j_s])
+    out = []
+    s, d = s0, d0
+    for t, j in zip(durations[0], jerks[0]):
+        if t > 0.0:
+            out.append((t, np.array([s, d, 0.5 * j, 0.0, 0.0, 0.0])))
+            s, d = s + t * (d + 0.5 * t * j), d + t * j
+    return out
+
+
+def _left(t):
+    """Return times just before t (s): the left-hand piece at a piece boundary."""
+    return t - LEFT_SIDE_PRECISION * np.maximum(1.0, np.abs(t))
+
+
+class PathBrakeLP:
+    """
+    The phase-plane LP of a stop along the path from t_stop (see the module docstring).
+
+    traj: the plan (rates(sigma) -> (v, a, j) (K, D)); t_stop, end: the
+    horizon in plan time (s); limits: the Limits kept.
+    """
+
+    def __init__(self, traj, t_stop, end, limits, bounds):
+        self.vmax = np.asarray(limits.velocity, dtype=float)
+        self.amax = np.asarray(limits.acceleration, dtype=float)
+        self.jmax = np.asarray(limits.jerk, dtype=float)
+        knots = np.linspace(t_stop, end, GRID_INTERVALS + 1)
+        self.knots = knots
+        self.h = np.diff(knots)
+        n = self.h.size
+        self.n = n
+        # Check points (interval k, fraction f): FRACTIONS of every interval, the right end
+        # read on the left of its knot, and both sides of every plan boundary inside.
+        k = np.repeat(np.arange(n), len(FRACTIONS))
+        f = np.tile(np.array(FRACTIONS), n)
+        sigma = knots[k] + f * self.h[k]
+        sigma[f == 1.0] = _left(sigma[f == 1.0])
+        inner = bounds[(bounds > t_stop) & (bounds < end)]
+        kb = np.clip(np.searchsorted(knots, inner, side='right') - 1, 0, n - 1)
+        fb = (inner - knots[kb]) / self.h[kb]
+        self.k = np.concatenate([k, kb, kb])
+        self.f = np.concatenate([f, fb, fb])
+        sigma = np.concatenate([sigma, inner, _left(inner)])
+        self.rates = [np.asarray(r, dtype=float) for r in traj.rates(sigma)]
+        self.speed_max = float(np.max(np.abs(self.rates[0]) / self.vmax)) if n else 0.0
+
+    def _point_weights(self):
+        """Return (wb, wd, wc) (Q, 3): b, b_s, b_ss at each check point from (b_k, d_k, c_k)."""
+        fh = self.f * self.h[self.k]
+        zero, one = np.zeros_like(fh), np.ones_like(fh)
+        wb = np.stack([one, fh, 0.5 * fh * fh], axis=1)
+        wd = np.stack([zero, one, fh], axis=1)
+        wc = np.stack([zero, zero, one], axis=1)
+        return wb, wd, wc
+
+    def solve(self, factor=1.0):
+        """
+        Return (b, d) at the knots (N + 1,), c (N,) after ITERATIONS LPs, or None.
+
+        None: infeasible (no rest within the horizon).
+
+        factor: the acceleration and jerk limits are multiplied by it.
+        """
+        n = self.n
+        nb, nd = n + 1, n + 1
+        col_b = np.arange(nb)
+        col_d = nb + np.arange(nd)
+        col_c = nb + nd + np.arange(n)
+        n_var = nb + nd + n
+        # Dynamics: b_{k+1} - b_k - h d_k - h^2/2 c_k = 0 ; d_{k+1} - d_k - h c_k = 0.
+        k = np.arange(n)
+        h = self.h
+        dyn_rows = np.concatenate([np.repeat(k, 4), n + np.repeat(k, 3)])
+        dyn_cols = np.concatenate([np.stack([col_b[k + 1], col_b[k], col_d[k], col_c[k]],
+                                            axis=1).ravel(),
+                                   np.stack([col_d[k + 1], col_d[k], col_c[k]], axis=1).ravel()])
+        dyn_vals = np.concatenate([np.stack([np.ones(n), -np.ones(n), -h, -0.5 * h * h],
+                                            axis=1).ravel(),
+                                   np.stack([np.ones(n), -np.ones(n), -h], axis=1).ravel()])
+        dyn = sparse.csr_array((dyn_vals, (dyn_rows, dyn_cols)), shape=(2 * n, n_var))
+        cols = np.stack([col_b[self.k], col_d[self.k], col_c[self.k]], axis=1)   # (Q, 3)
+        wb, wd, wc = self._point_weights()
+        xv, xa, xj = self.rates
+        q, dim = xv.shape
+        with np.errstate(divide='ignore'):
+            vcap = np.min(np.where(xv != 0.0, (self.vmax / np.abs(xv)) ** 2, np.inf), axis=1)
+        # Per (point, axis) rows: acceleration, then jerk.
+        acc_w = xa[:, :, None] * wb[:, None, :] + 0.5 * xv[:, :, None] * wd[:, None, :]
+        jerk_w = (xj[:, :, None] * wb[:, None, :] + 1.5 * xa[:, :, None] * wd[:, None, :]
+                  + 0.5 * xv[:, :, None] * wc[:, None, :])
+        point_cols = np.repeat(cols[:, None, :], dim, axis=1)
+        rows_of = np.repeat(np.arange(q * dim), 3)
+        acc = sparse.csr_array((acc_w.ravel(), (rows_of, point_cols.ravel())),
+                               shape=(q * dim, n_var))
+        jerk = sparse.csr_array((jerk_w.ravel(), (rows_of, point_cols.ravel())),
+                                shape=(q * dim, n_var))
+        speed = sparse.csr_array((wb.ravel(), (np.repeat(np.arange(q), 3), cols.ravel())),
+                                 shape=(q, n_var))
+        A = sparse.vstack([dyn, acc, jerk, speed], format='csr')
+        lb = np.full(n_var, -np.inf)
+        ub = np.full(n_var, np.inf)
+        lb[col_b], ub[col_b] = 0.0, 1.0
+        lb[col_b[0]] = ub[col_b[0]] = 1.0
+        lb[col_d[0]] = ub[col_d[0]] = 0.0
+        lb[col_b[-1]] = ub[col_b[-1]] = 0.0
+        lb[col_d[-1]] = ub[col_d[-1]] = 0.0
+        cost = np.zeros(n_var)
+        cost[col_b] = np.concatenate(([0.0], h)) + np.concatenate((h, [0.0]))
+        b_bar = np.ones(q)
+        x = None
+        # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
+        keep = 1.0 - factor
+        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()
+        for _ in range(ITERATIONS):
+            jerk_lim = (factor * self.jmax[None, :] / np.sqrt(np.maximum(b_bar, B_FLOOR))[:, None]
+                        + keep * np.abs(xj)).ravel()
+            lo = np.concatenate([np.zeros(2 * n), -acc_lim, -jerk_lim, np.zeros(q)])
+            hi = np.concatenate([np.zeros(2 * n), acc_lim, jerk_lim, np.minimum(vcap, b_bar)])
+            res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub))
+            if res.status != _OPTIMAL or res.x is None:
+                break
+            x = res.x
+            b_bar = np.maximum(speed @ x, 0.0)
+            ub[col_b] = np.maximum(x[col_b], 0.0)
+            ub[col_b[0]] = 1.0
+        if x is None:
+            return None
+        return np.maximum(x[col_b], 0.0), x[col_d], x[col_c]
+
+    def curve(self, b, d, c, factor=1.0):
+        """
+        Return the PathCurve of the LP's (b, d) at the knots, c per interval, with its time-domain tail, or None.
+
+        The tail (see the module docstring) starts at the last knot with s
+        above TAIL_SPEED from which s can brake monotonically to 0.
+        """
+        s, ds = np.sqrt(b), 0.5 * d
+        # s'' = s b_ss / 2 on either side of every knot (b_ss jumps there).
+        dds_right, dds_left = 0.5 * s[:-1] * c, 0.5 * s[1:] * c
+        # The tail's limits for s', s'': every axis's |y''| ~ |x'| |s'|, |y'''| ~ |x'| |s''|
+        # (the other terms carry a factor s <= TAIL_SPEED), |x'| its largest over the horizon.
+        top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
+        a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
+        j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
+        above = np.flatnonzero(s > TAIL_SPEED)
+        if above.size == 0:
+            return None
+        m = int(above[-1])
+        while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
+            m -= 1
+        pieces = []
+        for i in range(m):
+            piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
+                                              (s[i + 1], ds[i + 1], dds_left[i])))
+            if piece is None:
+                return None
+            pieces.append(piece)
+        pieces.extend(tail_pieces(s[m], ds[m], a_s, j_s))
+        return PathCurve([p[0] for p in pieces], [p[1] for p in pieces])
+
+
+def path_brake(problem, t_stop, budget, brake_duration):
+    """
+    Return the PathCurve of the fastest stop along the path from t_stop found, or None.
+
+    problem: the stop's _Problem (traj, limits, bounds, dense check);
+    budget: a rest later than t_stop + budget s is of no use;
+    brake_duration: the per-axis brake's time (s), the horizon's scale.
+    """
+    traj = problem.traj
+    end = min(float(traj.duration), t_stop + max(HORIZON * brake_duration, 1e-3))
+    if not end > t_stop:
+        return None
+    lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds)
+    for factor in MARGINS:
+        solved = lp.solve(factor)
+        if solved is None:
+            return None
+        curve = lp.curve(*solved, factor=factor)
+        if curve is None or curve.duration >= budget:
+            return None
+        if problem.feasible(t_stop, curve, problem.rate):
+            return curve
+    return None

@@ -25,10 +25,19 @@ Stop-quality figures (not a test): python bench/stopping.py.
 """
 
 import math
+import os
+import sys
 import time
 
 import numpy as np
-from pickplace_ros.planner import braking, Limits, plan
+from pickplace_ros.planner import braking, Limits, plan, plan_poses, stopping
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test'))
+import test_node_stops as node_stops  # noqa: E402  (its generator of dense paths)
+
+#: The node's default limits (config/planner.yaml): x, y, z, then the angular rates.
+NODE_LIMITS = Limits([1.0, 1.0, 1.0, 1.5, 1.5, 1.5], [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
+                     [50.0, 50.0, 50.0, 80.0, 80.0, 80.0])
 
 
 def closed_form(v, a_max, j_max):
@@ -55,34 +64,60 @@ def line_figures():
               f'({brake.duration / ideal:.5f})')
 
 
-def helix(n):
-    """Return the first n waypoints, 5 mm apart, on a helix of radius 0.3 m."""
-    angle = np.arange(n) * 0.005 / 0.3
-    return np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(n)])
+def node_plan(seed):
+    """
+    Return (kind, plan, t_stop) of test_node_stops' seeded random stop, planned offline.
 
-
-def dense_figures(count=30, seed=0):
-    """Print method, braking time and deviation of stops at random instants of dense paths."""
+    The same draw (its generator, by import) planned as the node plans it
+    (plan_poses, the node's default limits, radii and angles, fast mode);
+    t_stop is the drawn fraction of the motion time (the node brakes a
+    margin later).
+    """
     rng = np.random.default_rng(seed)
-    limits = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
-    steps = rng.normal(size=(199, 3))
-    steps *= (rng.uniform(0.002, 0.010, 199) / np.linalg.norm(steps, axis=1))[:, None]
-    paths = {'helix 5 mm': (helix(200), 0.05),
-             'zig-zag 2-10 mm': (np.vstack([np.zeros(3), np.cumsum(steps, axis=0)]), 0.01)}
-    for name, (pts, radius) in paths.items():
-        traj = plan(pts, np.full(len(pts), radius), limits)
-        rows = []
-        start = time.perf_counter()
-        for t_stop in rng.uniform(0.0, traj.duration, count):
-            stop = traj.stop_trajectory(t_stop)
-            rows.append((stop.method == 'brake', stop.rest_time - t_stop, stop.path_deviation))
-        cost = (time.perf_counter() - start) / count
-        rows = np.array(rows)
-        print(f'{name}: {count} stops, {int(rows[:, 0].sum())} by the brake; braking time '
-              f'median {np.median(rows[:, 1]):.4f} s, max {rows[:, 1].max():.4f} s; '
-              f'deviation max {rows[:, 2].max() * 1e3:.3f} mm; {cost * 1e3:.0f} ms per stop')
+    kind, positions, quats, radii = node_stops.dense_path(rng)
+    n = len(positions)
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)) if quats is None else quats
+    radii = np.full(n, 0.05) if len(radii) == 0 else np.asarray(radii)
+    traj = plan_poses(positions, quats, radii, np.full(n, 0.2), NODE_LIMITS)
+    return kind, traj, max(0.0, rng.uniform(-0.02, 0.5)) * traj.duration
+
+
+def stop_without_path_brake(traj, t_stop):
+    """Return the stop as 00e9154 computed it: time-scaling, else the per-axis brake."""
+    saved = stopping.PATH_BRAKE_GAIN
+    stopping.PATH_BRAKE_GAIN = math.inf
+    try:
+        return traj.stop_trajectory(t_stop)
+    finally:
+        stopping.PATH_BRAKE_GAIN = saved
+
+
+def node_stop_figures(seeds=range(200)):
+    """Print, over test_node_stops' seeded stops, methods now and before, times and CPU."""
+    now, before, ratio, cpu = {}, {}, [], []
+    worst = {'now': 0.0, 'before': 0.0}
+    for seed in seeds:
+        kind, traj, t_stop = node_plan(seed)
+        start = time.process_time()
+        stop = traj.stop_trajectory(t_stop)
+        cpu.append(time.process_time() - start)
+        old = stop_without_path_brake(traj, t_stop)
+        now[stop.method] = now.get(stop.method, 0) + 1
+        before[old.method] = before.get(old.method, 0) + 1
+        worst['now'] = max(worst['now'], stop.path_deviation)
+        worst['before'] = max(worst['before'], old.path_deviation)
+        if old.rest_time > t_stop:
+            ratio.append((stop.rest_time - t_stop) / (old.rest_time - t_stop))
+    cpu = np.array(cpu) * 1e3
+    print(f'{len(seeds)} node stops (test_node_stops.dense_path, planned offline):')
+    print(f'  now:    {now}, worst deviation {worst["now"] * 1e3:.3f} mm')
+    print(f'  before: {before}, worst deviation {worst["before"] * 1e3:.3f} mm')
+    print(f'  braking time now / before: median {np.median(ratio):.3f}, '
+          f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
+    print(f'  CPU per stop: median {np.median(cpu):.0f} ms, 90 % {np.percentile(cpu, 90):.0f} '
+          f'ms, max {cpu.max():.0f} ms')
 
 
 if __name__ == '__main__':
     line_figures()
-    dense_figures()
+    node_stop_figures(range(int(sys.argv[1]) if len(sys.argv) > 1 else 200))

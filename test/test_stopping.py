@@ -504,17 +504,27 @@ def test_dense_paths_always_stop(seed):
                            + 2.0 * limits.acceleration / limits.jerk)
             assert stop.rest_time - t_stop <= stopping.PATH_PREFERENCE * worst
             methods.add(stop.method)
-    # The fast mode's dense blends admit no time-scaling (the Lloyd-Hayward ones often do).
-    assert 'brake' in methods or MODES[seed % len(MODES)] != 'fast'
+    # The fast mode's dense blends admit no time-scaling (the Lloyd-Hayward ones often do):
+    # there the stop brakes along the path (or, failing that, per axis).
+    assert methods & {'path-brake', 'brake'} or MODES[seed % len(MODES)] != 'fast'
 
 
 def test_dense_helix_stop_was_refused_before():
-    """The stop of the dense helix at 0.3 s: a19dff8 said found = False and ran to the end."""
+    """
+    The stop of the dense helix at 0.3 s now stays on the path.
+
+    a19dff8 said found = False and ran to the end; 00e9154 braked every
+    axis on its own (method 'brake', off the path by up to a few mm); the
+    brake along the path rests on it (within ON_PATH of the plan's polyline)
+    within twice the per-axis brake's time, which no stop can beat.
+    """
     pts = dense_helix(400)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
     stop = check_stop(traj, pts, LIMITS, 0.3)
-    assert stop.found and stop.method == 'brake'
-    assert stop.rest_time - 0.3 < 0.2 < traj.duration - 0.3
+    assert stop.found and stop.method == 'path-brake' and stop.path_deviation == 0.0
+    _, v, a, _ = traj.sample(0.3)
+    fastest = braking.Brake(np.zeros(3), None, v, a, LIMITS).duration
+    assert fastest <= stop.rest_time - 0.3 < 2.0 * fastest
 
 
 @pytest.mark.parametrize('seed', range(2))
@@ -580,7 +590,7 @@ def test_stop_of_a_braking_stop():
     pts = dense_helix(200)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
     stop = check_stop(traj, pts, LIMITS, 0.4)
-    assert stop.method == 'brake'
+    assert stop.method in ('path-brake', 'brake')
     assert stop.stop_trajectory(0.4 + 0.5 * (stop.duration - 0.4)) is stop
     again = stop.stop_trajectory(0.2)
     assert again.t_stop == 0.2 and again.original is traj

@@ -74,15 +74,16 @@ from .tolerances import LEFT_SIDE_PRECISION
 
 #: Uniform grid intervals over the horizon (the plan's piece boundaries are added).
 GRID_INTERVALS = 100
-#: Horizon of the LP in the per-axis brake's durations (plan time from t_stop).
-HORIZON = 1.5
+#: Horizons of the LP in the per-axis brake's durations (plan time from t_stop), tried in
+#: turn while it finds no rest within (waiting out phases where braking cannot start).
+HORIZONS = (1.5, 4.0)
 #: Where in each interval the limits are rows (fractions; 1.0 on the left of the next knot).
 FRACTIONS = (0.0, 0.5, 1.0)
 #: Linearisations of the jerk rows (each LP's b the next one's b_bar).
 ITERATIONS = 3
 #: The jerk rows' b_bar is floored here (J / sqrt(b_bar) at most 1000 J).
 B_FLOOR = 1e-6
-#: The tail starts at the last knot with s above this (and s' small enough for its limits).
+#: The tail starts at the last knot before s falls to this (s' small enough for its limits).
 TAIL_SPEED = 0.05
 #: Share of the path direction's acceleration and jerk limits the tail's s' and s'' take.
 TAIL_SHARE = 0.5
@@ -299,8 +300,9 @@ class PathBrakeLP:
         """
         Return the PathCurve of the LP's (b, d) at the knots, c per interval, with its time-domain tail, or None.
 
-        The tail (see the module docstring) starts at the last knot with s
-        above TAIL_SPEED from which s can brake monotonically to 0.
+        The tail (see the module docstring) starts at the last knot before s
+        first falls to TAIL_SPEED (or an earlier one, from which s can brake
+        monotonically to 0).
         """
         s, ds = np.sqrt(b), 0.5 * d
         # s'' = s b_ss / 2 on either side of every knot (b_ss jumps there).
@@ -310,10 +312,10 @@ class PathBrakeLP:
         top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
         a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
         j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
-        above = np.flatnonzero(s > TAIL_SPEED)
-        if above.size == 0:
+        below = np.flatnonzero(s <= TAIL_SPEED)
+        if below.size == 0 or below[0] == 0:
             return None
-        m = int(above[-1])
+        m = int(below[0]) - 1
         while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
             m -= 1
         pieces = []
@@ -336,12 +338,21 @@ def path_brake(problem, t_stop, budget, brake_duration):
     brake_duration: the per-axis brake's time (s), the horizon's scale.
     """
     traj = problem.traj
-    end = min(float(traj.duration), t_stop + max(HORIZON * brake_duration, 1e-3))
-    if not end > t_stop:
+    for horizon in HORIZONS:
+        end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
+        if not end > t_stop:
+            return None
+        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds)
+        solved = lp.solve(MARGINS[0])
+        if solved is not None:
+            break
+        if end >= traj.duration:
+            return None
+    if solved is None:
         return None
-    lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds)
     for factor in MARGINS:
-        solved = lp.solve(factor)
+        if factor != MARGINS[0]:
+            solved = lp.solve(factor)
         if solved is None:
             return None
         curve = lp.curve(*solved, factor=factor)

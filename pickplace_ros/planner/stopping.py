@@ -441,26 +441,29 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
     brake = Brake(position[0], None if orientation is None else orientation[0], xv[0], xa[0],
                   limits)
     # The plan's own next rest (its end, or a waypoint of the stop mode) is a stop along the
-    # path; look for an earlier one, braking from one of the first MAX_STARTS starts.
+    # path; look for an earlier one: first the brake along the path (path_brake.py), unless
+    # that rest is already as early as the per-axis brake's (which no stop within the limits
+    # can beat: each axis is time-optimal), then a time-scaling braking from one of the first
+    # MAX_STARTS starts (the best rest so far bounds its search).
     deadline = t_stop + min(MAX_BRAKING, PATH_PREFERENCE * brake.duration)
     later = problem.bounds[(problem.bounds > t_stop) & (problem.bounds < duration)]
     starts = np.concatenate(([t_stop], later))
     best_rest = problem.first_rest(starts)
-    best_start, best_curve = best_rest, None
+    best_start, best_curve, method = best_rest, None, None
+    if best_rest > t_stop + brake.duration * (1.0 + PATH_BRAKE_GAIN):
+        curve = path_brake(problem, t_stop, min(best_rest, deadline) - t_stop, brake.duration)
+        if curve is not None:
+            best_rest, best_start, best_curve = t_stop + curve.duration, t_stop, curve
+            method = 'path-brake'
     for t_b in starts[:MAX_STARTS].tolist():
         if t_b >= min(best_rest, deadline):
             break
         curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b)
         if curve is not None and t_b + curve.duration < best_rest:
             best_rest, best_start, best_curve = t_b + curve.duration, t_b, curve
-    # The brake along the path (path_brake.py) where the time-scaling rests later than the
-    # per-axis brake, which no stop within the limits can beat (each axis time-optimal).
-    if best_rest > t_stop + brake.duration * (1.0 + PATH_BRAKE_GAIN):
-        curve = path_brake(problem, t_stop, min(best_rest, deadline) - t_stop, brake.duration)
-        if curve is not None and t_stop + curve.duration < best_rest:
-            return StopTrajectory(traj, t_stop, t_stop, curve, limits, method='path-brake')
+            method = None
     if best_rest <= deadline:
-        return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
+        return StopTrajectory(traj, t_stop, best_start, best_curve, limits, method=method)
     return StopTrajectory(traj, t_stop, t_stop, None, limits, brake=brake,
                           deviation=path_deviation(traj, t_stop, brake, limits))
 

@@ -29,7 +29,8 @@ b, and the jerk limit is linear but for the factor s.  b is a chain of
 quadratics on a grid of sigma (every piece boundary of the plan a knot:
 inside an interval the plan is one polynomial piece), with (b, b_s) at the
 knots and b_ss per interval, linked by the exact double-integrator rows;
-the limits are rows at both ends and the middle of every interval.  The
+the limits are rows at both ends of every interval and on both sides of every
+plan boundary inside one.  The
 jerk rows use the previous iterate b_bar: |x''' b + ...| <= J / sqrt(b_bar)
 together with b <= b_bar is a sufficient condition for the true one (s <=
 sqrt(b_bar)), so the plan itself (b = 1) is feasible for the first LP and
@@ -73,14 +74,14 @@ from .braking import axis_brakes
 from .tolerances import LEFT_SIDE_PRECISION
 
 #: Uniform grid intervals over the horizon (the plan's piece boundaries are added).
-GRID_INTERVALS = 100
+GRID_INTERVALS = 50
 #: Horizons of the LP in the per-axis brake's durations (plan time from t_stop), tried in
 #: turn while it finds no rest within (waiting out phases where braking cannot start).
 HORIZONS = (1.5, 4.0)
 #: Where in each interval the limits are rows (fractions; 1.0 on the left of the next knot).
-FRACTIONS = (0.0, 0.5, 1.0)
+FRACTIONS = (0.0, 1.0)
 #: Linearisations of the jerk rows (each LP's b the next one's b_bar).
-ITERATIONS = 3
+ITERATIONS = 2
 #: The jerk rows' b_bar is floored here (J / sqrt(b_bar) at most 1000 J).
 B_FLOOR = 1e-6
 #: The tail starts at the last knot before s falls to this (s' small enough for its limits).
@@ -265,7 +266,10 @@ class PathBrakeLP:
                                 shape=(q * dim, n_var))
         speed = sparse.csr_array((wb.ravel(), (np.repeat(np.arange(q), 3), cols.ravel())),
                                  shape=(q, n_var))
-        A = sparse.vstack([dyn, acc, jerk, speed], format='csr')
+        # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
+        used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
+        axis_rows = np.tile(used, q)
+        A = sparse.vstack([dyn, acc[axis_rows], jerk[axis_rows], speed], format='csr')
         lb = np.full(n_var, -np.inf)
         ub = np.full(n_var, np.inf)
         lb[col_b], ub[col_b] = 0.0, 1.0
@@ -279,10 +283,10 @@ class PathBrakeLP:
         x = None
         # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
         keep = 1.0 - factor
-        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()
+        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[axis_rows]
         for _ in range(ITERATIONS):
             jerk_lim = (factor * self.jmax[None, :] / np.sqrt(np.maximum(b_bar, B_FLOOR))[:, None]
-                        + keep * np.abs(xj)).ravel()
+                        + keep * np.abs(xj)).ravel()[axis_rows]
             lo = np.concatenate([np.zeros(2 * n), -acc_lim, -jerk_lim, np.zeros(q)])
             hi = np.concatenate([np.zeros(2 * n), acc_lim, jerk_lim, np.minimum(vcap, b_bar)])
             res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub))

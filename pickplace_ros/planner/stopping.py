@@ -94,6 +94,8 @@ from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_P
 
 #: Samples per second of braking in the dense limit check of the result (Hz).
 CHECK_RATE = 5000.0
+#: Samples inside every phase of a braking curve in the dense check, besides the rate's.
+CHECKS_PER_PHASE = 8
 #: Samples per second in the checks while searching (Hz); the result is checked at CHECK_RATE.
 SEARCH_RATE = 1000.0
 #: The largest scale tried, lambda (A0, J0): a plan that is slowing down by
@@ -215,7 +217,11 @@ class _Problem:
         the plan's piece boundaries crossed).
         """
         n = max(2, int(math.ceil(curve.duration * rate)) + 1)
-        tau = np.linspace(0.0, curve.duration, n)
+        # And CHECKS_PER_PHASE inside every phase of the curve: a short stop (a path brake from
+        # near rest lasts ~1 ms) would otherwise be checked at a handful of points only.
+        inside = (np.arange(1, CHECKS_PER_PHASE + 1) / (CHECKS_PER_PHASE + 1.0))[None, :]
+        tau = np.union1d(np.linspace(0.0, curve.duration, n),
+                         (curve.starts[:, None] + curve.durations[:, None] * inside).ravel())
         grid = curve.state(tau)
         sigma_grid = t_b + grid[0]
         points = [(sigma_grid,) + grid[1:]]

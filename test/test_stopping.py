@@ -543,6 +543,69 @@ def test_dense_pose_paths_always_stop(seed):
         assert stop.found and stop.rest_time - t_stop <= 5.0
 
 
+def check_not_faster_than_possible(traj, stop, limits):
+    """Assert the stop rests no sooner than every axis's own time-optimal brake allows."""
+    now = traj.sample(np.array([stop.t_stop]))
+    v, a, _ = (r[0] for r in traj.split_rates(now))
+    durations, _ = braking.axis_brakes(v, a, limits.velocity, limits.acceleration,
+                                       limits.jerk)
+    fastest = float(durations.sum(axis=1).max())
+    # 1e-6: the plan's own phases (and so its own rest) keep the limits to rounding only.
+    assert stop.rest_time - stop.t_stop >= fastest * (1.0 - 1e-6) - 1e-12
+
+
+@st.composite
+def dense_stops(draw):
+    """A dense plan (helix 5 mm, 3-D or 6-D zig-zag 2-10 mm, any mode) and a stop instant."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    mode = draw(st.sampled_from([m for m in MODES if m != 'optimal']))
+    rng = np.random.default_rng(seed)
+    kind = draw(st.sampled_from(['helix', 'zigzag', 'zigzag6']))
+    if kind == 'helix':
+        pts = dense_helix(int(rng.integers(20, 80)))
+        limits, radii = LIMITS, np.full(len(pts), rng.uniform(0.0, 0.05))
+    else:
+        dim = 6 if kind == 'zigzag6' else 3
+        pts = zigzag(rng, int(rng.integers(10, 40)), dim)
+        limits = trajcheck.random_limits(rng, dim, 0.5, 10.0)
+        radii = rng.uniform(0.0, 0.01, len(pts))
+    traj = plan(pts, radii, limits, mode=mode)
+    return traj, pts, limits, draw(st.floats(0.0, 1.0)) * traj.duration
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(dense_stops())
+def test_dense_stops_hold_every_check(case):
+    """
+    Random instants of random dense paths: every check, and the path brake on the path.
+
+    check_stop: limits on 5 kHz samples and every boundary, differences,
+    continuity to the acceleration at t_stop, at rest at the end, the
+    geometry; a path brake within ON_PATH of the plan's polyline.  No stop
+    rests sooner than the slowest axis's own time-optimal brake.
+    """
+    stop = check_stop(*case)
+    check_not_faster_than_possible(case[0], stop, case[2])
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_dense_pose_stops_keep_to_the_path(seed):
+    """6-D pose zig-zags (5 mm, 0.02 rad steps): a path brake keeps the poses on the plan's."""
+    rng = np.random.default_rng(300 + seed)
+    n = 40
+    pos = zigzag(rng, n)
+    rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
+    angle = np.linalg.norm(rotvec, axis=1)[:, None]
+    quats = np.hstack([np.sin(0.5 * angle) * rotvec / angle, np.cos(0.5 * angle)])
+    traj = plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6, mode='fast')
+    methods = []
+    for t_stop in rng.uniform(0.1, 0.9, 3) * traj.duration:
+        stop = check_pose_stop(traj, pos, t_stop)
+        check_not_faster_than_possible(traj, stop, LIMITS6)
+        methods.append(stop.method)
+    assert 'brake' not in methods, methods
+
+
 @pytest.mark.parametrize('mode', ['fast', 'normal'])
 def test_pose_brake_keeps_the_true_rates(mode, monkeypatch):
     """

@@ -48,9 +48,9 @@ from pickplace_ros.planner import Limits, plan  # noqa: E402
 #: Intervals of the coarse grid (the rest-point search) and of the refinements.
 GRIDS = (100, 200)
 #: The scan of rest points, in multiples of the stop's own rest point (plan time from t_stop).
-SCAN = (0.6, 0.75, 0.9, 1.05)
+SCAN = (0.6, 0.8, 1.0)
 #: Golden-section steps on the rest point around the scan's best.
-GOLDEN_STEPS = 5
+GOLDEN_STEPS = 4
 LIMITS = Limits([1.0] * 3, [5.0] * 3, [50.0] * 3)
 
 
@@ -73,7 +73,7 @@ def _rates(pieces, which, local):
 
 
 class StopNLP:
-    """The NLP of a stop from t_stop to rest at t_stop + length (plan time), on ~total intervals."""
+    """The NLP of a stop from t_stop to rest at t_stop + length (plan time), ~total intervals."""
 
     def __init__(self, traj, t_stop, length, total):
         self.pieces = nlp._Pieces(traj)
@@ -188,17 +188,17 @@ def helix(n):
     return np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(n)])
 
 
-def cases(seed=0):
-    """Yield (name, plan, t_stop): a blended L, a dense helix, zig-zags (2-10 mm)."""
+def cases(seed=0, count=3):
+    """Yield (name, plan, t_stop): a blended L, count dense helix and zig-zag (2-10 mm) stops."""
     rng = np.random.default_rng(seed)
     ell = plan(np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]]), [0.0, 0.1, 0.0],
                LIMITS)
     yield 'L, mid-blend', ell, 0.5 * ell.duration
     pts = helix(120)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
-    for t_stop in rng.uniform(0.2, 0.8, 3) * traj.duration:
+    for t_stop in rng.uniform(0.2, 0.8, count) * traj.duration:
         yield 'helix 5 mm', traj, t_stop
-    for _ in range(3):
+    for _ in range(count):
         steps = rng.normal(size=(59, 3))
         steps *= (rng.uniform(0.002, 0.010, 59) / np.linalg.norm(steps, axis=1))[:, None]
         pts = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
@@ -207,6 +207,8 @@ def cases(seed=0):
 
 
 if __name__ == '__main__':
-    ratios = [compare(*case) for case in cases(int(sys.argv[1]) if len(sys.argv) > 1 else 0)]
+    # python bench/stop_nlp.py [seed [count]]: count helix and zig-zag stops besides the L.
+    args = [int(a) for a in sys.argv[1:3]]
+    ratios = [compare(*case) for case in cases(*args)]
     print(f'ours / NLP over {len(ratios)} stops: median {np.median(ratios):.4f}, '
           f'worst {np.max(ratios):.4f}, best {np.min(ratios):.4f}')

@@ -556,7 +556,7 @@ def check_not_faster_than_possible(traj, stop, limits):
 
 @st.composite
 def dense_stops(draw):
-    """A dense plan (helix 5 mm, 3-D or 6-D zig-zag 2-10 mm, any mode) and a stop instant."""
+    """Draw a dense plan (helix 5 mm, 3-D or 6-D zig-zag 2-10 mm, any mode) and an instant."""
     seed = draw(st.integers(0, 2**32 - 1))
     mode = draw(st.sampled_from([m for m in MODES if m != 'optimal']))
     rng = np.random.default_rng(seed)

@@ -65,6 +65,7 @@ limit, re-planned with limits reduced by MARGINS.
 """
 
 import math
+import warnings
 
 import numpy as np
 from scipy import sparse
@@ -89,11 +90,15 @@ TAIL_SPEED = 0.05
 #: Share of the path direction's acceleration and jerk limits the tail's s' and s'' take.
 TAIL_SHARE = 0.5
 #: Limit factors tried in turn when the dense check finds a peak between the LP's rows.
-MARGINS = (1.0, 0.9, 0.75)
+MARGINS = (0.999, 0.9, 0.75)
 #: Newton steps on a Hermite piece's duration (from length / mean speed).
 HERMITE_NEWTON = 8
-# HiGHS status 0: optimal.
+# HiGHS status 0: optimal.  Tight feasibility: a row at its limit is one the stop keeps
+# (LIMIT_SLACK is 1e-9); milp passes HiGHS's options on.
 _OPTIMAL = 0
+_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-7}
+#: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
+FOLLOW_PRECISION = 1e-5
 
 
 class PathCurve:
@@ -289,7 +294,10 @@ class PathBrakeLP:
                         + keep * np.abs(xj)).ravel()[axis_rows]
             lo = np.concatenate([np.zeros(2 * n), -acc_lim, -jerk_lim, np.zeros(q)])
             hi = np.concatenate([np.zeros(2 * n), acc_lim, jerk_lim, np.minimum(vcap, b_bar)])
-            res = milp(cost, constraints=LinearConstraint(A, lo, hi), bounds=Bounds(lb, ub))
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore', RuntimeWarning)   # options it passes on
+                res = milp(cost, constraints=LinearConstraint(A, lo, hi),
+                           bounds=Bounds(lb, ub), options=_OPTIONS)
             if res.status != _OPTIMAL or res.x is None:
                 break
             x = res.x
@@ -302,12 +310,18 @@ class PathBrakeLP:
 
     def curve(self, b, d, c, factor=1.0):
         """
-        Return the PathCurve of the LP's (b, d) at the knots, c per interval, with its time-domain tail, or None.
+        Return the PathCurve of the LP's solution with its time-domain tail, or None.
+
+        b, d: (N + 1,) at the knots; c: (N,) per interval.
 
         The tail (see the module docstring) starts at the last knot before s
         first falls to TAIL_SPEED (or an earlier one, from which s can brake
         monotonically to 0).
         """
+        # Until braking starts the plan itself, exactly (the LP's b = 1 holds to its tolerance).
+        follow = int(np.argmax(np.append(b < 1.0 - FOLLOW_PRECISION, True)))
+        b, d, c = b.copy(), d.copy(), c.copy()
+        b[:follow], d[:follow], c[:max(follow - 1, 0)] = 1.0, 0.0, 0.0
         s, ds = np.sqrt(b), 0.5 * d
         # s'' = s b_ss / 2 on either side of every knot (b_ss jumps there).
         dds_right, dds_left = 0.5 * s[:-1] * c, 0.5 * s[1:] * c

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A jerk-limited stop: a time-scaling of the rest of a plan, else a per-axis brake.
+A jerk-limited stop: along the path (a path brake or a time-scaling), else a per-axis brake.
 
 Stopping a running trajectory x(t) at t_stop must keep the position,
 velocity and acceleration continuous (the controller follows the setpoints),
@@ -49,20 +49,32 @@ paths (waypoints millimetres apart) these phases recur every few
 milliseconds and no braking start exists.  The search tries MAX_STARTS
 starts and MAX_BRAKING s of braking at most.
 
+The brake re-planned along the path (:mod:`~pickplace_ros.planner.path_brake`)
+lifts the S-curve's rigidity: a path speed of any shape, from a phase-plane
+LP over the remaining path, which follows the plan through the phases where
+braking cannot start and brakes between them.  It is tried first (unless
+the plan's own rest is already as early as the per-axis brake's, which no
+stop can beat), and its rest bounds the time-scaling search after it; the
+earlier rest of the two is kept (method 'path-brake' or 'time-scaling').
+
 The fallback that always exists: every axis braked from its state at
 t_stop by its own time-optimal jerk-limited profile
 (:mod:`~pickplace_ros.planner.braking`), which keeps every per-axis limit
-from any state within them but leaves the path.  The stop is the
-time-scaling (or the plan's own next rest) if it rests within
+from any state within them but leaves the path.  The stop is the path
+brake, the time-scaling (or the plan's own next rest) if one rests within
 PATH_PREFERENCE times the brake's time of t_stop, else the brake; the
 result says which (``method``), when it rests (``rest_time``) and how far
 the brake may stray from the remaining path (``path_deviation``, an upper
-bound from samples, see :func:`path_deviation`).
+bound from samples, see :func:`path_deviation`; 0.0 along the path).  The
+per-axis brake is left for the stops where the LP finds no rest within its
+horizon (4 brake durations) or the dense check rejects its result at every
+margin.
 
 The dense check evaluates y', y'', y''' analytically (from the plan's own
-derivatives) at CHECK_RATE samples per second of braking, at the S-curve's
-phase changes (both sides) and where sigma crosses a piece boundary of the
-plan (both sides), and accepts a peak of at most (1 + LIMIT_SLACK) times
+derivatives) at CHECK_RATE samples per second of braking, CHECKS_PER_PHASE
+inside every phase of the curve, at its phase changes (both sides, the plan
+read on the same side) and where sigma crosses a piece boundary of the plan
+(both sides), and accepts a peak of at most (1 + LIMIT_SLACK) times
 each limit (the plan's own values at its limits carry rounding of that
 order).
 
@@ -87,8 +99,8 @@ import numpy as np
 
 from .braking import Brake
 from .interface import first_of, MotionTrajectory
-from .path_brake import path_brake
 from .kernel import phase_cubics, ramp_phases, ramp_time
+from .path_brake import path_brake
 from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_PRECISION,
                          STOP_SCALE_PRECISION, STOP_SPEED_PRECISION)
 
@@ -433,9 +445,10 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
     piece_boundaries, limits); t_stop in s on traj's time base (clipped to
     [0, duration]); limits: the Limits to keep (default traj.limits; for a
     pose plan on x, y, z and the true angular rates); rate: samples per
-    second of the dense limit check (Hz).  Along the path (a time-scaling)
-    where one rests within PATH_PREFERENCE times the per-axis brake's time,
-    else by that brake (see the module docstring).
+    second of the dense limit check (Hz).  Along the path (a path brake or
+    a time-scaling, the earlier rest) where one rests within PATH_PREFERENCE
+    times the per-axis brake's time, else by that brake (see the module
+    docstring).
     """
     limits = traj.limits if limits is None else limits
     duration = float(traj.duration)
@@ -502,8 +515,10 @@ class StopTrajectory(MotionTrajectory):
     PoseSample with sample_uniform giving (t, PoseSample)):
 
     - method: 'time-scaling' (the plan's path, time-scaled to rest, or the
-      plan's own next rest) or 'brake' (every axis braked by its own
-      jerk-limited profile from t_stop, :mod:`~pickplace_ros.planner.braking`).
+      plan's own next rest), 'path-brake' (the path re-timed from t_stop by
+      the LP of :mod:`~pickplace_ros.planner.path_brake`; curve is then its
+      PathCurve) or 'brake' (every axis braked by its own jerk-limited
+      profile from t_stop, :mod:`~pickplace_ros.planner.braking`).
     - duration, rest_time: time of rest in s (from the plan's t = 0).
     - path_deviation: an upper bound of the distance of the braking
       positions from the planned path, in the linear axes' units (m for

@@ -106,6 +106,8 @@ from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_P
 
 #: Samples per second of braking in the dense limit check of the result (Hz).
 CHECK_RATE = 5000.0
+#: Bisection steps for the slowest S-curve within a budget (on its closed-form duration).
+BUDGET_STEPS = 40
 #: Samples inside every phase of a braking curve in the dense check, besides the rate's.
 CHECKS_PER_PHASE = 8
 #: Samples per second in the checks while searching (Hz); the result is checked at CHECK_RATE.
@@ -312,21 +314,39 @@ class _Problem:
             return None
         search = min(SEARCH_RATE, self.rate)
 
+        def slowest(lo, hi):
+            """Return the least scale in [lo, hi] braking within the budget (duration(hi) < it)."""
+            for _ in range(BUDGET_STEPS):
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if duration(mid) < budget else (mid, hi)
+            return hi
+
         def descend(lam, rate, divisor):
-            """Return (curve, lam): the first scale from lam down (/ divisor) feasible at rate."""
+            """
+            Return (curve, lam, above): the first scale from lam down feasible at rate.
+
+            Divided by divisor each time, but never below the slowest scale
+            within the budget (a stop along the path found first makes the
+            budget tight: halving would jump past it); above: the last
+            infeasible scale (None if lam itself is feasible).
+            """
+            above = None
             while True:
                 curve = SCurve(lam * a0, lam * j0)
                 if curve.duration >= budget:
-                    return None, lam
+                    return None, lam, above
                 if self.feasible(t_b, curve, rate):
-                    return curve, lam
-                lam /= divisor
+                    return curve, lam, above
+                above, lam = lam, lam / divisor
+                if duration(lam) >= budget:
+                    lam = slowest(lam, above)
+                    if lam >= above:
+                        return None, lam, above
 
-        # Halve lambda until the limits hold (or braking gets too long) ...
-        curve, lam = descend(lam_hi, search, 2.0)
+        # Divide lambda until the limits hold (or braking gets too long) ...
+        curve, lam, above = descend(lam_hi, search, 2.0)
         if curve is None:
             return None
-        above = None if lam == lam_hi else 2.0 * lam
         # ... then close in on the largest feasible lambda between lam and above ...
         while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)

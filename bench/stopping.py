@@ -16,12 +16,16 @@
 """
 Stop-quality figures (not a test): python bench/stopping.py.
 
-1. From cruise on a straight line at v (per-axis limits A, J): the braking
-   time of the stop (time-scaling) and of the per-axis brake against the
-   closed form v / A + A / J (v >= A^2 / J; 2 sqrt(v / J) below).
-2. On dense paths (a helix with waypoints 5 mm apart, zig-zags with 2-10 mm
-   spacing, fast mode, where the time-scaling fails): per random instant,
-   which method stopped, its braking time, and its reported path deviation.
+1. From cruise on a straight line at v (along x, and along a diagonal with
+   per-axis limits projected on it): the braking time of the stop and of the
+   per-axis brake against the closed form v / A + A / J (v >= A^2 / J;
+   2 sqrt(v / J) below).
+2. Over test_node_stops' seeded draws (dense helices, zig-zags, poses;
+   planned offline as the node plans them): the methods now and as 00e9154
+   chose them (no path brake), the worst deviation, the braking time now /
+   before, and the CPU time per stop.  ``python bench/stopping.py [N]``
+   (N draws, default 200).
+The fixed-path optimum from the same state: ``bench/stop_nlp.py``.
 """
 
 import math
@@ -48,20 +52,34 @@ def closed_form(v, a_max, j_max):
 
 
 def line_figures():
-    """Print the braking time from cruise against the closed form for a few speeds."""
-    print('cruise on a line: v, closed form, time-scaling (ratio), brake (ratio)')
-    for v in (0.05, 0.2, 0.5, 1.0, 2.0):
-        limits = Limits([v] * 3, [5.0] * 3, [50.0] * 3)
-        traj = plan(np.array([[0.0, 0.0, 0.0], [6.0 * v + 1.0, 0.0, 0.0]]), [0.0, 0.0], limits)
-        t_stop = 0.5 * traj.duration
-        stop = traj.stop_trajectory(t_stop)
-        _, vel, acc, _ = traj.sample(t_stop)
-        brake = braking.Brake(np.zeros(3), None, vel, acc, limits)
-        ideal = closed_form(v, 5.0, 50.0)
-        scaled = stop.rest_time - t_stop
-        print(f'  {v:5.2f} m/s  {ideal:.5f} s  {stop.method} {scaled:.5f} s '
-              f'({scaled / ideal:.5f})  brake {brake.duration:.5f} s '
-              f'({brake.duration / ideal:.5f})')
+    """
+    Print the braking time from cruise against the closed form for a few speeds.
+
+    Along x, and along the diagonal (1, 2, 2) / 3 with different limits per
+    axis: there the closed form takes the per-axis limits projected on the
+    direction (path limits min_i L_i / |e_i|), and the per-axis brake, off
+    the path, can be faster.
+    """
+    print('cruise on a line: direction, v, closed form, stop method and time (ratio), '
+          'per-axis brake (ratio)')
+    diagonal = np.array([1.0, 2.0, 2.0]) / 3.0
+    for name, e, scale in (('x', np.array([1.0, 0.0, 0.0]), np.ones(3)),
+                           ('(1,2,2)/3', diagonal, np.array([1.0, 2.0, 0.5]))):
+        for v in (0.05, 0.2, 0.5, 1.0, 2.0):
+            limits = Limits(list(v * scale), list(5.0 * scale), list(50.0 * scale))
+            traj = plan(np.array([np.zeros(3), (6.0 * v + 1.0) * e]), [0.0, 0.0], limits)
+            t_stop = 0.5 * traj.duration
+            stop = traj.stop_trajectory(t_stop)
+            _, vel, acc, _ = traj.sample(t_stop)
+            brake = braking.Brake(np.zeros(3), None, vel, acc, limits)
+            along = np.abs(e) > 0.0
+            speed = float(np.linalg.norm(vel))
+            ideal = closed_form(speed, float(np.min(5.0 * scale[along] / np.abs(e[along]))),
+                                float(np.min(50.0 * scale[along] / np.abs(e[along]))))
+            scaled = stop.rest_time - t_stop
+            print(f'  {name:9s} {speed:5.2f} m/s  {ideal:.5f} s  {stop.method} {scaled:.5f} s '
+                  f'({scaled / ideal:.5f})  brake {brake.duration:.5f} s '
+                  f'({brake.duration / ideal:.5f})')
 
 
 def node_plan(seed):

@@ -527,17 +527,21 @@ def test_dense_helix_stop_was_refused_before():
     assert fastest <= stop.rest_time - 0.3 < 2.0 * fastest
 
 
-@pytest.mark.parametrize('seed', range(2))
-def test_dense_pose_paths_always_stop(seed):
-    """Dense 6-D pose paths (5 mm, 0.02 rad steps): stops within the 6 true-rate limits."""
-    rng = np.random.default_rng(200 + seed)
-    n = 60
+def dense_pose_plan(rng, n, mode):
+    """Return (plan, positions (n, 3)): a 6-D pose zig-zag, 2-10 mm and ~0.02 rad steps."""
     pos = zigzag(rng, n)
     rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
     quats = np.vstack([np.append(np.sin(0.5 * np.linalg.norm(r)) * r / np.linalg.norm(r),
                                  np.cos(0.5 * np.linalg.norm(r))) for r in rotvec])
-    traj = plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6,
-                      mode=MODES[seed % len(MODES)])
+    return plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6,
+                      mode=mode), pos
+
+
+@pytest.mark.parametrize('seed', range(2))
+def test_dense_pose_paths_always_stop(seed):
+    """Dense 6-D pose paths (5 mm, 0.02 rad steps): stops within the 6 true-rate limits."""
+    rng = np.random.default_rng(200 + seed)
+    traj, pos = dense_pose_plan(rng, 60, MODES[seed % len(MODES)])
     for t_stop in rng.uniform(0.0, traj.duration, 3):
         stop = check_pose_stop(traj, pos, t_stop)
         assert stop.found and stop.rest_time - t_stop <= 5.0
@@ -592,12 +596,7 @@ def test_dense_stops_hold_every_check(case):
 def test_dense_pose_stops_keep_to_the_path(seed):
     """6-D pose zig-zags (5 mm, 0.02 rad steps): a path brake keeps the poses on the plan's."""
     rng = np.random.default_rng(300 + seed)
-    n = 40
-    pos = zigzag(rng, n)
-    rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
-    angle = np.linalg.norm(rotvec, axis=1)[:, None]
-    quats = np.hstack([np.sin(0.5 * angle) * rotvec / angle, np.cos(0.5 * angle)])
-    traj = plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6, mode='fast')
+    traj, pos = dense_pose_plan(rng, 40, 'fast')
     methods = []
     for t_stop in rng.uniform(0.1, 0.9, 3) * traj.duration:
         stop = check_pose_stop(traj, pos, t_stop)

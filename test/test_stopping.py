@@ -81,13 +81,21 @@ def deviation_from_plan(traj, t_stop, t, p, count=20001):
     return float(trajcheck.distance_to_polyline(p[braking], ref).max())
 
 
+#: How far (m) a stop along the path may be from the polyline of 20001 plan samples.
+ON_PATH = 1e-6
+
+
 def check_stop_geometry(stop, traj, t, p, pts):
-    """Assert a stop on the path (time-scaling) or within its reported deviation (brake)."""
-    assert stop.method in ('time-scaling', 'brake')
+    """Assert a stop on the path (time-scaling, path brake) or within its reported deviation."""
+    assert stop.method in ('time-scaling', 'path-brake', 'brake')
     assert stop.found and stop.rest_time == stop.duration
-    if stop.method == 'time-scaling':
+    if stop.method != 'brake':
         assert stop.path_deviation == 0.0
         trajcheck.check_geometry(p, pts, traj.effective_blend_radii)
+        if stop.method == 'path-brake':
+            assert stop.brake_start == stop.t_stop
+            measured = deviation_from_plan(traj, stop.t_stop, t, p)
+            assert measured <= ON_PATH, f'the path brake is {measured} m off the path'
         return
     assert stop.brake_start == stop.t_stop and stop.path_deviation >= 0.0
     measured = deviation_from_plan(traj, stop.t_stop, t, p)
@@ -369,7 +377,7 @@ def check_pose_stop(traj, positions, t_stop, h=2e-5):
         assert not np.any(getattr(got, name)[-1]), name
     np.testing.assert_array_equal(got.position[-1], stop.end_position)
     np.testing.assert_array_equal(got.orientation[-1], stop.end_orientation)
-    if stop.method == 'time-scaling':
+    if stop.method != 'brake':
         check_poses_along_the_plan(stop, traj, t, got)
     check_pose_rates(stop, h)
     return stop
@@ -496,33 +504,105 @@ def test_dense_paths_always_stop(seed):
                            + 2.0 * limits.acceleration / limits.jerk)
             assert stop.rest_time - t_stop <= stopping.PATH_PREFERENCE * worst
             methods.add(stop.method)
-    # The fast mode's dense blends admit no time-scaling (the Lloyd-Hayward ones often do).
-    assert 'brake' in methods or MODES[seed % len(MODES)] != 'fast'
+    # The fast mode's dense blends admit no time-scaling (the Lloyd-Hayward ones often do):
+    # there the stop brakes along the path (or, failing that, per axis).
+    assert methods & {'path-brake', 'brake'} or MODES[seed % len(MODES)] != 'fast'
 
 
 def test_dense_helix_stop_was_refused_before():
-    """The stop of the dense helix at 0.3 s: a19dff8 said found = False and ran to the end."""
+    """
+    The stop of the dense helix at 0.3 s now stays on the path.
+
+    a19dff8 said found = False and ran to the end; 00e9154 braked every
+    axis on its own (method 'brake', off the path by up to a few mm); the
+    brake along the path rests on it (within ON_PATH of the plan's polyline)
+    within twice the per-axis brake's time, which no stop can beat.
+    """
     pts = dense_helix(400)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
     stop = check_stop(traj, pts, LIMITS, 0.3)
-    assert stop.found and stop.method == 'brake'
-    assert stop.rest_time - 0.3 < 0.2 < traj.duration - 0.3
+    assert stop.found and stop.method == 'path-brake' and stop.path_deviation == 0.0
+    _, v, a, _ = traj.sample(0.3)
+    fastest = braking.Brake(np.zeros(3), None, v, a, LIMITS).duration
+    assert fastest <= stop.rest_time - 0.3 < 2.0 * fastest
+
+
+def dense_pose_plan(rng, n, mode):
+    """Return (plan, positions (n, 3)): a 6-D pose zig-zag, 2-10 mm and ~0.02 rad steps."""
+    pos = zigzag(rng, n)
+    rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
+    quats = np.vstack([np.append(np.sin(0.5 * np.linalg.norm(r)) * r / np.linalg.norm(r),
+                                 np.cos(0.5 * np.linalg.norm(r))) for r in rotvec])
+    return plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6,
+                      mode=mode), pos
 
 
 @pytest.mark.parametrize('seed', range(2))
 def test_dense_pose_paths_always_stop(seed):
     """Dense 6-D pose paths (5 mm, 0.02 rad steps): stops within the 6 true-rate limits."""
     rng = np.random.default_rng(200 + seed)
-    n = 60
-    pos = zigzag(rng, n)
-    rotvec = np.cumsum(rng.normal(scale=0.02, size=(n, 3)), axis=0)
-    quats = np.vstack([np.append(np.sin(0.5 * np.linalg.norm(r)) * r / np.linalg.norm(r),
-                                 np.cos(0.5 * np.linalg.norm(r))) for r in rotvec])
-    traj = plan_poses(pos, quats, np.full(n, 0.004), np.full(n, 0.01), LIMITS6,
-                      mode=MODES[seed % len(MODES)])
+    traj, pos = dense_pose_plan(rng, 60, MODES[seed % len(MODES)])
     for t_stop in rng.uniform(0.0, traj.duration, 3):
         stop = check_pose_stop(traj, pos, t_stop)
         assert stop.found and stop.rest_time - t_stop <= 5.0
+
+
+def check_not_faster_than_possible(traj, stop, limits):
+    """Assert the stop rests no sooner than every axis's own time-optimal brake allows."""
+    now = traj.sample(np.array([stop.t_stop]))
+    v, a, _ = (r[0] for r in traj.split_rates(now))
+    durations, _ = braking.axis_brakes(v, a, limits.velocity, limits.acceleration,
+                                       limits.jerk)
+    fastest = float(durations.sum(axis=1).max())
+    # 1e-6: the plan's own phases (and so its own rest) keep the limits to rounding only.
+    assert stop.rest_time - stop.t_stop >= fastest * (1.0 - 1e-6) - 1e-12
+
+
+@st.composite
+def dense_stops(draw):
+    """Draw a dense plan (helix 5 mm, 3-D or 6-D zig-zag 2-10 mm, any mode) and an instant."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    mode = draw(st.sampled_from([m for m in MODES if m != 'optimal']))
+    rng = np.random.default_rng(seed)
+    kind = draw(st.sampled_from(['helix', 'zigzag', 'zigzag6']))
+    if kind == 'helix':
+        pts = dense_helix(int(rng.integers(20, 80)))
+        limits, radii = LIMITS, np.full(len(pts), rng.uniform(0.0, 0.05))
+    else:
+        dim = 6 if kind == 'zigzag6' else 3
+        pts = zigzag(rng, int(rng.integers(10, 40)), dim)
+        limits = trajcheck.random_limits(rng, dim, 0.5, 10.0)
+        radii = rng.uniform(0.0, 0.01, len(pts))
+    traj = plan(pts, radii, limits, mode=mode)
+    return traj, pts, limits, draw(st.floats(0.0, 1.0)) * traj.duration
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(dense_stops())
+def test_dense_stops_hold_every_check(case):
+    """
+    Random instants of random dense paths: every check, and the path brake on the path.
+
+    check_stop: limits on 5 kHz samples and every boundary, differences,
+    continuity to the acceleration at t_stop, at rest at the end, the
+    geometry; a path brake within ON_PATH of the plan's polyline.  No stop
+    rests sooner than the slowest axis's own time-optimal brake.
+    """
+    stop = check_stop(*case)
+    check_not_faster_than_possible(case[0], stop, case[2])
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_dense_pose_stops_keep_to_the_path(seed):
+    """6-D pose zig-zags (5 mm, 0.02 rad steps): a path brake keeps the poses on the plan's."""
+    rng = np.random.default_rng(300 + seed)
+    traj, pos = dense_pose_plan(rng, 40, 'fast')
+    methods = []
+    for t_stop in rng.uniform(0.1, 0.9, 3) * traj.duration:
+        stop = check_pose_stop(traj, pos, t_stop)
+        check_not_faster_than_possible(traj, stop, LIMITS6)
+        methods.append(stop.method)
+    assert 'brake' not in methods, methods
 
 
 @pytest.mark.parametrize('mode', ['fast', 'normal'])
@@ -572,7 +652,7 @@ def test_stop_of_a_braking_stop():
     pts = dense_helix(200)
     traj = plan(pts, np.full(len(pts), 0.05), LIMITS)
     stop = check_stop(traj, pts, LIMITS, 0.4)
-    assert stop.method == 'brake'
+    assert stop.method in ('path-brake', 'brake')
     assert stop.stop_trajectory(0.4 + 0.5 * (stop.duration - 0.4)) is stop
     again = stop.stop_trajectory(0.2)
     assert again.t_stop == 0.2 and again.original is traj

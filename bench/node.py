@@ -457,20 +457,24 @@ def stream_while_planning(client, domain, session, rate=BUSY_RATE, waypoints=BUS
             'lateness': lateness, 'load': os.getloadavg()[0]}
 
 
-def busy_table(row):
-    """Return the stream_while_planning row as Markdown lines (times in ms)."""
-    median, p99, worst = (x * 1e3 for x in row['lateness'])
-    ok = row['once_in_order'] and worst <= BUSY_TARGET * 1e3
-    return [
+def busy_table(rows):
+    """Return the stream_while_planning rows (a list, or one row) as Markdown lines (ms)."""
+    lines = [
         '| stream [Hz] | plan-only call | setpoints in its answer | call [s] | load '
         '| setpoints due during the call | every k once, in order | node lateness median / '
         'p99 / max [ms] | largest arrival delay during the call [ms] '
         f'| none later than {BUSY_TARGET * 1e3:g} ms at the node |',
-        '|---:|---|---:|---:|---:|---:|---|---|---:|---|',
-        f'| {row["rate"]:g} | {row["waypoints"]:,} waypoints at {BUSY_PLAN_RATE:g} Hz '
-        f'| {row["points"]} | {row["call"]:.2f} | {row["load"]:.1f} | {row["during"]} '
-        f'| {"yes" if row["once_in_order"] else "no"} | {median:.3f} / {p99:.3f} / {worst:.3f} '
-        f'| {row["delay_max"] * 1e3:.3f} | {"yes" if ok else "no"} |']
+        '|---:|---|---:|---:|---:|---:|---|---|---:|---|']
+    for row in [rows] if isinstance(rows, dict) else rows:
+        median, p99, worst = (x * 1e3 for x in row['lateness'])
+        ok = row['once_in_order'] and worst <= BUSY_TARGET * 1e3
+        lines.append(
+            f'| {row["rate"]:g} | {row["waypoints"]:,} waypoints at {BUSY_PLAN_RATE:g} Hz '
+            f'| {row["points"]} | {row["call"]:.2f} | {row["load"]:.1f} | {row["during"]} '
+            f'| {"yes" if row["once_in_order"] else "no"} '
+            f'| {median:.3f} / {p99:.3f} / {worst:.3f} '
+            f'| {row["delay_max"] * 1e3:.3f} | {"yes" if ok else "no"} |')
+    return lines
 
 
 def keeps_up(row):
@@ -576,15 +580,22 @@ def run(round_trip_calls=100, rates=RATES, repeats=3, progress=print, busy=None)
     return trips, stages, streams
 
 
-def run_streams(rates=STREAM_ONLY_RATES, repeats=3, progress=print):
+def run_streams(rates=STREAM_ONLY_RATES, repeats=3, progress=print, busy_repeats=1):
     """Start the node, measure only its stream (rates, then the busy node); return both."""
     session, domain = _session(progress)
     with session:
         streams = stream_runs(session, domain, rates, repeats, progress)
-        busy = busy_run(session, domain, progress)
-        status = session.close(timeout=CLOSE_TIMEOUT)
-    progress(f'  node: stopped (exit status {status})')
+        busy = [busy_run(session, domain, progress) for _ in range(busy_repeats)]
+        status = close_timed(session, progress)
     return streams, busy
+
+
+def close_timed(session, progress=print):
+    """End session's node (SIGINT) and report how long it took to exit; return its status."""
+    start = time.perf_counter()
+    status = session.close(timeout=CLOSE_TIMEOUT)
+    progress(f'  node: stopped (exit status {status}) in {time.perf_counter() - start:.2f} s')
+    return status
 
 
 def round_trip_table(trips, stages):
@@ -718,11 +729,17 @@ def main(argv=None):
                         help='only the plan-only round trips and their stages, no stream')
     parser.add_argument('--stream-only', action='store_true',
                         help='only the stream: 500 and 1000 Hz, then during a large call')
+    parser.add_argument('--busy-only', action='store_true',
+                        help='only the stream during a large call, --repeats times')
     parser.add_argument('--record', default='', help=argparse.SUPPRESS)
     parser.add_argument('--domain', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.record:
         return record_main(args.domain, args.record)
+    if args.busy_only:
+        _, busy = run_streams(rates=(), busy_repeats=args.repeats)
+        print('\n'.join(busy_table(busy)))
+        return busy
     if args.stream_only:
         streams, busy = run_streams(repeats=args.repeats)
         print('\n'.join(stream_table(streams)))

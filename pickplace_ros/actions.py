@@ -110,6 +110,7 @@ class GoalServer:
 
     def _on_accepted(self, handle):
         plan, error = None, ''
+        behind = self._motion.running()  # before planning: it may end meanwhile
         try:
             config = self._config()
             plan = make_plan(parse_request(handle.request, config), config)
@@ -118,7 +119,7 @@ class GoalServer:
         except Exception as exc:  # noqa: B902 (nothing may escape a callback)
             self._on_error('execute_path plan')
             error = f'internal error: {type(exc).__name__}: {exc}'
-        goal = Goal(handle, plan, error)
+        goal = Goal(handle, plan, error, behind=behind)
         with self._lock:
             self._goals[bytes(handle.goal_id.uuid)] = goal
         try:

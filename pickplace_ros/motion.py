@@ -20,8 +20,9 @@ the ExecutePath goal at the head of the queue; a goal queued behind starts
 when the previous motion has come to rest, its first setpoint exactly one
 period after the previous one's last, if its first pose is where that one
 came to rest (else it is aborted, naming both poses).  The stop (~/stop, or
-cancelling the running goal) replaces the stream's tail: one call.  All
-state is guarded by one lock; the stop is computed outside it (Stopper).
+cancelling the running goal) freezes the stream at the publisher's next
+sample and replaces its tail, computed from that instant.  All state is
+guarded by one lock; the stop is computed outside it (Stopper).
 Motion starts streams and hands over from one to the next; GoalQueue keeps
 the goals waiting; Stopper computes and splices the stop.
 """
@@ -30,7 +31,6 @@ from collections import deque
 from dataclasses import dataclass
 from dataclasses import field
 import threading
-import time
 
 import numpy as np
 
@@ -38,11 +38,6 @@ from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
 
-#: Tries at computing a stop before the stream overtakes its start (margin growing each time).
-STOP_ATTEMPTS = 4
-#: First guess of a stop computation's duration, s (then the last one measured).  The
-#: setpoint publisher runs on while it computes, so a short guess costs a retry from later.
-STOP_COST_GUESS = 0.15
 #: Outcomes of a goal.
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
 
@@ -55,12 +50,15 @@ class Goal:
     handle: the rclpy ServerGoalHandle; plan: a requests.Plan or None with
     error the reason.  stream: its Stream once started; outcome, message:
     set when it ends (finished is then set); cancel_requested: a cancel was
-    accepted; executing: its execute callback has been started.
+    accepted; executing: its execute callback has been started.  behind: the
+    Stream running when it was accepted (None: nothing ran), which it
+    follows even if that ended while it was planned.
     """
 
     handle: object
     plan: object
     error: str = ''
+    behind: object = None
     stream: object = None
     outcome: str | None = None
     message: str = ''
@@ -193,76 +191,74 @@ class GoalQueue:
 @dataclass(eq=False)
 class Stopper:
     """
-    The stop of the running stream: computed outside the lock, the tail replaced under it.
+    The stop of the running stream: frozen and spliced under the lock, computed outside it.
 
-    lock and streamer: Motion's; on_stopped(stream, cancel), called with the
-    lock held once the stream's tail is replaced, returns how many queued
-    goals the stop dropped; cost: the last stop computation's duration, s
-    (the margin of the next one follows from it).
+    lock and streamer: Motion's; on_stopped(stream), called with the lock
+    held once the stream's tail is replaced; drop_queue() aborts every
+    queued goal (a ~/stop) and returns how many.  One stop is computed at
+    a time (computing): a second one waits, then stops the stopped stream.
     """
 
     lock: threading.Lock
     streamer: SetpointStreamer
     on_stopped: object
-    cost: float = STOP_COST_GUESS
+    drop_queue: object
+    computing: threading.Lock = field(default_factory=threading.Lock)
 
     def stop(self, cancel=None):
         """
         Bring the running stream to rest along its path; return (success, message).
 
-        The stop (streaming.brake) is computed outside the lock, from a
-        t_stop a margin ahead (the expected computation time), so the stream
-        keeps its rate meanwhile; if the computation outlasts the margin it
-        is redone with a larger one.  Then the stream's tail is replaced.
-        cancel: the goal being cancelled (it must be the running one), or
-        None for ~/stop, which also aborts every queued goal.
+        The publisher freezes the stream at its next sample (which goes out
+        on time) and holds every later one; the stop (streaming.brake) is
+        computed from that exact instant outside the lock, and the tail
+        replaced.  No margin to guess and nothing to retry: the stop starts
+        where it was asked, however long it takes to compute (the held
+        setpoints are that late).  cancel: the goal being cancelled (it
+        must be the running one), or None for ~/stop, which also aborts
+        every queued goal.
         """
-        for attempt in range(STOP_ATTEMPTS):
+        with self.computing:
             with self.lock:
                 stream = self.streamer.running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                # Twice the cost (the guess, then the last one measured), more only from the
-                # third try on: the publisher does not wait long, and a margin past the end
-                # stops nothing.
-                margin = (2.0 * self.cost + 1.0 / stream.rate) * max(1, attempt)
-                t_stop = stream.stop_time(self.streamer.now_ns(), margin)
+                t_stop = stream.freeze()
+                if t_stop is None:  # at its last sample: it comes to rest there by itself
+                    return True, self._ended_first(stream, self._dropped(cancel))
                 running = stream.trajectory
-            start = time.perf_counter()
-            stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
-            self.cost = max(time.perf_counter() - start, 0.5 * self.cost)
+            try:
+                stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
+            except Exception:  # noqa: B902 (the publisher must not hold the stream for ever)
+                with self.lock:
+                    stream.release()
+                raise
             with self.lock:
-                if self.streamer.stream is not stream or stream.done:
-                    if cancel is None and self.streamer.running() is not None:
-                        continue  # the next goal started meanwhile: stop means stop
-                    return True, self._ended_first(stream)
-                if stream.trajectory is not running:
-                    continue  # another stop came first: brake from its plan
+                if stream.progress is None:
+                    return False, 'the motion was halted while the stop was computed'
                 reason = stream.replace_tail(stopped, times, sample, t_stop)
-                if reason == 'late':
-                    continue  # slower than the margin: samples past t_stop are out
                 if reason:
                     return False, f'stop failed: {reason}; the stream continues'
-                dropped = self.on_stopped(stream, cancel)
+                dropped = self._dropped(cancel)
+                self.on_stopped(stream)
                 end_ns, now_ns = stream.end_ns, self.streamer.now_ns()
-            # A t_stop past the end (the margin) stops at the end: say so.
-            return True, stopping_message(stopped, min(t_stop, stopped.duration), end_ns, now_ns,
-                                          len(times), dropped)
-        return False, (f'stop could not be computed in time ({STOP_ATTEMPTS} attempts); '
-                       'the stream continues')
+        return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
 
-    def _ended_first(self, stream):
+    def _dropped(self, cancel):
+        """Abort the queued goals for a ~/stop (stop means stop); return how many (lock held)."""
+        return 0 if cancel is not None else self.drop_queue()
+
+    def _ended_first(self, stream, dropped):
         """
-        Answer a stop whose stream came to rest by itself while the stop was computed.
+        Answer a stop that comes too late: the stream's next sample is its last (lock held).
 
-        The motion is at rest where the stream's last setpoint put it (its
-        place, or an earlier stop's rest); no goal waits (the next would have
-        started, and been stopped). Lock held.
+        The motion comes to rest where that setpoint puts it (its place, or
+        an earlier stop's rest).
         """
         end = float(stream.times[-1])
         rested = stream.trajectory.stop_trajectory(end)
         return stopping_message(rested, end, stream.end_ns, self.streamer.now_ns(),
-                                len(stream.times), 0)
+                                len(stream.times), dropped)
 
 
 class Motion:
@@ -276,7 +272,8 @@ class Motion:
         self._streamer.on_phase = self._on_phase
         self._streamer.on_end = self._ended
         self.queue = GoalQueue()
-        self._stopper = Stopper(self._lock, self._streamer, self._stopped)
+        self._stopper = Stopper(self._lock, self._streamer, self._publish_views,
+                                lambda: self.queue.abort_all('dropped from the queue by ~/stop'))
         #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
         #: on_start(goal): a goal began streaming (lock held); queue.on_end: one ended.
@@ -308,13 +305,28 @@ class Motion:
         with self._lock:
             return self.queue.has_room(self._running() is not None, max_queued)
 
+    def running(self):
+        """Return the running Stream or None (what a goal accepted now queues behind)."""
+        with self._lock:
+            return self._running()
+
     def submit(self, goal):
-        """Start an accepted goal now if nothing streams, else queue it (FIFO)."""
+        """
+        Start an accepted goal now if nothing streams, else queue it (FIFO).
+
+        A goal accepted behind a motion that has ended while it was planned
+        is checked as a queued one would be: it starts only where the last
+        motion came to rest, else it is aborted naming both poses.
+        """
         with self._lock:
             if goal.plan is None:
                 self.queue.finish(goal, ABORTED, goal.error)
             elif self._running() is None and not len(self.queue):
-                self._start(goal.plan, goal=goal)
+                reason = '' if goal.behind is None else mismatch(self._streamer.stream, goal.plan)
+                if reason:
+                    self.queue.finish(goal, ABORTED, reason)
+                else:
+                    self._start(goal.plan, goal=goal)
             else:
                 self.queue.append(goal)
 
@@ -376,13 +388,6 @@ class Motion:
     def stop(self, cancel=None):
         """Bring the running stream to rest along its path; return (success, message)."""
         return self._stopper.stop(cancel)
-
-    def _stopped(self, stream, cancel):
-        """Drop the queue unless cancel, publish the views: the tail is replaced (lock held)."""
-        dropped = 0 if cancel is not None else self.queue.abort_all(
-            'dropped from the queue by ~/stop')
-        self._publish_views(stream)
-        return dropped
 
     def halt(self):
         """Shutdown: no more setpoints; end every goal (aborted) so that none waits."""

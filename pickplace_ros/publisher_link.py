@@ -63,7 +63,8 @@ class PublisherLink:
     topic: the resolved ~/setpoints name; node_name, namespace: of the
     process's own node.  on_event(event) is called from the link's thread
     with each event tuple ('phase', sid, index) or ('end',
-    sid, published, (median, p99, max) lateness s); on_gone(status) once
+    sid, published, (median, p99, max) lateness s, (count, max lateness
+    s) of the samples held for a stop); on_gone(status) once
     if the process ends before close().  Commands must not be sent
     concurrently (the node sends them with its motion lock held).
     """
@@ -115,13 +116,22 @@ class PublisherLink:
         self._commands.send(('start', sid, t0_ns, frame_id, joint_name, times,
                              plain(sample), starts))
 
-    def hold(self, sid, t_stop, until_ns):
-        """Keep samples of stream sid past t_stop (s) back until until_ns at most (a stop)."""
-        self._commands.send(('hold', sid, t_stop, until_ns))
+    def freeze(self, sid):
+        """
+        Begin a stop of stream sid: return the index of its instant, or None (see the process).
 
-    def replace_tail(self, sid, first, t_stop, times, sample, starts):
-        """Hand a stop's samples from index first on over; return the publisher's answer."""
-        return self._ask(('tail', sid, first, t_stop, times, plain(sample), starts))
+        The sample at that index still goes out on time; the later ones
+        wait until replace_tail (or release) however long the stop takes.
+        """
+        return self._ask(('freeze', sid))
+
+    def replace_tail(self, sid, first, times, sample, starts):
+        """Hand a frozen stop's samples from index first on over; return first, or None."""
+        return self._ask(('tail', sid, first, times, plain(sample), starts))
+
+    def release(self, sid):
+        """Give up the frozen stop of stream sid: its samples go out again (late)."""
+        self._commands.send(('release', sid))
 
     def halt(self):
         """Stop publishing; return how many samples of the stream it had were out (or None)."""

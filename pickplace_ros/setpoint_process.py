@@ -24,13 +24,23 @@ simulated), never at a sleep's drift; samples that fell due while it was
 held up go out at once, in order, each once.
 
 The node (pickplace_ros.publisher_link) starts it with three file
-descriptors: commands (a duplex socket: 'start', 'hold' (a stop is
-being computed: samples past its start wait, for a bounded time),
-'tail' (answered), 'halt' (answered), 'exit'), events (to the node:
-'ready' with the scheduling it got, 'phase' at the samples the node
-asked for, 'end' with the publication lateness), and counter (8 shared
-bytes: stream id << 32 | samples published), so the node knows at any
-moment what is out without waiting for an event.
+descriptors: commands (a duplex socket: 'start', 'freeze' (answered:
+a stop begins; see below), 'tail' (answered), 'release', 'halt'
+(answered), 'exit'), events (to the node: 'ready' with the scheduling it
+got, 'phase' at the samples the node asked for, 'end' with the
+publication lateness, the samples held for a stop apart), and counter (8 shared bytes: stream id << 32 |
+samples published), so the node knows at any moment what is out without
+waiting for an event.
+
+A stop is held here, not guessed in the node: 'freeze' picks the stop
+instant, the next sample not yet published (it still goes out on time:
+the stop is equal to the plan up to its start), answers its index and
+publishes nothing past it until 'tail' brings the stop's samples computed
+from that exact instant (or 'release' gives up the stop).  Nothing, rather
+than the last setpoint again: a controller interpolating on
+time_from_start takes a gap as latency, while a repeated setpoint (at an
+older time, still moving) would break "every setpoint once, in order".
+The held samples then go out at once, in order, each once.
 Messages on the sockets are pickled tuples (multiprocessing.connection).
 """
 
@@ -70,20 +80,31 @@ def arrays(fields, values):
     return namedtuple('Sample', fields)(*values)
 
 
-def lateness_summary(lateness_ns):
-    """Return (median, p99, max) of lateness (ns, (K,)) in s, or (nan,) * 3 if empty."""
-    if not len(lateness_ns):
-        return (float('nan'),) * 3
-    return tuple(float(x) * 1e-9 for x in np.percentile(lateness_ns, LATENESS_PERCENTILES))
+def lateness_summary(lateness_ns, waited=None):
+    """
+    Return ((median, p99, max) s, (count, max s)): lateness (ns, (K,)) on time and waited.
+
+    waited: (K,) bool, the samples held for a stop's tail (late by design:
+    by the stop's computation), reported apart; nan where there is none.
+    """
+    waited = np.zeros(len(lateness_ns), dtype=bool) if waited is None else waited
+    paced = lateness_ns[~waited]
+    summary = (tuple(float(x) * 1e-9 for x in np.percentile(paced, LATENESS_PERCENTILES))
+               if len(paced) else (float('nan'),) * 3)
+    held = lateness_ns[waited]
+    return summary, (int(len(held)), float(held.max()) * 1e-9 if len(held) else float('nan'))
 
 
 class PacedStream:
     """
-    One stream as the publisher holds it: arrays, due times, what is out, its lateness.
+    One stream as the publisher holds it: the samples not yet out, due times, lateness.
 
     sid: the node's number for it; times (K,) s; sample: (field names,
     arrays) of a PoseSample, (K, ...) each; starts: (K,) bool or None, the
     samples whose publication the node wants to hear of (a goal's phases).
+    The node's Stream owns the samples (streaming.splice); here a stop's
+    tail replaces the arrays from its first index on (base), and nothing
+    before it is kept but the one message built ahead.
     """
 
     def __init__(self, sid, t0_ns, frame_id, joint_name, times, sample, starts):
@@ -92,32 +113,55 @@ class PacedStream:
         self.header = messages.setpoint_header(frame_id, messages.time_from_ns(t0_ns))
         self.joint_names = [joint_name]
         self.next = 0
-        self._set(np.asarray(times, dtype=float), arrays(*sample), starts,
-                  np.zeros(0, dtype=np.int64))
-
-    def _set(self, times, sample, starts, lateness):
-        self.times = times
-        self.sample = sample
-        self.starts = starts
-        self.due_ns = streaming.due_times_ns(self.t0_ns, times)
-        #: (t_stop s, until ns): a stop from t_stop is being computed; samples past it wait
-        #: for its tail until then at most.
-        self.hold = None
-        self.lateness = np.concatenate([lateness, np.zeros(len(times) - len(lateness),
-                                                           dtype=np.int64)])
+        #: Index of the stop instant while a stop is held (samples past it wait), or None.
+        self.held = None
+        #: (index, due ns, phase start) of the stop instant's sample, which the tail's
+        #: arrays (from the next index on) do not hold.
+        self._instant = None
         self._message = None
+        self.lateness = np.zeros(0, dtype=np.int64)
+        #: (K,) bool: the samples that waited for a stop's tail (due before it came).
+        self.waited = np.zeros(0, dtype=bool)
+        self._take(0, times, sample, starts, 0)
 
-    def next_due_ns(self):
-        """Return when the next sample goes out, ns: its due time, or later while held."""
-        due = int(self.due_ns[self.next])
-        if self.hold is not None and self.times[self.next] > self.hold[0]:
-            return max(due, self.hold[1])
-        return due
+    def _take(self, base, times, sample, starts, now_ns):
+        """Hold times (K',) s, sample, starts as the samples from index base on, at now_ns."""
+        self.base = base
+        self.times = np.asarray(times, dtype=float)
+        self.sample = arrays(*sample)
+        self.starts = starts
+        self.due_ns = streaming.due_times_ns(self.t0_ns, self.times)
+        self.lateness = np.concatenate([self.lateness[:base],
+                                        np.zeros(len(self.times), dtype=np.int64)])
+        self.waited = np.concatenate([self.waited[:base], self.due_ns < now_ns])
+
+    @property
+    def count(self):
+        """Return the number of samples of the stream (published ones included)."""
+        return self.base + len(self.times)
 
     @property
     def pending(self):
         """Return True while samples remain to publish."""
-        return self.next < len(self.times)
+        return self.next < self.count
+
+    def due_of(self, index):
+        """Return when sample index is due, ns (node clock)."""
+        if index < self.base:
+            return self._instant[1]
+        return int(self.due_ns[index - self.base])
+
+    def next_due_ns(self):
+        """Return when the next sample goes out, ns (node clock), or None while it is held."""
+        if self.held is not None and self.next > self.held:
+            return None
+        return self.due_of(self.next)
+
+    def phase_starts(self, index):
+        """Return True if the node wants to hear of the publication of sample index."""
+        if index < self.base:
+            return self._instant[2]
+        return self.starts is not None and bool(self.starts[index - self.base])
 
     def message(self, index):
         """
@@ -127,32 +171,41 @@ class PacedStream:
         middleware (16 us here, against 60 us converting a message).
         """
         if self._message is None or self._message[0] != index:
+            at = index - self.base
             point = messages.pose_trajectory_points(
-                self.times[index:index + 1], type(self.sample)(
-                    *(a[index:index + 1] for a in self.sample)))[0]
+                self.times[at:at + 1], type(self.sample)(*(a[at:at + 1] for a in self.sample)))[0]
             self._message = index, serialize_message(
                 messages.setpoint_message(self.header, self.joint_names, point))
         return self._message[1]
 
-    def replace_tail(self, first, t_stop, times, sample, starts):
+    def freeze(self):
         """
-        Take a stop's samples from index first on (first <= next); return next, or None if late.
+        Begin a stop: return the index of its instant (the next sample), or None if too late.
 
-        Late: a sample past t_stop is out already.  The samples out keep
-        their values; every later one is the stop's.
+        That sample still goes out on time (built now, before the arrays
+        give way to the tail); the ones after it wait for take_tail.  None:
+        the next sample is the last (the stream ends there anyway), or a
+        stop is held already.
         """
-        done = self.next
-        if done < first or (done and self.times[done - 1] > t_stop):
+        if self.held is not None or self.next >= self.count - 1:
             return None
-        cut = done - first
-        sample = arrays(*sample)
-        keep = (None if starts is None or self.starts is None
-                else np.concatenate([self.starts[:done], starts[cut:]]))
-        self._set(np.concatenate([self.times[:done], times[cut:]]),
-                  type(sample)(*(np.concatenate([old[:done], new[cut:]])
-                                 for old, new in zip(self.sample, sample))),
-                  keep, self.lateness[:done])
-        return done
+        self.held = index = self.next
+        self._instant = index, self.due_of(index), self.phase_starts(index)
+        self.message(index)
+        return index
+
+    def take_tail(self, first, times, sample, starts, now_ns=None):
+        """
+        Take a held stop's samples from index first (the stop instant + 1); return first or None.
+
+        None: no stop held at first - 1 (the node's stop is not this one's).
+        now_ns: when it came (default: now); the samples due by then waited.
+        """
+        if self.held is None or first != self.held + 1:
+            return None
+        self.held = None
+        self._take(first, times, sample, starts, time.time_ns() if now_ns is None else now_ns)
+        return first
 
 
 @dataclasses.dataclass
@@ -176,8 +229,9 @@ class Pacer:
         while True:
             stream = self.stream
             wait = None
-            if stream is not None and stream.pending:
-                wait = max(0.0, (stream.next_due_ns() - time.time_ns()) * 1e-9)
+            due = stream.next_due_ns() if stream is not None and stream.pending else None
+            if due is not None:
+                wait = max(0.0, (due - time.time_ns()) * 1e-9)
             if wait is None or wait > 0.0:
                 ready, _, _ = select.select([self.commands], [], [], wait)
                 if ready:
@@ -188,19 +242,25 @@ class Pacer:
                 self._publish_due(stream)
 
     def _publish_due(self, stream):
-        while stream.pending and stream.next_due_ns() <= time.time_ns():
+        while stream.pending and _due(stream.next_due_ns()):
             index = stream.next
             self.publisher.publish(stream.message(index))
-            stream.lateness[index] = time.time_ns() - stream.due_ns[index]
+            stream.lateness[index] = time.time_ns() - stream.due_of(index)
             stream.next = index + 1
             self.counter[0] = (stream.sid << 32) | stream.next
-            if stream.starts is not None and stream.starts[index]:
+            if stream.phase_starts(index):
                 self.events.send(('phase', stream.sid, index))
-            if not stream.pending:
-                self.events.send(('end', stream.sid, stream.next,
-                                  lateness_summary(stream.lateness)))
-            elif stream.next_due_ns() > time.time_ns():
+            if not self._ended(stream) and stream.next_due_ns() is not None and not _due(
+                    stream.next_due_ns()):
                 stream.message(stream.next)  # the next one, built while there is time
+
+    def _ended(self, stream):
+        """Tell the node if stream has no sample left; return True then."""
+        if stream.pending:
+            return False
+        self.events.send(('end', stream.sid, stream.next,
+                          *lateness_summary(stream.lateness, stream.waited)))
+        return True
 
     def _command(self):
         """Carry out one command; return False on 'exit' or end of file."""
@@ -212,19 +272,27 @@ class Pacer:
         if kind == 'start':
             self.stream = PacedStream(*command[1:])
             self.counter[0] = self.stream.sid << 32
-        elif kind == 'tail':
-            sid, rest = command[1], command[2:]
-            stream = self.stream
-            done = (stream.replace_tail(*rest) if stream is not None and stream.sid == sid
-                    and stream.pending else None)
-            self.commands.send(('tail', done))
-        elif kind == 'hold':
-            if self.stream is not None and self.stream.sid == command[1]:
-                self.stream.hold = command[2:]
+        elif kind in ('freeze', 'tail', 'release'):
+            stream = self.stream if self.stream is not None and (
+                self.stream.sid == command[1]) else None
+            if kind == 'freeze':
+                self.commands.send(('freeze', None if stream is None else stream.freeze()))
+            elif kind == 'tail':
+                first = None if stream is None else stream.take_tail(*command[2:])
+                self.commands.send(('tail', first))
+                if first is not None:
+                    self._ended(stream)  # an empty tail: the stop instant was the last
+            elif stream is not None:
+                stream.held = None
         elif kind == 'halt':
             stream, self.stream = self.stream, None
             self.commands.send(('halt', None if stream is None else stream.next))
         return kind != 'exit'
+
+
+def _due(due_ns):
+    """Return True if a sample due at due_ns (None: held) is due now."""
+    return due_ns is not None and due_ns <= time.time_ns()
 
 
 def request_realtime(priority=REALTIME_PRIORITY):

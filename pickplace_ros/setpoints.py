@@ -71,26 +71,25 @@ class SetpointStreamer:
         self._sid += 1
         sid = stream.sid = self._sid
         stream.progress = lambda: self._link.published(sid)
+        stream.freeze_sink = self._freeze
         stream.tail_sink = self._replace_tail
-        stream.hold_sink = self._hold
+        stream.release_sink = lambda frozen: self._link.release(frozen.sid)
         self.stream = stream
         self._link.start(sid, t0_ns, stream.header.frame_id, stream.joint_names[0],
                          stream.times, stream.sample,
                          stream.phase_starts() if owner is not None else None)
         return stream
 
-    def _replace_tail(self, stream, first, t_stop, times, sample, starts):
-        """Stream.tail_sink: the publisher takes the stop; return its first new sample or None."""
+    def _freeze(self, stream):
+        """Stream.freeze_sink: the publisher picks the stop instant and holds what follows."""
+        return None if stream.progress is None else self._link.freeze(stream.sid)
+
+    def _replace_tail(self, stream, first, times, sample, starts):
+        """Stream.tail_sink: the publisher takes the stop; return first, or None if refused."""
         if stream.progress is None:
             return None
-        return self._link.replace_tail(stream.sid, first, t_stop, times, sample,
+        return self._link.replace_tail(stream.sid, first, times, sample,
                                        starts if stream.owner is not None else None)
-
-    def _hold(self, stream, t_stop):
-        """Stream.hold_sink: samples past t_stop wait for the stop (STOP_HOLD_LIMIT at most)."""
-        if stream.progress is not None:
-            self._link.hold(stream.sid, t_stop, stream.t0_ns + streaming.seconds_to_ns(
-                t_stop + streaming.STOP_HOLD_LIMIT))
 
     def idle(self):
         """Stop publishing (nothing left to stream, or the node shuts down)."""
@@ -112,14 +111,17 @@ class SetpointStreamer:
                 if stream.owner is not None and self.on_phase is not None:
                     self.on_phase(stream, event[2])
             elif event[0] == 'end':
-                self._ended(stream, event[2], event[3])
+                self._ended(stream, *event[2:])
 
-    def _ended(self, stream, published, lateness):
+    def _ended(self, stream, published, lateness, held):
         stream.settle(published)
         median, p99, worst = (x * 1e3 for x in lateness)
+        waited = (f'; {held[0]} held for the stop, up to {held[1] * 1e3:.1f} ms late'
+                  if held[0] else '')
         self._node.get_logger().info(
             f'stream finished: {len(stream.times)} setpoints, {stream.times[-1]:.3f} s; '
-            f'publication lateness median {median:.3f}, p99 {p99:.3f}, max {worst:.3f} ms')
+            f'publication lateness median {median:.3f}, p99 {p99:.3f}, max {worst:.3f} ms'
+            + waited)
         if self.on_end is not None:
             self.on_end(stream)
 

@@ -31,9 +31,6 @@ from pickplace_ros import messages
 #: setpoint is due, instead of delaying the first setpoints into a burst.
 STREAM_LEAD = 0.02
 STREAM_LEAD_PER_SAMPLE = 30e-6
-#: Longest a stop being computed keeps the samples past its start back, s (then they go
-#: out, late, and the stop is computed again from later).
-STOP_HOLD_LIMIT = 1.0
 #: Phases of a setpoint, as the action feedback names them.
 SEGMENT, BLEND, STOPPING = 'segment', 'blend', 'stopping'
 #: Two poses are the same when within this distance (m) and angle (rad).
@@ -108,6 +105,11 @@ def same_pose(position_a, quaternion_a, position_b, quaternion_b):
     return distance <= POSE_TOLERANCE_M and angle <= POSE_TOLERANCE_RAD
 
 
+def splice(old, new, at):
+    """Return the PoseSample old up to index at (exclusive), then new from at on (same fields)."""
+    return type(new)(*(np.concatenate([a[:at], b[at:]]) for a, b in zip(old, new)))
+
+
 def brake(trajectory, t_stop, rate):
     """
     Compute the stop of trajectory from t_stop (s); return (stopped, times, sample).
@@ -147,23 +149,25 @@ def warm_up_stop():
 
 class Stream:
     """
-    The samples of one executing plan and its progress.
+    The samples of one executing plan and its progress: their one owner.
 
     The samples are held once: times (K,) s from the start, sample (the
     planner's PoseSample arrays, (K, ...)) and points (their K messages,
-    built once).  t0_ns: start time on the node clock; next_index: the
-    first sample not yet published.  owner: whoever started it (a goal, or
-    None for a PlanPath call).  stopped_at: the trajectory time (s) from
-    which a stop replaced the tail, or None.
+    built once); a stop splices its tail into them here (splice), and the
+    publisher is handed only what it has still to publish.  t0_ns: start
+    time on the node clock; next_index: the first sample not yet
+    published.  owner: whoever started it (a goal, or None for a PlanPath
+    call).  stopped_at: the trajectory time (s) from which a stop replaced
+    the tail, or None.
 
-    Who publishes sets two hooks: progress() returns next_index as the
-    publisher counts it (until settle() fixes it), and tail_sink(stream,
-    first, t_stop, times, sample, starts) hands a stop's samples from
-    index first on to the publisher and returns the first sample it
-    replaced (the samples it had published by then), or None if samples
-    past t_stop were out; hold_sink(stream, t_stop) asks it to keep samples
-    past t_stop back while the stop is computed (see stop_time).  Without
-    them next_index is a plain attribute.
+    Who publishes sets the hooks: progress() returns next_index as the
+    publisher counts it (until settle() fixes it); freeze_sink(stream)
+    begins a stop in the publisher and returns the index of the stop
+    instant (the publisher publishes nothing past it meanwhile) or None;
+    tail_sink(stream, first, times, sample, starts) hands the stop's
+    samples from index first on over and returns first (None: refused);
+    release_sink(stream) gives a frozen stop up.  Without them next_index
+    is a plain attribute and the stop starts at the next sample.
     """
 
     def __init__(self, plan, t0_ns, owner=None):
@@ -181,7 +185,9 @@ class Stream:
         self.phase, self.waypoint = phases(plan.trajectory, plan.times)
         self.stopped_at = None
         self.progress = None
-        self.tail_sink = self.hold_sink = None
+        self.freeze_sink = self.tail_sink = self.release_sink = None
+        #: Index of the stop instant while a stop is frozen in the publisher, or None.
+        self.frozen = None
         self._published = 0
 
     @property
@@ -241,38 +247,45 @@ class Stream:
         """Return (position (3,) m, quaternion (4,)) of the last sample: where it comes to rest."""
         return self.sample.position[-1], self.sample.orientation[-1]
 
-    def stop_time(self, now_ns, margin):
+    def freeze(self):
         """
-        Return the trajectory time (s) to brake from: margin s after now_ns.
+        Begin a stop; return its instant, the trajectory time (s) to brake from, or None.
 
-        Never before the last published sample.  With a publisher
-        (hold_sink), samples past it wait for the stop's tail, for
-        STOP_HOLD_LIMIT s at most: a stop that takes longer to compute than
-        the margin delays them instead of starting later.
+        The instant is the next sample not yet published (the publisher's
+        choice, when there is one: it holds every later sample until the
+        tail comes, so the stop never starts later than planned).  None: the
+        next sample is the last, the stream ends there anyway.
         """
-        published = self.next_index
-        last = float(self.times[published - 1]) if published else 0.0
-        t_stop = max((now_ns - self.t0_ns) * 1e-9 + margin, last)
-        if self.hold_sink is not None:
-            self.hold_sink(self, t_stop)
-        return t_stop
+        if self.freeze_sink is not None:
+            self.frozen = self.freeze_sink(self)
+        else:
+            upcoming = self.next_index
+            self.frozen = upcoming if upcoming < len(self.times) - 1 else None
+        return None if self.frozen is None else float(self.times[self.frozen])
+
+    def release(self):
+        """Give up a frozen stop (it failed): the publisher goes on with the plan."""
+        if self.frozen is not None and self.release_sink is not None:
+            self.release_sink(self)
+        self.frozen = None
 
     def replace_tail(self, stopped, times, sample, t_stop):
         """
-        Replace the samples not yet published by those of a stop; return '' or why not.
+        Replace the samples past the frozen stop instant t_stop by a stop's; return '' or why not.
 
         stopped: the stop trajectory (equal to the running one up to t_stop
         s, then braking to rest); times (K',) and sample: it sampled at the
-        stream's rate from 0.  'late' means a sample past t_stop is already
-        out (compute again from later).
+        stream's rate from 0.  'late': without a publisher to hold them,
+        samples past t_stop are out already.
         """
-        published = self.next_index
-        if published and self.times[published - 1] > t_stop:
+        frozen = self.frozen
+        first = self.next_index if frozen is None else frozen + 1
+        if frozen is None and first and self.times[first - 1] > t_stop:
             return 'late'
-        # Every sample up to t_stop may be out by the time the publisher takes the tail.
         kept = min(int(np.searchsorted(self.times, t_stop, side='right')), len(self.times) - 1)
         if len(times) < kept or not np.allclose(
                 times[:kept], self.times[:kept], rtol=0.0, atol=1e-9):
+            self.release()
             return 'the stop trajectory is not on the running time base'
         # Up to the (first) stop the phases are the plan's; after it, braking.
         stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
@@ -281,17 +294,15 @@ class Stream:
         phase[stopping] = STOPPING
         before = np.flatnonzero(~stopping)
         waypoint[stopping] = waypoint[before[-1]] if before.size else 0
-        if self.tail_sink is not None:
-            starts = phase_starts(phase, waypoint)
-            published = self.tail_sink(self, published, t_stop, times[published:],
-                                       type(sample)(*(a[published:] for a in sample)),
-                                       starts[published:])
-            if published is None:
-                return 'late'
-        tail = messages.pose_trajectory_points(times, sample, start=published)
-        self.sample = type(sample)(*(np.concatenate([old[:published], new[published:]])
-                                     for old, new in zip(self.sample, sample)))
-        self.points = self.points[:published] + tail
+        if self.tail_sink is not None and self.tail_sink(
+                self, first, times[first:], type(sample)(*(a[first:] for a in sample)),
+                phase_starts(phase, waypoint)[first:]) is None:
+            self.release()
+            return 'the setpoint publisher did not take the stop'
+        self.frozen = None
+        self.points = self.points[:first] + messages.pose_trajectory_points(
+            times, sample, start=first)
+        self.sample = splice(self.sample, sample, first)
         self.times = times
         self.trajectory = stopped
         self.stopped_at = stopped_at

@@ -43,8 +43,8 @@ LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 RADII = [0.0, 0.1, 0.0]
 #: LONG backwards: starts where LONG ends.
 BACK = LONG[::-1].copy()
-#: About 4 s, at cruise from 0.3 s to about 2.8 s: a cancel brakes at once, even when the
-#: stop's computation is slow (on a loaded machine its margin grows to a second or two).
+#: About 4 s, at cruise from 0.3 s to about 2.8 s: a cancel brakes at once (the publisher
+#: holds the stream at the cancel's instant however long the stop takes to compute).
 CRUISE = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 0.6, 0.0]])
 RATE = 100.0
 PERIOD_NS = 10_000_000
@@ -198,6 +198,25 @@ def test_mismatched_queued_goal_is_aborted(client, recorder):
     assert after.result(20.0)[0] == GoalStatus.STATUS_SUCCEEDED
     (stamp_a, t_a, _), (stamp_b, t_b, _) = streams(recorder)
     assert stamp_b + t_b[0] - (stamp_a + t_a[-1]) == PERIOD_NS
+
+
+def test_goal_accepted_behind_a_motion_that_ends_while_it_plans_is_checked(client, recorder):
+    """
+    A goal accepted while a motion runs, planned after that motion ended, is checked too.
+
+    The first motion (1 mm) ends long before the second goal (4,000 waypoints, elsewhere)
+    is planned: before, it started at once, wherever the first came to rest.
+    """
+    first = run_goal(client, np.array([[0.0, 0.0, 0.0], [0.001, 0.0, 0.0]]), [0.0, 0.0])
+    angle = np.arange(4000) * 0.002 / 0.3
+    far = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), np.zeros(4000)])
+    late = run_goal(client, far + [0.0, 0.0, 0.2])
+    assert first.result(20.0)[0] == GoalStatus.STATUS_SUCCEEDED
+    status, result = late.result(120.0)
+    assert status == GoalStatus.STATUS_ABORTED and not result.success, result.message
+    assert 'is not where the previous motion came to rest' in result.message, result.message
+    assert 'position (0.001, 0, 0) m' in result.message and result.executed_time == 0.0
+    assert len(streams(recorder)) == 1
 
 
 def test_full_queue_rejects_and_queued_goal_cancels(client, recorder):

@@ -251,8 +251,8 @@ def test_replace_tail_keeps_what_is_out():
     plan = planned(config=defaults(update_rate=100.0))
     stream = Stream(plan, 0)
     stream.next_index = 30
-    t_stop = stream.stop_time(seconds_to_ns(0.3), 0.05)
-    assert t_stop == pytest.approx(0.35)
+    t_stop = stream.freeze()  # without a publisher: at the next sample
+    assert t_stop == pytest.approx(0.30)
     stopped, times, sample = brake(stream.trajectory, t_stop, stream.rate)
     assert stopped.method == 'time-scaling' and stopped.path_deviation == 0.0
     message = stopping_message(stopped, t_stop, seconds_to_ns(1.0), 0, len(times), 0)
@@ -262,11 +262,11 @@ def test_replace_tail_keeps_what_is_out():
     assert stream.points[:30] == before and len(stream.points) == len(times)
     assert stream.times[-1] < plan.times[-1] and stream.stopped_at == t_stop
     np.testing.assert_array_equal(stream.sample.position[:30], plan.sample.position[:30])
-    np.testing.assert_array_equal(stream.sample.position[30:], sample.position[30:])
+    np.testing.assert_array_equal(stream.sample.position[31:], sample.position[31:])
     assert set(stream.phase[times > t_stop]) == {'stopping'}
     assert 'stopping' not in set(stream.phase[times <= t_stop])
     assert stream.motion_time == plan.trajectory.duration
-    # Samples past t_stop already out: too late for this stop.
+    # Samples past t_stop already out (no publisher held them): too late for this stop.
     stream.next_index = int(np.searchsorted(stream.times, t_stop)) + 2
     assert stream.replace_tail(stopped, times, sample, t_stop) == 'late'
 

@@ -27,6 +27,7 @@ import numpy as np
 from pickplace_ros import messages
 from pickplace_ros.client import make_request
 from pickplace_ros.client import NodeProcess
+from pickplace_ros.setpoint_process import lateness_summary
 from pickplace_ros.setpoint_process import PacedStream
 import pytest
 from streamcheck import check_sequence
@@ -38,8 +39,8 @@ SHORT_RADII = [0.0, 0.03, 0.0]
 #: About 1.6 s of motion: long enough to act on mid-stream.
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 LONG_RADII = [0.0, 0.1, 0.0]
-#: About 3.4 s of motion: a stop from 0.6 s comes to rest well before the end even when the
-#: stop takes its time to compute (the stream does not wait for it).
+#: About 3.4 s of motion: a stop from 0.6 s comes to rest well before the end (the
+#: publisher holds the stream at the stop's instant while it is computed).
 STOPPABLE = np.array([[0.0, 0.0, 0.0], [1.5, 0.0, 0.0], [1.5, 1.5, 0.0]])
 
 
@@ -255,39 +256,60 @@ def test_publisher_process_ends_with_the_node(ros_domain_id, sig):
         assert 'Traceback' not in ''.join(other.output())
 
 
-def test_paced_stream_takes_a_tail_only_before_it_is_late():
-    """The publisher's copy of a stream: a stop's tail replaces only what is not out."""
-    fields = ('position', 'linear_velocity')
+#: The fields of a PoseSample, as publisher_link.plain hands them over.
+FIELDS = ('position', 'linear_velocity', 'linear_acceleration', 'orientation',
+          'angular_velocity', 'angular_acceleration')
+
+
+def plain_sample(count, position=0.0):
+    """Return (FIELDS, arrays) of count samples at rest at position (m, each axis)."""
+    values = [np.zeros((count, 3)) for _ in FIELDS]
+    values[0] += position
+    values[3] = np.tile([0.0, 0.0, 0.0, 1.0], (count, 1))
+    return FIELDS, tuple(values)
+
+
+def test_paced_stream_freezes_at_its_next_sample_and_takes_that_tail():
+    """The publisher's stream: a stop freezes it at the next sample; the tail comes after it."""
     times = np.arange(10) / 10.0
-    old = (np.arange(30.0).reshape(10, 3), np.zeros((10, 3)))
-    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, (fields, old), None)
-    assert stream.due_ns[3] == 10**9 + 300_000_000
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, plain_sample(10), None)
+    assert stream.due_of(3) == 10**9 + 300_000_000
     stream.next = 5
-    tail_times = np.arange(3, 8) / 10.0
-    tail = (np.full((5, 3), -1.0), np.ones((5, 3)))
-    # Sample 4 (0.4 s) is out: a stop from 0.35 s is late, from 0.45 s it is taken at 5.
-    assert stream.replace_tail(3, 0.35, tail_times, (fields, tail), None) is None
-    assert stream.replace_tail(3, 0.45, tail_times, (fields, tail), None) == 5
-    np.testing.assert_array_equal(stream.times, np.arange(8) / 10.0)
-    np.testing.assert_array_equal(stream.sample.position[:5], old[0][:5])
-    np.testing.assert_array_equal(stream.sample.position[5:], np.full((3, 3), -1.0))
-    assert len(stream.due_ns) == len(stream.lateness) == 8 and stream.pending
-    # Not from before the samples the node counted as out (first > next): refused.
-    later = tuple(a[3:] for a in tail)
-    assert stream.replace_tail(6, 0.65, tail_times[3:], (fields, later), None) is None
+    assert stream.freeze() == 5 and stream.freeze() is None  # one stop held at a time
+    assert stream.next_due_ns() == 10**9 + 500_000_000  # the stop instant: on time
+    stream.next = 6
+    assert stream.next_due_ns() is None  # past it: held, however long the stop takes
+    tail = plain_sample(2, position=-1.0)
+    # Only the samples after the instant are taken, and only for this freeze.
+    assert stream.take_tail(5, times[5:7], tail, None) is None
+    assert stream.take_tail(6, np.array([0.6, 0.65]), tail, None, 10**9 + 620_000_000) == 6
+    assert stream.count == 8 and stream.pending and stream.held is None
+    # Sample 6 waited for the tail (due before it came): its lateness is reported apart.
+    np.testing.assert_array_equal(stream.waited, [False] * 6 + [True, False])
+    stream.lateness[:] = [1, 1, 1, 1, 1, 1, 90_000_000, 2]
+    paced, held = lateness_summary(stream.lateness, stream.waited)
+    assert paced[2] == 2e-9 and held == (1, pytest.approx(0.09))
+    assert stream.due_of(7) == 10**9 + 650_000_000
+    assert stream.next_due_ns() == 10**9 + 600_000_000
+    np.testing.assert_array_equal(stream.sample.position, np.full((2, 3), -1.0))
+    assert len(stream.lateness) == 8
 
 
-def test_paced_stream_holds_past_a_stop_being_computed():
-    """While a stop from t_stop is computed, later samples wait for its tail (bounded)."""
+def test_paced_stream_keeps_the_instant_when_the_tail_comes_first():
+    """A tail taken before the stop instant is out: that sample still goes out, on time."""
     times = np.arange(10) / 10.0
-    stream = PacedStream(1, 10**9, 'world', 'end_effector', times,
-                         (('position',), (np.zeros((10, 3)),)), None)
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, plain_sample(10, 2.0),
+                         np.ones(10, dtype=bool))
     stream.next = 3
-    assert stream.next_due_ns() == 10**9 + 300_000_000
-    stream.hold = (0.35, 5 * 10**9)
-    assert stream.next_due_ns() == 10**9 + 300_000_000  # 0.3 s: before the stop, not held
+    assert stream.freeze() == 3
+    before = stream.message(3)
+    assert stream.take_tail(4, np.zeros(0), plain_sample(0), None) == 4
+    assert stream.pending and stream.count == 4
+    assert stream.next_due_ns() == 10**9 + 300_000_000 and stream.phase_starts(3)
+    assert stream.message(3) == before
     stream.next = 4
-    assert stream.next_due_ns() == 5 * 10**9  # 0.4 s: past it, held until the limit
-    tail = (('position',), (np.ones((6, 3)),))
-    assert stream.replace_tail(4, 0.35, np.arange(4, 10) / 10.0, tail, None) == 4
-    assert stream.hold is None and stream.next_due_ns() == 10**9 + 400_000_000
+    assert not stream.pending
+    # The last sample is next: too late to freeze, the stream rests there by itself.
+    other = PacedStream(2, 0, 'world', 'end_effector', times, plain_sample(10), None)
+    other.next = 9
+    assert other.freeze() is None

@@ -42,6 +42,7 @@ goal's phases, a stream's end) come from a thread of their own.
 """
 
 import gc
+import os
 import sys
 import threading
 import traceback
@@ -180,7 +181,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    """Run the node until SIGINT or SIGTERM (any number, at any moment); return the status."""
+    """Run the node until SIGINT or SIGTERM (any number, at any moment); exit with the status."""
     shutdown = ShutdownRequest().install()
     # Callbacks share one interpreter lock: switch threads every 1 ms (default 5 ms) so that
     # planning in a service thread delays the others (stop, feedback, plan-only calls) less.
@@ -197,7 +198,22 @@ def main(args=None):
     gc.freeze()
     gc.set_threshold(*gc.get_threshold()[:2], GC_FULL_AFTER)
     spin_until_shutdown(node, shutdown, THREADS, node.motion.halt)
-    return 0
+    exit_now(0)  # the console script's sys.exit(main()) would tear the interpreter down
+
+
+def exit_now(status):
+    """
+    End the process with status at once, the node being shut down: no interpreter teardown.
+
+    The teardown frees every object one by one: after a 10,000-waypoint
+    plan (the latched views and the last answer hold some two million) that
+    took 1.9 s of the exit.  Nothing is left to do by then (the setpoint
+    publisher ended with the context, the log is written through); only
+    Python's own buffers are flushed.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 if __name__ == '__main__':

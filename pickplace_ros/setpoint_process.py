@@ -48,6 +48,7 @@ import argparse
 from collections import namedtuple
 import ctypes
 import dataclasses
+import functools
 import gc
 import mmap
 from multiprocessing.connection import Connection
@@ -71,13 +72,23 @@ TIMER_SLACK_NS = 1000
 #: its turn behind every runnable one: on 2 busy cores the wake-up came 3.5 ms late at p99,
 #: against 0.03 ms under SCHED_FIFO (a 1 kHz select() loop, load average 10).
 REALTIME_PRIORITY = 10
+#: mlockall() flags (Linux): the pages mapped now and those mapped later stay in memory, so
+#: that no deadline waits for a page fault (the node allocating a large answer meanwhile
+#: makes the kernel reclaim pages).
+MCL_CURRENT, MCL_FUTURE = 1, 2
 #: Percentiles of the publication lateness reported at the end of a stream.
 LATENESS_PERCENTILES = (50.0, 99.0, 100.0)
 
 
+@functools.lru_cache(maxsize=None)
+def _sample_type(fields):
+    # One class per field list: a class is cyclic garbage, and collections are off here.
+    return namedtuple('Sample', fields)
+
+
 def arrays(fields, values):
     """Return a namedtuple of the arrays values named fields (publisher_link.plain's)."""
-    return namedtuple('Sample', fields)(*values)
+    return _sample_type(tuple(fields))(*values)
 
 
 def lateness_summary(lateness_ns, waited=None):
@@ -270,6 +281,8 @@ class Pacer:
             return False
         kind = command[0]
         if kind == 'start':
+            if self.stream is None or not self.stream.pending:
+                gc.collect()  # idle, a lead before the first sample: the one collection
             self.stream = PacedStream(*command[1:])
             self.counter[0] = self.stream.sid << 32
         elif kind in ('freeze', 'tail', 'release'):
@@ -310,6 +323,26 @@ def request_realtime(priority=REALTIME_PRIORITY):
     return f'SCHED_FIFO priority {priority}'
 
 
+def scheduling_report(asked):
+    """Return what this process runs with: asked (request_realtime's), CPUs, memory lock."""
+    try:
+        policy = os.sched_getscheduler(0)
+        granted = {os.SCHED_FIFO: 'SCHED_FIFO', os.SCHED_OTHER: 'SCHED_OTHER'}.get(policy, policy)
+        cpus = ','.join(str(c) for c in sorted(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return asked
+    locked = 'memory locked' if _lock_memory() else 'memory not locked'
+    return f'{asked} (policy in force {granted}, CPUs {cpus}, {locked})'
+
+
+def _lock_memory():
+    """Lock this process's pages in memory (mlockall); return True if it did."""
+    try:
+        return ctypes.CDLL(None, use_errno=True).mlockall(MCL_CURRENT | MCL_FUTURE) == 0
+    except (OSError, AttributeError):
+        return False
+
+
 def _quiet_timer_slack():
     """Ask the kernel to wake this thread within TIMER_SLACK_NS of a timeout (Linux)."""
     try:
@@ -348,7 +381,12 @@ def main(argv=None):
     try:
         publisher = node.create_publisher(MultiDOFJointTrajectory, args.topic, SETPOINT_QOS)
         _quiet_timer_slack()
+        scheduling = scheduling_report(scheduling)
+        # No collection while streaming (a full one over rclpy's objects took milliseconds):
+        # what this process makes is acyclic but for the sample classes, made once; it
+        # collects when a stream starts while it is idle.
         gc.freeze()
+        gc.disable()
         events.send(('ready', scheduling))
         Pacer(publisher, commands, events, counter).run()
     except (BrokenPipeError, ConnectionResetError):

@@ -78,6 +78,8 @@ BUSY_TARGET = 5e-3
 #: How long the node may take to end, s: after a large plan it frees its objects for seconds.
 CLOSE_TIMEOUT = 60.0
 #: The node's line at the end of each stream (pickplace_ros/setpoints.py).
+#: The longest publish() call of a stream, in the same line.
+PUBLISH_CALL = re.compile(r'longest publish\(\) ([-\d.naninf]+) ms')
 LATENESS_LINE = re.compile(r'stream finished: (\d+) setpoints.*publication lateness median '
                            r'([-\d.naninf]+), p99 ([-\d.naninf]+), max ([-\d.naninf]+) ms')
 
@@ -446,6 +448,7 @@ def stream_while_planning(client, domain, session, rate=BUSY_RATE, waypoints=BUS
 
     answer, rec = _recorded(domain, run_stream, 900.0)
     lateness = node_lateness(session, seen)
+    calls = PUBLISH_CALL.findall(session.process.output()[1])
     due = rec['stamp'] + rec['t']
     during = (due >= timing['start']) & (due <= timing['end'])
     delays = rec['arrival'] - due
@@ -454,7 +457,8 @@ def stream_while_planning(client, domain, session, rate=BUSY_RATE, waypoints=BUS
             'once_in_order': _once_in_order(rec['t'], rate),
             'during': int(np.sum(during)),
             'delay_max': float(np.max(delays[during])) if np.any(during) else float('nan'),
-            'lateness': lateness, 'load': os.getloadavg()[0]}
+            'lateness': lateness, 'load': os.getloadavg()[0],
+            'in_publish': float(calls[-1]) * 1e-3 if calls else float('nan')}
 
 
 def busy_table(rows):
@@ -544,7 +548,8 @@ def busy_run(session, domain, progress=print):
              'call is answered ...')
     row = stream_while_planning(session.client, domain, session)
     progress(f'  node: the call took {row["call"]:.2f} s ({row["points"]} setpoints); node '
-             f'lateness max {row["lateness"][2] * 1e3:.3f} ms, arrival delay max '
+             f'lateness max {row["lateness"][2] * 1e3:.3f} ms (longest publish() '
+             f'{row["in_publish"] * 1e3:.3f} ms), arrival delay max '
              f'{row["delay_max"] * 1e3:.3f} ms')
     return row
 

@@ -64,7 +64,8 @@ class PublisherLink:
     process's own node.  on_event(event) is called from the link's thread
     with each event tuple ('phase', sid, index) or ('end',
     sid, published, (median, p99, max) lateness s, (count, max lateness
-    s) of the samples held for a stop); on_gone(status) once
+    s) of the samples held for a stop, the longest publish() s);
+    on_gone(status) once
     if the process ends before close().  Commands must not be sent
     concurrently (the node sends them with its motion lock held).
     """

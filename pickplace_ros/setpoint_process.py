@@ -124,6 +124,8 @@ class PacedStream:
         self.header = messages.setpoint_header(frame_id, messages.time_from_ns(t0_ns))
         self.joint_names = [joint_name]
         self.next = 0
+        #: The longest publish() call, ns.
+        self.publish_max = 0
         #: Index of the stop instant while a stop is held (samples past it wait), or None.
         self.held = None
         #: (index, due ns, phase start) of the stop instant's sample, which the tail's
@@ -255,8 +257,13 @@ class Pacer:
     def _publish_due(self, stream):
         while stream.pending and _due(stream.next_due_ns()):
             index = stream.next
-            self.publisher.publish(stream.message(index))
-            stream.lateness[index] = time.time_ns() - stream.due_of(index)
+            message = stream.message(index)
+            before = time.time_ns()
+            self.publisher.publish(message)
+            after = time.time_ns()
+            stream.lateness[index] = after - stream.due_of(index)
+            # The longest publish() apart: late in it is the middleware, before it the wake-up.
+            stream.publish_max = max(stream.publish_max, after - before)
             stream.next = index + 1
             self.counter[0] = (stream.sid << 32) | stream.next
             if stream.phase_starts(index):
@@ -270,7 +277,8 @@ class Pacer:
         if stream.pending:
             return False
         self.events.send(('end', stream.sid, stream.next,
-                          *lateness_summary(stream.lateness, stream.waited)))
+                          *lateness_summary(stream.lateness, stream.waited),
+                          stream.publish_max * 1e-9))
         return True
 
     def _command(self):

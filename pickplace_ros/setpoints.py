@@ -113,15 +113,15 @@ class SetpointStreamer:
             elif event[0] == 'end':
                 self._ended(stream, *event[2:])
 
-    def _ended(self, stream, published, lateness, held):
+    def _ended(self, stream, published, lateness, held, in_publish):
         stream.settle(published)
         median, p99, worst = (x * 1e3 for x in lateness)
         waited = (f'; {held[0]} held for the stop, up to {held[1] * 1e3:.1f} ms late'
                   if held[0] else '')
         self._node.get_logger().info(
             f'stream finished: {len(stream.times)} setpoints, {stream.times[-1]:.3f} s; '
-            f'publication lateness median {median:.3f}, p99 {p99:.3f}, max {worst:.3f} ms'
-            + waited)
+            f'publication lateness median {median:.3f}, p99 {p99:.3f}, max {worst:.3f} ms '
+            f'(longest publish() {in_publish * 1e3:.3f} ms)' + waited)
         if self.on_end is not None:
             self.on_end(stream)
 

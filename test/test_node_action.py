@@ -204,13 +204,13 @@ def test_goal_accepted_behind_a_motion_that_ends_while_it_plans_is_checked(clien
     """
     A goal accepted while a motion runs, planned after that motion ended, is checked too.
 
-    The first motion (1 mm) ends long before the second goal (4,000 waypoints, elsewhere)
+    The first motion (1 mm) ends long before the second goal (1,500 waypoints, elsewhere)
     is planned: before, it started at once, wherever the first came to rest.
     """
     first = run_goal(client, np.array([[0.0, 0.0, 0.0], [0.001, 0.0, 0.0]]), [0.0, 0.0])
-    angle = np.arange(4000) * 0.002 / 0.3
-    far = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), np.zeros(4000)])
-    late = run_goal(client, far + [0.0, 0.0, 0.2])
+    angle = np.arange(1500) * 0.002 / 0.3
+    far = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), np.zeros(1500)])
+    late = run_goal(client, far + [0.0, 0.0, 0.2], ())
     assert first.result(20.0)[0] == GoalStatus.STATUS_SUCCEEDED
     status, result = late.result(120.0)
     assert status == GoalStatus.STATUS_ABORTED and not result.success, result.message

@@ -204,18 +204,19 @@ def test_goal_accepted_behind_a_motion_that_ends_while_it_plans_is_checked(clien
     """
     A goal accepted while a motion runs, planned after that motion ended, is checked too.
 
-    The first motion (1 mm) ends long before the second goal (1,500 waypoints, elsewhere)
-    is planned: before, it started at once, wherever the first came to rest.
+    The first motion (LONG, 1.6 s) ends while the second goal (5,000 waypoints, elsewhere:
+    seconds to plan and sample) is planned: before, it started at once, wherever the first
+    came to rest.
     """
-    first = run_goal(client, np.array([[0.0, 0.0, 0.0], [0.001, 0.0, 0.0]]), [0.0, 0.0])
-    angle = np.arange(1500) * 0.002 / 0.3
-    far = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), np.zeros(1500)])
+    first = run_goal(client)
+    angle = np.arange(5000) * 0.002 / 0.3
+    far = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), np.zeros(5000)])
     late = run_goal(client, far + [0.0, 0.0, 0.2], ())
     assert first.result(20.0)[0] == GoalStatus.STATUS_SUCCEEDED
     status, result = late.result(120.0)
     assert status == GoalStatus.STATUS_ABORTED and not result.success, result.message
     assert 'is not where the previous motion came to rest' in result.message, result.message
-    assert 'position (0.001, 0, 0) m' in result.message and result.executed_time == 0.0
+    assert 'position (0.6, 0.6, 0) m' in result.message and result.executed_time == 0.0
     assert len(streams(recorder)) == 1
 
 

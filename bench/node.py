@@ -591,7 +591,7 @@ def run_streams(rates=STREAM_ONLY_RATES, repeats=3, progress=print, busy_repeats
     with session:
         streams = stream_runs(session, domain, rates, repeats, progress)
         busy = [busy_run(session, domain, progress) for _ in range(busy_repeats)]
-        status = close_timed(session, progress)
+        close_timed(session, progress)
     return streams, busy
 
 

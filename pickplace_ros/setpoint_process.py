@@ -28,9 +28,9 @@ descriptors: commands (a duplex socket: 'start', 'freeze' (answered:
 a stop begins; see below), 'tail' (answered), 'release', 'halt'
 (answered), 'exit'), events (to the node: 'ready' with the scheduling it
 got, 'phase' at the samples the node asked for, 'end' with the
-publication lateness, the samples held for a stop apart), and counter (8 shared bytes: stream id << 32 |
-samples published), so the node knows at any moment what is out without
-waiting for an event.
+publication lateness, the samples held for a stop apart), and counter
+(8 shared bytes: stream id << 32 | samples published), so the node knows
+at any moment what is out without waiting for an event.
 
 A stop is held here, not guessed in the node: 'freeze' picks the stop
 instant, the next sample not yet published (it still goes out on time:

@@ -90,6 +90,21 @@ def phases(trajectory, times):
     return kinds[at], inputs[planned[at]]
 
 
+def stop_phases(trajectory, times, stopped_at):
+    """
+    Return (phase, waypoint) of a stop's samples at times (K,) s: the plan's, then STOPPING.
+
+    Up to the (first) stop, at stopped_at s, the phases are the planned
+    trajectory's; after it the samples are braking, at the pose before.
+    """
+    phase, waypoint = phases(trajectory, times)
+    stopping = times > stopped_at
+    phase[stopping] = STOPPING
+    before = np.flatnonzero(~stopping)
+    waypoint[stopping] = waypoint[before[-1]] if before.size else 0
+    return phase, waypoint
+
+
 def pose_gap(position_a, quaternion_a, position_b, quaternion_b):
     """Return (distance m, angle rad) between two poses; quaternions x, y, z, w (either sign)."""
     distance = float(np.linalg.norm(np.asarray(position_a) - np.asarray(position_b)))
@@ -151,23 +166,19 @@ class Stream:
     """
     The samples of one executing plan and its progress: their one owner.
 
-    The samples are held once: times (K,) s from the start, sample (the
-    planner's PoseSample arrays, (K, ...)) and points (their K messages,
-    built once); a stop splices its tail into them here (splice), and the
-    publisher is handed only what it has still to publish.  t0_ns: start
-    time on the node clock; next_index: the first sample not yet
-    published.  owner: whoever started it (a goal, or None for a PlanPath
-    call).  stopped_at: the trajectory time (s) from which a stop replaced
-    the tail, or None.
+    Held once: times (K,) s, sample (PoseSample arrays, (K, ...)), points
+    (their K messages); a stop's tail is spliced in here (splice), the
+    publisher gets only what it has still to publish.  t0_ns: start on the
+    node clock; next_index: the first sample not yet published; owner: a
+    goal, or None (PlanPath); stopped_at: the time (s) a stop braked from.
 
-    Who publishes sets the hooks: progress() returns next_index as the
-    publisher counts it (until settle() fixes it); freeze_sink(stream)
-    begins a stop in the publisher and returns the index of the stop
-    instant (the publisher publishes nothing past it meanwhile) or None;
-    tail_sink(stream, first, times, sample, starts) hands the stop's
-    samples from index first on over and returns first (None: refused);
-    release_sink(stream) gives a frozen stop up.  Without them next_index
-    is a plain attribute and the stop starts at the next sample.
+    Who publishes sets the hooks: progress() returns next_index as it
+    counts it (until settle()); freeze_sink(stream) begins a stop and
+    returns its instant's index (nothing later goes out meanwhile) or
+    None; tail_sink(stream, first, times, sample, starts) hands the stop's
+    samples from index first on over, returns first (None: refused);
+    release_sink(stream) gives a frozen stop up.  Without them the stop
+    starts at the next sample.
     """
 
     def __init__(self, plan, t0_ns, owner=None):
@@ -287,13 +298,8 @@ class Stream:
                 times[:kept], self.times[:kept], rtol=0.0, atol=1e-9):
             self.release()
             return 'the stop trajectory is not on the running time base'
-        # Up to the (first) stop the phases are the plan's; after it, braking.
         stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
-        phase, waypoint = phases(self.plan.trajectory, times)
-        stopping = times > stopped_at
-        phase[stopping] = STOPPING
-        before = np.flatnonzero(~stopping)
-        waypoint[stopping] = waypoint[before[-1]] if before.size else 0
+        phase, waypoint = stop_phases(self.plan.trajectory, times, stopped_at)
         if self.tail_sink is not None and self.tail_sink(
                 self, first, times[first:], type(sample)(*(a[first:] for a in sample)),
                 phase_starts(phase, waypoint)[first:]) is None:

@@ -368,16 +368,21 @@ def test_stop_twice(client, recorder, config):
     wait_until(stamp + 0.3 * response.motion_time)
     before = len(recorder.snapshot()[0])
     first, second = client.stop(timeout=30.0), client.stop(timeout=30.0)
-    assert first.success and second.success, (first.message, second.message)
-    answers = parse_answer(first.message), parse_answer(second.message)
-    assert recorder.wait_for_count(answers[1].count, answers[1].rest_time + 10.0)
+    assert first.success, first.message
+    # The stream is held from the first stop's instant until its tail is computed; a braking
+    # shorter than that computation is over (published at once) by the second stop, which
+    # then finds nothing streaming.
+    assert second.success or second.message == 'nothing is streaming', second.message
+    answers = [parse_answer(a.message) for a in (first, second) if a.success]
+    last = answers[-1]
+    assert recorder.wait_for_count(last.count, last.rest_time + 10.0)
     rec = recorder.arrays()
-    check_stopped_stream(rec, response, answers[1], before, config, RATE,
-                         t_stop=answers[0].t_stop)
-    assert answers[1].t_stop >= answers[0].t_stop
+    check_stopped_stream(rec, response, last, before, config, RATE, t_stop=answers[0].t_stop)
+    assert last.t_stop >= answers[0].t_stop
     report(f'stop twice: first from t = {answers[0].t_stop:.3f} s to rest at '
-           f'{answers[0].rest_time:.3f} s, second from {answers[1].t_stop:.3f} s to rest at '
-           f'{answers[1].rest_time:.3f} s')
+           f'{answers[0].rest_time:.3f} s, second '
+           + (f'from {last.t_stop:.3f} s to rest at {last.rest_time:.3f} s' if second.success
+              else 'after the rest: nothing is streaming'))
 
 
 def test_stop_while_a_plan_only_call_runs(client, recorder, config):

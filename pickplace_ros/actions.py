@@ -157,7 +157,21 @@ class GoalServer:
 
     def _on_feedback(self, goal, stream, index):
         with guarded(self._on_error, 'execute_path feedback'):
-            goal.handle.publish_feedback(feedback_message(stream, index))
+            self._feedback(goal, stream, index)
+
+    def _feedback(self, goal, stream, index):
+        """
+        Publish the feedback of sample index unless a later sample's went out already.
+
+        Two sources race: the phase events (from the publisher, after the
+        sample is out) and the periodic feedback (the publisher's count,
+        which may be ahead of the event): feedback goes forward in time only.
+        """
+        with self._lock:
+            if index < goal.feedback_index:
+                return
+            goal.feedback_index = index
+        goal.handle.publish_feedback(feedback_message(stream, index))
 
     def _execute(self, handle):
         goal = self._goal(handle)
@@ -168,7 +182,7 @@ class GoalServer:
             while not goal.finished.wait(1.0 / FEEDBACK_RATE):
                 current = self._motion.current(goal)
                 if current is not None:
-                    handle.publish_feedback(feedback_message(*current))
+                    self._feedback(goal, *current)
             self._terminate(goal)
             return result_message(goal)
         except Exception:  # noqa: B902 (nothing may escape a callback)

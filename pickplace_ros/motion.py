@@ -52,13 +52,15 @@ class Goal:
     set when it ends (finished is then set); cancel_requested: a cancel was
     accepted; executing: its execute callback has been started.  behind: the
     Stream running when it was accepted (None: nothing ran), which it
-    follows even if that ended while it was planned.
+    follows even if that ended while it was planned.  feedback_index: the
+    sample of its latest feedback.
     """
 
     handle: object
     plan: object
     error: str = ''
     behind: object = None
+    feedback_index: int = -1
     stream: object = None
     outcome: str | None = None
     message: str = ''

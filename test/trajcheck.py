@@ -28,6 +28,7 @@ angles; angular rates are checked against the quaternions' own differences.
 
 import numpy as np
 from pickplace_ros.planner import Limits, MODES, plan, rotation
+from pickplace_ros.planner.sampling import uniform_times
 
 REL = 1e-6
 
@@ -58,23 +59,36 @@ def check_endpoints(p, v, a, waypoints, atol=0.0):
                 'not at rest at pick or place'
 
 
+def continuity_times(times, delta=1e-7):
+    """Return the probe times (2 M,) of check_continuity: times (M,) - delta, then + delta."""
+    times = np.asarray(times, dtype=float)
+    return np.concatenate([times - delta, times + delta])
+
+
+def check_jumps(times, probes, vmax, amax, jmax, delta=1e-7, tol=1e-9):
+    """
+    Assert p, v, a sampled at continuity_times(times, delta) do not jump across times.
+
+    probes: (p, v, a) each (2 M, D) at those probe times.  Across any
+    instant a C2 motion changes p, v, a by at most 2 delta times the
+    limit of the next derivative.
+    """
+    m = len(times)
+    inside = np.asarray(times, dtype=float) - delta > 0.0
+    for k, lim in enumerate((vmax, amax, jmax)):
+        jump = np.abs(probes[k][m:] - probes[k][:m])[inside]
+        bound = 2.0 * delta * np.asarray(lim) * (1.0 + 1e-3) + tol * (1.0 + np.asarray(lim))
+        assert (jump <= bound).all(), \
+            f'derivative {k} jumps by {jump.max()} (bound {np.max(bound)})'
+
+
 def check_continuity(sample, times, vmax, amax, jmax, delta=1e-7, tol=1e-9):
     """
     Assert position, velocity and acceleration are continuous at the given times.
 
-    sample(t) returns (p, v, a, j) for an array of times.  Across any
-    instant a C2 motion changes p, v, a by at most 2 delta times the
-    limit of the next derivative.
+    sample(t) returns (p, v, a, j) for an array of times; see check_jumps.
     """
-    times = np.asarray(times, dtype=float)
-    left = sample(times - delta)
-    right = sample(times + delta)
-    inside = (times - delta > 0.0)
-    for k, lim in enumerate((vmax, amax, jmax)):
-        jump = np.abs(right[k] - left[k])[inside]
-        bound = 2.0 * delta * np.asarray(lim) * (1.0 + 1e-3) + tol * (1.0 + np.asarray(lim))
-        assert (jump <= bound).all(), \
-            f'derivative {k} jumps by {jump.max()} (bound {np.max(bound)})'
+    check_jumps(times, sample(continuity_times(times, delta)), vmax, amax, jmax, delta, tol)
 
 
 def check_derivatives(t, p, v, a, jmax, amax):
@@ -87,14 +101,35 @@ def check_derivatives(t, p, v, a, jmax, amax):
     assert np.abs(fd_a - a[1:-1]).max() <= jm * h + 1e-9 * (1 + np.max(amax))
 
 
+#: Samples per block of the vectorised geometry checks: bounds their (block, N, D) arrays
+#: (2,048 x 50 waypoints x 6 axes: 5 MB) while keeping numpy's per-call cost negligible.
+BLOCK = 2048
+
+
+def _blocks(count):
+    """Yield slices of at most BLOCK of range(count)."""
+    return (slice(i, i + BLOCK) for i in range(0, count, BLOCK))
+
+
+def segment_distances(p, waypoints):
+    """Return the distances (K, N - 1) of samples p (K, D) to each segment of the polyline."""
+    waypoints = np.asarray(waypoints, dtype=float)
+    d = np.diff(waypoints, axis=0)
+    ll = np.einsum('sd,sd->s', d, d)
+    rel = np.asarray(p, dtype=float)[:, None, :] - waypoints[None, :-1]
+    # A zero-length segment is its first point (s = 0).
+    s = np.clip(np.einsum('ksd,sd->ks', rel, d) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+    return np.linalg.norm(rel - (s * (ll > 0))[..., None] * d, axis=2)
+
+
 def distance_to_polyline(p, waypoints):
     """Return the distance (K,) of each sample p (K, D) to the polyline through waypoints."""
+    p = np.asarray(p, dtype=float)
     best = np.full(len(p), np.inf)
-    for q0, q1 in zip(waypoints[:-1], waypoints[1:]):
-        d = q1 - q0
-        ll = float(d @ d)
-        s = np.clip(((p - q0) @ d) / ll, 0.0, 1.0) if ll > 0 else np.zeros(len(p))
-        best = np.minimum(best, np.linalg.norm(p - (q0 + s[:, None] * d), axis=1))
+    if len(waypoints) < 2:
+        return best
+    for b in _blocks(len(p)):
+        best[b] = segment_distances(p[b], waypoints).min(axis=1)
     return best
 
 
@@ -139,15 +174,19 @@ def check_geometry(p, waypoints, radii, tol=1e-9):
     reached exactly), each waypoint's sphere the largest of its duplicates'.
     """
     waypoints = np.asarray(waypoints, dtype=float)
+    p = np.asarray(p, dtype=float)
     scale = 1.0 + np.abs(waypoints).max()
-    on_line = distance_to_polyline(p, waypoints) <= tol * scale
+    bound = run_max(radii, repeats(waypoints))[1:-1]
+    zone = bound > 0
+    centres, reach = waypoints[1:-1][zone], bound[zone] * (1 + 1e-9) + tol * scale
     inside = np.zeros(len(p), dtype=bool)
-    bound = run_max(radii, repeats(waypoints))
-    for q, r in zip(waypoints[1:-1], bound[1:-1]):
-        if r > 0:
-            inside |= np.linalg.norm(p - q, axis=1) <= r * (1 + 1e-9) + tol * scale
-    bad = ~(on_line | inside)
-    assert not bad.any(), f'{bad.sum()} samples off the path, first at {p[np.argmax(bad)]}'
+    for b in _blocks(len(p)):
+        gap = np.linalg.norm(p[b, None, :] - centres[None], axis=2)
+        inside[b] = (gap <= reach).any(axis=1)
+    # Only the samples outside every sphere need the polyline (the same verdict, less work).
+    out = np.flatnonzero(~inside)
+    bad = out[distance_to_polyline(p[out], waypoints) > tol * scale]
+    assert not bad.size, f'{bad.size} samples off the path, first at {p[bad[0]]}'
 
 
 def random_limits(rng, dim, base, spread):
@@ -177,6 +216,22 @@ def plan_every_mode(waypoints, radii, limits, modes=MODES):
     return out
 
 
+def shared_times(traj, rate):
+    """
+    Return (times, parts): every time the checks sample traj at, once, and its parts.
+
+    The parts are slices of times: 'uniform' (k / rate and the end),
+    'boundaries' (the pieces' ends) and 'probes' (continuity_times of the
+    inner boundaries).  One sample call serves every check.
+    """
+    tb = traj.piece_boundaries
+    groups = (('uniform', uniform_times(traj.duration, rate)), ('boundaries', tb),
+              ('probes', continuity_times(tb[1:-1])))
+    ends = np.cumsum([len(g) for _, g in groups])
+    parts = {name: slice(end - len(g), end) for (name, g), end in zip(groups, ends)}
+    return np.concatenate([g for _, g in groups]), parts
+
+
 def check_all(traj, waypoints, radii, limits, rate=1000.0, geometry_every=1):
     """
     Run every check on a planner Trajectory sampled at rate and at its piece boundaries.
@@ -186,18 +241,19 @@ def check_all(traj, waypoints, radii, limits, rate=1000.0, geometry_every=1):
     geometry_every-th uniform sample and at every piece boundary.  Returns
     the largest sampled peak / limit (check_limits).
     """
-    t, p, v, a, j = traj.sample_uniform(rate)
-    tb = traj.piece_boundaries
-    pb, vb, ab, jb = traj.sample(tb)
+    times, parts = shared_times(traj, rate)
+    x = traj.sample(times)
+    u, b = parts['uniform'], parts['boundaries']
+    t, (p, v, a, j) = times[u], (arr[u] for arr in x)
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
-    worst = check_limits(np.vstack([v, vb]), np.vstack([a, ab]), np.vstack([j, jb]),
-                         vmax, amax, jmax)
+    worst = check_limits(x[1][:b.stop], x[2][:b.stop], x[3][:b.stop], vmax, amax, jmax)
     check_endpoints(p, v, a, np.asarray(waypoints, dtype=float))
-    check_continuity(traj.sample, tb[1:-1], vmax, amax, jmax)
+    check_jumps(traj.piece_boundaries[1:-1], [arr[parts['probes']] for arr in x], vmax, amax,
+                jmax)
     if len(t) > 3:
         check_derivatives(t[:-1], p[:-1], v[:-1], a[:-1], jmax, amax)
     check_effective_radii(traj.effective_blend_radii, waypoints, radii)
-    check_geometry(np.vstack([p[::geometry_every], p[-1:], pb]), waypoints, radii)
+    check_geometry(np.vstack([p[::geometry_every], p[-1:], x[0][b]]), waypoints, radii)
     return worst
 
 
@@ -273,40 +329,99 @@ def check_angular_rates(t, q, omega, alpha, vmax, amax, jmax):
 
 
 def _arc(q0, q1):
-    """Return the shortest-arc rotation vector (3,) from q0 to q1 (world frame)."""
+    """Return the shortest-arc rotation vectors (..., 3) from q0 to q1 (..., 4) (world frame)."""
     return rotation.log(rotation.multiply(q1, rotation.conjugate(q0)))
+
+
+def _rowdot(x, y):
+    """Return the row-wise dot products (K,) of x and y (K, D)."""
+    return np.einsum('kd,kd->k', x, y)
+
+
+class PosePath:
+    """
+    The straight 6-D path of a pose request, segment by segment (see pose_path_distance).
+
+    positions (N, 3) m and unit quaternions (N, 4); arcs (N - 1, 3) the
+    shortest-arc rotation vectors of the segments (rad); live (N - 1,) the
+    segments that move (in position or orientation).
+    """
+
+    def __init__(self, positions, quaternions):
+        self.positions = np.asarray(positions, dtype=float)
+        self.quats = unit_quaternions(quaternions)
+        self.steps = np.diff(self.positions, axis=0)
+        self.arcs = _arc(self.quats[:-1], self.quats[1:])
+        self.step2 = _rowdot(self.steps, self.steps)
+        self.arc2 = _rowdot(self.arcs, self.arcs)
+        self.live = self.step2 + self.arc2 > 0.0
+
+    def scores(self, p, q, k, angles):
+        """
+        Return (distance (M,), angle (M,)) of samples p (M, 3), q (M, 4) to segments k (M,).
+
+        angles: (M, 2) the samples' angles to the segments' first and last
+        orientations.  Segment k moves the position along p_k -> p_k+1 and
+        the orientation along ``exp(lam w_k) q_k`` together, at one fraction
+        lam in [0, 1] (lam weighs the translation in m and the rotation in
+        rad).  Only live segments.
+        """
+        d, w, dd, ww = self.steps[k], self.arcs[k], self.step2[k], self.arc2[k]
+        p0, q0, q1 = self.positions[k], self.quats[k], self.quats[k + 1]
+        lam_p = np.where(dd > 0.0, _rowdot(p - p0, d) / np.where(dd > 0.0, dd, 1.0), 0.0)
+        # Project the rotation from the nearer end: its arc is below pi / 2, log is exact.
+        wsafe = np.maximum(ww, 1e-300)
+        lam_r = np.where(angles[:, 0] <= angles[:, 1], _rowdot(_arc(q0, q), w) / wsafe,
+                         1.0 + _rowdot(_arc(q1, q), w) / wsafe)
+        lam = np.clip((lam_p * dd + lam_r * ww) / (dd + ww), 0.0, 1.0)
+        dist = np.linalg.norm(p - p0 - lam[:, None] * d, axis=1)
+        on_arc = rotation.multiply(rotation.exp(lam[:, None] * w), q0)
+        return dist, rotation.angle_between(q, on_arc)
+
+    def lower_bounds(self, p, angles):
+        """
+        Return (K, N - 1) lower bounds of max(distance, angle) (scores) of samples p (K, 3).
+
+        angles: (K, N) the samples' angles to every waypoint's orientation.
+        The distance is at least the one to the position segment; the
+        orientation exp(lam w) q_k is lam |w| from q_k and (1 - lam) |w| from
+        q_k+1, so by the triangle inequality of the rotation angle the angle
+        is at least (a_k + a_k+1 - |w|) / 2.  Dead segments: inf.
+        """
+        ang = 0.5 * (angles[:, :-1] + angles[:, 1:] - np.sqrt(self.arc2))
+        lower = np.maximum(segment_distances(p, self.positions), ang)
+        lower[:, ~self.live] = np.inf
+        return lower
 
 
 def pose_path_distance(p, q, positions, quaternions):
     """
     Return (distance (K,), angle (K,)) of each pose sample to the straight 6-D path.
 
-    Segment k moves the position along p_k -> p_k+1 and the orientation along
-    the shortest arc ``exp(lam w_k) q_k`` together, at one fraction lam in
-    [0, 1] (lam weighs the translation in m and the rotation in rad).  For
-    each sample the segment with the smallest max(distance, angle) is taken.
+    For each sample the segment with the smallest max(distance, angle) is
+    taken (the first of equal ones), see PosePath.scores.  Only the segments
+    whose lower bound (PosePath.lower_bounds) does not exceed the score of
+    the segment with the smallest bound are scored: the others cannot win.
     """
-    positions = np.asarray(positions, dtype=float)
-    quats = unit_quaternions(quaternions)
+    path = PosePath(positions, quaternions)
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     best = np.full((2, len(p)), np.inf)
-    for k in range(len(positions) - 1):
-        d = positions[k + 1] - positions[k]
-        w = _arc(quats[k], quats[k + 1])
-        dd, ww = float(d @ d), float(w @ w)
-        if dd + ww == 0.0:
-            continue
-        lam_p = (p - positions[k]) @ d / dd if dd > 0.0 else np.zeros(len(p))
-        # Project the rotation from the nearer end: its arc is below pi / 2, log is exact.
-        near_start = rotation.angle_between(q, quats[k]) <= rotation.angle_between(
-            q, quats[k + 1])
-        lam_r = np.where(near_start, _arc(quats[k], q) @ w / max(ww, 1e-300),
-                         1.0 + _arc(quats[k + 1], q) @ w / max(ww, 1e-300))
-        lam = np.clip((lam_p * dd + lam_r * ww) / (dd + ww), 0.0, 1.0)
-        dist = np.linalg.norm(p - positions[k] - lam[:, None] * d, axis=1)
-        on_arc = rotation.multiply(rotation.exp(lam[:, None] * w), quats[k])
-        ang = rotation.angle_between(q, on_arc)
-        better = np.maximum(dist, ang) < np.maximum(best[0], best[1])
-        best[:, better] = dist[better], ang[better]
+    if not path.live.any():
+        return best[0], best[1]
+    for b in _blocks(len(p)):
+        pb, qb = p[b], q[b]
+        angles = rotation.angle_between(qb[:, None, :], path.quats[None])
+        lower = path.lower_bounds(pb, angles)
+        rows = np.arange(len(pb))
+        first = np.argmin(lower, axis=1)
+        top = np.maximum(*path.scores(pb, qb, first, angles[rows[:, None], first[:, None] + [0, 1]]))
+        # Slack on the bound: rounding of the angles (1e-15 rad) must not drop the winner.
+        more_rows, more_k = np.nonzero(lower <= top[:, None] * (1.0 + 1e-9) + 1e-12)
+        rows, ks = np.concatenate([rows, more_rows]), np.concatenate([first, more_k])
+        dist, ang = path.scores(pb[rows], qb[rows], ks, angles[rows[:, None], ks[:, None] + [0, 1]])
+        order = np.lexsort((ks, np.maximum(dist, ang), rows))
+        win = order[np.concatenate(([True], rows[order][1:] != rows[order][:-1]))]
+        best[0, b][rows[win]], best[1, b][rows[win]] = dist[win], ang[win]
     return best[0], best[1]
 
 
@@ -319,19 +434,26 @@ def check_pose_geometry(p, q, positions, quaternions, radii, angles, tol=1e-9):
     a radius or an angle > 0 have a zone.
     """
     positions = np.asarray(positions, dtype=float)
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     quats = unit_quaternions(quaternions)
     scale = 1.0 + np.abs(positions).max()
-    dist, ang = pose_path_distance(p, q, positions, quats)
-    ok = (dist <= tol * scale) & (ang <= tol)
-    for m in range(1, len(positions) - 1):
-        if radii[m] > 0.0 or angles[m] > 0.0:
-            ok |= ((np.linalg.norm(p - positions[m], axis=1) <= radii[m] * (1 + 1e-9)
-                    + tol * scale)
-                   & (rotation.angle_between(q, quats[m]) <= angles[m] * (1 + 1e-9) + tol))
-    bad = ~ok
-    assert not bad.any(), (f'{bad.sum()} pose samples off the path and outside every zone, '
-                           f'first {p[np.argmax(bad)]}, {q[np.argmax(bad)]} (distance '
-                           f'{dist[np.argmax(bad)]:.3g} m, angle {ang[np.argmax(bad)]:.3g} rad)')
+    radii, angles = np.asarray(radii, dtype=float), np.asarray(angles, dtype=float)
+    zone = np.zeros(len(positions), dtype=bool)
+    zone[1:-1] = (radii[1:-1] > 0.0) | (angles[1:-1] > 0.0)
+    reach = radii[zone] * (1 + 1e-9) + tol * scale, angles[zone] * (1 + 1e-9) + tol
+    inside = np.zeros(len(p), dtype=bool)
+    for b in _blocks(len(p)):
+        near = np.linalg.norm(p[b, None, :] - positions[zone][None], axis=2) <= reach[0]
+        turn = rotation.angle_between(q[b, None, :], quats[zone][None]) <= reach[1]
+        inside[b] = (near & turn).any(axis=1)
+    # Only the samples outside every zone need the path (the same verdict, less work).
+    out = np.flatnonzero(~inside)
+    dist, ang = pose_path_distance(p[out], q[out], positions, quats)
+    off = (dist > tol * scale) | (ang > tol)
+    assert not off.any(), (
+        f'{off.sum()} pose samples off the path and outside every zone, first '
+        f'{p[out][off][0]}, {q[out][off][0]} (distance {dist[off][0]:.3g} m, angle '
+        f'{ang[off][0]:.3g} rad)')
 
 
 def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geometry_every=1):
@@ -341,7 +463,8 @@ def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geom
     t: (K,) times, uniform but for the last; s: a PoseSample-like object
     with position, orientation, linear_velocity, linear_acceleration,
     angular_velocity, angular_acceleration (K, ...) (jerks optional).
-    The geometry is checked at every geometry_every-th sample and the last.
+    The geometry is checked at every geometry_every-th sample and the last
+    (geometry_every None: not at all, the caller checks it).
     """
     vmax, amax, jmax = (np.asarray(x, dtype=float)
                         for x in (limits.velocity, limits.acceleration, limits.jerk))
@@ -357,6 +480,8 @@ def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geom
                             s.angular_acceleration[u], vmax[3:], amax[3:], jmax[3:])
         check_derivatives(t[u], s.position[u], s.linear_velocity[u],
                           s.linear_acceleration[u], jmax[:3], amax[:3])
+    if geometry_every is None:
+        return
     every = np.unique(np.append(np.arange(0, len(t), geometry_every), len(t) - 1))
     check_pose_geometry(s.position[every], s.orientation[every], positions, quaternions, radii,
                         angles)
@@ -369,29 +494,25 @@ def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_e
     geometry_every: as check_pose_samples's.  Returns the largest sampled
     peak / limit (check_limits).
     """
-    t, s = traj.sample_uniform(rate)
-    check_pose_samples(t, s, positions, quaternions, traj.effective_blend_radii,
-                       traj.effective_blend_angles, limits, geometry_every)
-    tb = traj.piece_boundaries
-    sb = traj.sample(tb)
+    times, parts = shared_times(traj, rate)
+    x = traj.sample(times)
+    u, b = parts['uniform'], parts['boundaries']
+    radii, angles = traj.effective_blend_radii, traj.effective_blend_angles
+    s = type(x)(*(arr[u] for arr in x))
+    check_pose_samples(times[u], s, positions, quaternions, radii, angles, limits, None)
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
     # The 6 rates (linear, then angular) of the uniform and the boundary samples together.
-    rates = (np.hstack([np.vstack([getattr(s, f'{kind}_{x}'), getattr(sb, f'{kind}_{x}')])
-                        for kind in ('linear', 'angular')])
-             for x in ('velocity', 'acceleration', 'jerk'))
-    worst = check_limits(*rates, vmax, amax, jmax)
-    check_pose_geometry(sb.position, sb.orientation, positions, quaternions,
-                        traj.effective_blend_radii, traj.effective_blend_angles)
-
-    def sample6(times):
-        x = traj.sample(times)
-        return (np.hstack([x.position, x.orientation]),
-                np.hstack([x.linear_velocity, x.angular_velocity]),
-                np.hstack([x.linear_acceleration, x.angular_acceleration]),
-                np.hstack([x.linear_jerk, x.angular_jerk]))
-
+    six = [np.hstack([getattr(x, f'linear_{r}'), getattr(x, f'angular_{r}')])
+           for r in ('velocity', 'acceleration', 'jerk')]
+    worst = check_limits(*(arr[:b.stop] for arr in six), vmax, amax, jmax)
+    every = np.concatenate([np.arange(0, u.stop, geometry_every), [u.stop - 1],
+                            np.arange(b.start, b.stop)])
+    check_pose_geometry(x.position[every], x.orientation[every], positions, quaternions, radii,
+                        angles)
+    probes = parts['probes']
     # The quaternion moves at |omega| / 2 <= |w_max| / 2 per component at most.
     qrate = 0.5 * float(np.linalg.norm(vmax[3:]))
-    check_continuity(sample6, tb[1:-1], np.concatenate([vmax[:3], np.full(4, qrate)]),
-                     amax, jmax)
+    check_jumps(traj.piece_boundaries[1:-1],
+                [np.hstack([x.position, x.orientation])[probes]] + [arr[probes] for arr in six],
+                np.concatenate([vmax[:3], np.full(4, qrate)]), amax, jmax)
     return worst

@@ -97,8 +97,11 @@ def check_derivatives(t, p, v, a, jmax, amax):
     fd_v = (p[2:] - p[:-2]) / (2.0 * h)
     fd_a = (v[2:] - v[:-2]) / (2.0 * h)
     jm = np.max(jmax)
-    assert np.abs(fd_v - v[1:-1]).max() <= jm * h * h + 1e-9 * (1 + np.max(np.abs(v)))
-    assert np.abs(fd_a - a[1:-1]).max() <= jm * h + 1e-9 * (1 + np.max(amax))
+    err_v, err_a = np.abs(fd_v - v[1:-1]).max(), np.abs(fd_a - a[1:-1]).max()
+    assert err_v <= jm * h * h + 1e-9 * (1 + np.max(np.abs(v))), \
+        f'velocity differs from differences of the positions by {err_v}'
+    assert err_a <= jm * h + 1e-9 * (1 + np.max(amax)), \
+        f'acceleration differs from differences of the velocities by {err_a}'
 
 
 #: Samples per block of the vectorised geometry checks: bounds their (block, N, D) arrays

@@ -45,6 +45,7 @@ import functools
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import time
 import traceback
@@ -67,6 +68,8 @@ CHECK_RATE = 1000.0
 GEOMETRY_EVERY = 4
 #: 'optimal' is planned and checked on the seeds divisible by this (1: every seed).
 OPTIMAL_EVERY = 20
+#: The per-seed worst ratios, each the largest over the seed's trajectories (0.0: none).
+RATIOS = ('limit', 'velocity', 'acceleration', 'jerk', 'fast_over_stop', 'optimal_over_fast')
 
 
 def draw_path(rng, n, dim):
@@ -115,21 +118,22 @@ def run_seed(seed, optimal_every=OPTIMAL_EVERY):
     'optimal' only if seed % optimal_every == 0 (result key 'optimal').
     """
     out = {'seed': seed, 'trajectories': 0, 'samples': 0, 'failures': [],
-           'limit': 0.0, 'fast_over_stop': 0.0, 'optimal_over_fast': 0.0,
-           'optimal': seed % optimal_every == 0}
+           **dict.fromkeys(RATIOS, 0.0), 'optimal': seed % optimal_every == 0}
     kind, pts, quats, radii, angles, limits = draw_case(seed)
     durations = {}
+    ratios = {}   # peak / limit per rate (velocity, acceleration, jerk) over the modes
     for mode in MODES:
         if mode == 'optimal' and not out['optimal']:
             continue
         try:
             if kind == 'path':
                 traj = plan(pts, radii, limits, mode=mode)
-                worst = trajcheck.check_all(traj, pts, radii, limits, CHECK_RATE, GEOMETRY_EVERY)
+                worst = trajcheck.check_all(traj, pts, radii, limits, CHECK_RATE, GEOMETRY_EVERY,
+                                            ratios=ratios)
             else:
                 traj = plan_poses(pts, quats, radii, angles, limits, mode=mode)
                 worst = trajcheck.check_pose_all(traj, pts, quats, limits, CHECK_RATE,
-                                                 GEOMETRY_EVERY)
+                                                 GEOMETRY_EVERY, ratios=ratios)
             out['limit'] = max(out['limit'], worst)
             out['trajectories'] += 1
             out['samples'] += int(traj.duration * CHECK_RATE) + len(traj.piece_boundaries)
@@ -137,6 +141,7 @@ def run_seed(seed, optimal_every=OPTIMAL_EVERY):
         except Exception as exc:  # a failure of any kind is a finding: keep the seed
             out['failures'].append(f'{mode}: {type(exc).__name__}: {exc}'[:400])
             out['traceback'] = traceback.format_exc()[-2000:]
+    out.update(ratios)
     for key, small, large in (('fast_over_stop', 'fast', 'stop'),
                               ('optimal_over_fast', 'optimal', 'fast')):
         if small in durations and large in durations and durations[large] > 0.0:
@@ -153,8 +158,9 @@ def summarise(results):
             'optimal_seeds': sum(1 for r in results if r.get('optimal', True)),
             'trajectories': sum(r['trajectories'] for r in results),
             'samples': sum(r['samples'] for r in results),
-            'worst': {key: max((r[key] for r in results), default=0.0)
-                      for key in ('limit', 'fast_over_stop', 'optimal_over_fast')},
+            # Records of before the per-rate ratios lack those keys: 0.0 (unknown) there.
+            'worst': {key: max((r.get(key, 0.0) for r in results), default=0.0)
+                      for key in RATIOS},
             'failed_seeds': sorted(r['seed'] for r in results if r['failures'])}
 
 
@@ -166,6 +172,26 @@ def load_state(path):
         return [json.loads(line) for line in handle if line.strip()]
 
 
+def cut_partial_line(path):
+    """Truncate the state file after its last complete line (a run killed mid-write)."""
+    if not path or not os.path.exists(path):
+        return
+    with open(path, 'rb+') as handle:
+        data = handle.read()
+        if data and not data.endswith(b'\n'):
+            handle.truncate(data.rfind(b'\n') + 1)
+
+
+def _worker_init():
+    """Leave SIGTERM to its default in the workers: the parent stops them (Pool.terminate)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _interrupt(signum, frame):
+    """Turn SIGTERM into KeyboardInterrupt: the campaign stops cleanly and summarises."""
+    raise KeyboardInterrupt
+
+
 def campaign(seeds, state=None, processes=None, progress=True, optimal_every=OPTIMAL_EVERY):
     """
     Run the seeds not yet in the state file; return the summary of all of them.
@@ -174,15 +200,17 @@ def campaign(seeds, state=None, processes=None, progress=True, optimal_every=OPT
     None: nothing kept); processes: worker count (default all cores);
     optimal_every: 'optimal' on the seeds divisible by it.
     """
+    cut_partial_line(state)
     done = load_state(state)
     finished = {r['seed'] for r in done}
     todo = [s for s in seeds if s not in finished]
     start = time.monotonic()
     handle = open(state, 'a') if state else None
     work = functools.partial(run_seed, optimal_every=optimal_every)
-    trajectories = 0
+    trajectories = k = 0
+    interrupted = False
     try:
-        with multiprocessing.Pool(processes or os.cpu_count()) as pool:
+        with multiprocessing.Pool(processes or os.cpu_count(), _worker_init) as pool:
             for k, result in enumerate(pool.imap_unordered(work, todo, chunksize=4), 1):
                 done.append(result)
                 trajectories += result['trajectories']
@@ -196,12 +224,18 @@ def campaign(seeds, state=None, processes=None, progress=True, optimal_every=OPT
                           f'{trajectories / elapsed:.2f} trajectories/s, {bad} failing, '
                           f'eta {(len(todo) - k) * elapsed / k:.0f} s', end='', file=sys.stderr,
                           flush=True)
+    except KeyboardInterrupt:   # Ctrl-C or SIGTERM (main): keep what finished, summarise
+        interrupted = True
     finally:
         if handle:
             handle.close()
     if progress and todo:
         print(file=sys.stderr)
-    return summarise(done)
+    elapsed = time.monotonic() - start
+    return dict(summarise(done), this_run={
+        'seeds': k, 'trajectories': trajectories, 'seconds': round(elapsed, 1),
+        'trajectories_per_s': round(trajectories / max(elapsed, 1e-9), 3),
+        'interrupted': interrupted})
 
 
 def main():
@@ -213,6 +247,7 @@ def main():
     parser.add_argument('--optimal-every', type=int, default=OPTIMAL_EVERY)
     args = parser.parse_args()
     first, last = (int(x) for x in args.seeds.split(':'))
+    signal.signal(signal.SIGTERM, _interrupt)
     summary = campaign(range(first, last), args.state, args.processes,
                        optimal_every=args.optimal_every)
     summary['optimal_every'] = args.optimal_every

@@ -16,6 +16,7 @@
 """A very short run of the soak campaign (bench/soak.py): checks, summary, resume."""
 
 import functools
+import json
 import os
 import sys
 from types import SimpleNamespace
@@ -45,9 +46,21 @@ def test_short_soak_passes_and_resumes(tmp_path):
     with open(state) as handle:
         assert len(handle.readlines()) == 2
     again = soak.campaign(SEEDS, state, processes=1, progress=False, optimal_every=1)
+    assert again.pop('this_run')['seeds'] == 0 and summary.pop('this_run')['seeds'] == 2
     assert again == summary
     with open(state) as handle:
         assert len(handle.readlines()) == 2
+
+
+def test_a_line_cut_short_is_redone_and_rates_are_summarised(tmp_path):
+    """A run killed mid-write leaves a partial last line: the next run redoes that seed."""
+    state = tmp_path / 'state.jsonl'
+    state.write_text(json.dumps(soak.run_seed(11)) + '\n' + '{"seed": 3, "trajec')
+    summary = soak.campaign([11, 3], str(state), processes=1, progress=False)
+    assert summary['this_run']['seeds'] == 1 and summary['failed_seeds'] == []
+    assert sorted(r['seed'] for r in soak.load_state(str(state))) == [3, 11]
+    worst = summary['worst']
+    assert worst['limit'] == max(worst['velocity'], worst['acceleration'], worst['jerk']) > 0.9
 
 
 def test_a_failing_check_is_reported_with_its_seed(monkeypatch):
@@ -145,7 +158,7 @@ def test_a_position_step_fails_the_continuity_check():
 
 
 def test_velocities_not_the_derivative_of_the_positions_fail():
-    """Velocities 1 % low everywhere (within the limits, continuous): the derivative check fails."""
+    """Velocities 1 % low everywhere (within the limits, continuous): the derivatives fail."""
     traj, pts, radii, limits = path_case()
     with pytest.raises(AssertionError, match='velocity differs from differences'):
         trajcheck.check_all(Planted(traj, scaled(1, 0.99)), pts, radii, limits,
@@ -223,7 +236,7 @@ def test_a_slower_mode_fails_the_time_comparison(monkeypatch, slow, fast, messag
                                    piece_boundaries=traj.piece_boundaries)
         return traj
     monkeypatch.setattr(soak, 'plan', planned)
-    monkeypatch.setattr(soak.trajcheck, 'check_all', lambda *args: 1.0)
+    monkeypatch.setattr(soak.trajcheck, 'check_all', lambda *args, **kwargs: 1.0)
     result = soak.run_seed(11, optimal_every=1)
     assert any(message in f for f in result['failures']), result['failures']
 

@@ -33,11 +33,13 @@ from pickplace_ros.planner.sampling import uniform_times
 REL = 1e-6
 
 
-def check_limits(v, a, j, vmax, amax, jmax, rel=REL):
+def check_limits(v, a, j, vmax, amax, jmax, rel=REL, ratios=None):
     """
     Assert no axis exceeds its velocity, acceleration or jerk limit (relative rel).
 
     Returns the largest peak / limit over the rates given and every axis.
+    ratios: a dict to keep the largest peak / limit of each rate in (keys
+    'velocity', 'acceleration', 'jerk'; raised to this call's), or None.
     """
     worst = 0.0
     for name, x, lim in (('velocity', v, vmax), ('acceleration', a, amax), ('jerk', j, jmax)):
@@ -46,6 +48,8 @@ def check_limits(v, a, j, vmax, amax, jmax, rel=REL):
         ratio = np.abs(x).max(axis=0) / np.asarray(lim)
         assert (ratio <= 1.0 + rel).all(), f'{name} limit exceeded: peak/limit = {ratio}'
         worst = max(worst, float(ratio.max()))
+        if ratios is not None:
+            ratios[name] = max(ratios.get(name, 0.0), float(ratio.max()))
     return worst
 
 
@@ -235,21 +239,22 @@ def shared_times(traj, rate):
     return np.concatenate([g for _, g in groups]), parts
 
 
-def check_all(traj, waypoints, radii, limits, rate=1000.0, geometry_every=1):
+def check_all(traj, waypoints, radii, limits, rate=1000.0, geometry_every=1, ratios=None):
     """
     Run every check on a planner Trajectory sampled at rate and at its piece boundaries.
 
     waypoints (N, D), radii (N,): the request; limits: its Limits.  The
     geometry (its cost grows with samples x waypoints) is checked at every
     geometry_every-th uniform sample and at every piece boundary.  Returns
-    the largest sampled peak / limit (check_limits).
+    the largest sampled peak / limit (check_limits; ratios: as its).
     """
     times, parts = shared_times(traj, rate)
     x = traj.sample(times)
     u, b = parts['uniform'], parts['boundaries']
-    t, (p, v, a, j) = times[u], (arr[u] for arr in x)
+    t, (p, v, a) = times[u], (arr[u] for arr in x[:3])
     vmax, amax, jmax = limits.velocity, limits.acceleration, limits.jerk
-    worst = check_limits(x[1][:b.stop], x[2][:b.stop], x[3][:b.stop], vmax, amax, jmax)
+    worst = check_limits(x[1][:b.stop], x[2][:b.stop], x[3][:b.stop], vmax, amax, jmax,
+                         ratios=ratios)
     check_endpoints(p, v, a, np.asarray(waypoints, dtype=float))
     check_jumps(traj.piece_boundaries[1:-1], [arr[parts['probes']] for arr in x], vmax, amax,
                 jmax)
@@ -417,11 +422,13 @@ def pose_path_distance(p, q, positions, quaternions):
         lower = path.lower_bounds(pb, angles)
         rows = np.arange(len(pb))
         first = np.argmin(lower, axis=1)
-        top = np.maximum(*path.scores(pb, qb, first, angles[rows[:, None], first[:, None] + [0, 1]]))
+        ends = angles[rows[:, None], first[:, None] + [0, 1]]
+        top = np.maximum(*path.scores(pb, qb, first, ends))
         # Slack on the bound: rounding of the angles (1e-15 rad) must not drop the winner.
         more_rows, more_k = np.nonzero(lower <= top[:, None] * (1.0 + 1e-9) + 1e-12)
         rows, ks = np.concatenate([rows, more_rows]), np.concatenate([first, more_k])
-        dist, ang = path.scores(pb[rows], qb[rows], ks, angles[rows[:, None], ks[:, None] + [0, 1]])
+        ends = angles[rows[:, None], ks[:, None] + [0, 1]]
+        dist, ang = path.scores(pb[rows], qb[rows], ks, ends)
         order = np.lexsort((ks, np.maximum(dist, ang), rows))
         win = order[np.concatenate(([True], rows[order][1:] != rows[order][:-1]))]
         best[0, b][rows[win]], best[1, b][rows[win]] = dist[win], ang[win]
@@ -490,12 +497,13 @@ def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geom
                         angles)
 
 
-def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_every=1):
+def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_every=1,
+                   ratios=None):
     """
     Run every check on a PoseTrajectory sampled at rate and at its piece boundaries.
 
     geometry_every: as check_pose_samples's.  Returns the largest sampled
-    peak / limit (check_limits).
+    peak / limit (check_limits; ratios: as its).
     """
     times, parts = shared_times(traj, rate)
     x = traj.sample(times)
@@ -507,7 +515,7 @@ def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_e
     # The 6 rates (linear, then angular) of the uniform and the boundary samples together.
     six = [np.hstack([getattr(x, f'linear_{r}'), getattr(x, f'angular_{r}')])
            for r in ('velocity', 'acceleration', 'jerk')]
-    worst = check_limits(*(arr[:b.stop] for arr in six), vmax, amax, jmax)
+    worst = check_limits(*(arr[:b.stop] for arr in six), vmax, amax, jmax, ratios=ratios)
     every = np.concatenate([np.arange(0, u.stop, geometry_every), [u.stop - 1],
                             np.arange(b.start, b.stop)])
     check_pose_geometry(x.position[every], x.orientation[every], positions, quaternions, radii,

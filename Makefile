@@ -94,10 +94,13 @@ bench: build $(BENCH_STAMP)
 	@$(ROS_ENV) python bench/run.py
 
 # A seeded random campaign over every mode, verified from samples; resumable (SOAK_STATE).
+# SOAK_PROCESSES: worker processes (empty: every core). A short run: SOAK_SEEDS=0:40.
 SOAK_SEEDS ?= 0:10000
 SOAK_STATE ?= soak_state.jsonl
+SOAK_PROCESSES ?=
 soak: build
-	@$(ROS_ENV) nice -n 19 python bench/soak.py --seeds $(SOAK_SEEDS) --state $(SOAK_STATE)
+	@$(ROS_ENV) nice -n 19 python bench/soak.py --seeds $(SOAK_SEEDS) --state $(SOAK_STATE) \
+	    $(if $(SOAK_PROCESSES),--processes $(SOAK_PROCESSES))
 
 clean:
 	rm -rf build install log .pytest_cache

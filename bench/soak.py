@@ -20,21 +20,26 @@ Each seed draws one request: 2-50 waypoints, 1-6 axes or 6-D poses, per-axis
 limits differing up to 100x between axes, blend radii from 0 to beyond the
 segment lengths, and degenerate geometry (colinear runs, reversals,
 duplicates, 180-degree turns).  It is planned in every mode of MODES
-('optimal' only on every OPTIMAL_EVERY-th seed: its LPs take ~95 % of a
-seed's time) and each trajectory is checked with test/trajcheck.py from its
-samples (limits, continuity, endpoints, derivatives, geometry against the
-request's radii; check_pose_all for poses), and the motion times compared
-(fast <= stop, optimal <= fast).
+('optimal' only on every OPTIMAL_EVERY-th seed: its LPs take ~95 % of such a
+seed's time, ~65 % of the campaign's) and each trajectory is checked with
+test/trajcheck.py from its samples (limits, continuity, endpoints,
+derivatives, geometry against the request's radii; check_pose_all for
+poses), and the motion times of the plans already made compared (fast <=
+stop, optimal <= fast: nothing is planned twice).
 
-The limits, continuity and derivatives are checked at CHECK_RATE and at
-every piece boundary, the geometry (cost: samples x waypoints, most of the
-checking time) at every GEOMETRY_EVERY-th uniform sample, the last and
-every piece boundary.
+Each trajectory is sampled once (trajcheck.shared_times: the uniform grid,
+the piece boundaries and the continuity probes in one call) and every check
+reads those samples.  The limits, continuity and derivatives are checked at
+CHECK_RATE and at every piece boundary, the geometry at every
+GEOMETRY_EVERY-th uniform sample, the last and every piece boundary.
 
-Runs on all cores (multiprocessing), prints a progress line, appends each
-finished seed to a state file (JSON lines; a rerun skips those seeds) and
-prints a summary: trajectories, samples, the worst ratio per check (peak /
-limit, fast / stop, optimal / fast) and the seeds of any failure.
+Runs on all cores (multiprocessing; each worker imports once and runs seeds
+until the end), prints a progress line, appends each finished seed to a
+state file (JSON lines; a rerun skips those seeds, a last line cut short is
+redone) and prints a summary: trajectories, samples, the worst ratio per
+check (peak / limit overall and per rate, fast / stop, optimal / fast), the
+seeds of any failure and this run's wall time and rate.  SIGTERM or Ctrl-C
+stop it cleanly (the finished seeds kept, the summary printed).
 
     python bench/soak.py --seeds 0:100000 --state soak_state.jsonl [--processes N]
         [--optimal-every K]
@@ -64,7 +69,8 @@ CHECK_RATE = 1000.0
 #: piece boundary (where each blend starts and ends).  No sampling rate bounds the geometry
 #: between samples (1 kHz did not either); this one keeps every piece's ends and a sample
 #: every 4 ms, at most 4 mm of travel at 1 m/s.  The limits keep CHECK_RATE: a coarser grid
-#: would not bound them (v is quadratic in a piece, the angular rates are not polynomial).
+#: would not bound them (the Lloyd-Hayward blends are of degree 6 in time, the angular rates
+#: not polynomial), and the finite-difference checks' error bounds grow with the step.
 GEOMETRY_EVERY = 4
 #: 'optimal' is planned and checked on the seeds divisible by this (1: every seed).
 OPTIMAL_EVERY = 20

@@ -23,6 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 from pickplace_ros.planner import MODES, plan, plan_poses, rotation
+from pickplace_ros.planner.sampling import uniform_times
 import pytest
 import trajcheck
 
@@ -101,6 +102,12 @@ class Planted:
         """Return the plan's sample at times t (K,), changed."""
         t = np.asarray(t, dtype=float)
         return self._change(t, self._traj.sample(t))
+
+    def sample_uniform(self, rate):
+        """Return sample_uniform's (t, ...) of the changed samples (however a check samples)."""
+        t = uniform_times(self._traj.duration, rate)
+        x = self.sample(t)
+        return (t,) + tuple(x) if self._traj.flat_uniform else (t, x)
 
 
 def path_case():

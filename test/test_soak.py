@@ -267,3 +267,17 @@ def test_the_pruned_pose_distance_equals_scoring_every_segment():
     dist, ang = trajcheck.pose_path_distance(p, q, pts, quats)
     assert np.array_equal(dist, want[0]) and np.array_equal(ang, want[1])
     assert (path.lower_bounds(p, angles)[:, path.live] <= score.T + 1e-12).all()
+
+
+# --------------------------------------------------------------------------- found seeds
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    'found by the record: the optimal plan of seed 3940 (39 waypoints, 4 axes) jumps 6.37e-6 m '
+    'in position (axis 0; 8.4e-6 m in all) at t = 0.78342 s, where piece 287 (a segment) '
+    'meets piece 288 (a blend); v differs by 6e-8 m/s there. planner/optimal.py is not this '
+    "branch's: remove this mark when the fix is merged"))
+def test_record_seed_3940_passes():
+    """Seed 3940 of the record: every mode ('optimal' included) passes every check."""
+    result = soak.run_seed(3940)
+    assert result['failures'] == [], result['failures']

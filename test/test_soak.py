@@ -272,12 +272,13 @@ def test_the_pruned_pose_distance_equals_scoring_every_segment():
 # --------------------------------------------------------------------------- found seeds
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    'found by the record: the optimal plan of seed 3940 (39 waypoints, 4 axes) jumps 6.37e-6 m '
-    'in position (axis 0; 8.4e-6 m in all) at t = 0.78342 s, where piece 287 (a segment) '
-    'meets piece 288 (a blend); v differs by 6e-8 m/s there. planner/optimal.py is not this '
-    "branch's: remove this mark when the fix is merged"))
 def test_record_seed_3940_passes():
-    """Seed 3940 of the record: every mode ('optimal' included) passes every check."""
+    """
+    Seed 3940 of the record: every mode ('optimal' included) passes every check.
+
+    The record found its optimal plan (39 waypoints, 4 axes) jumping 6.37e-6 m in
+    position at t = 0.78342 s, where a segment meets a blend (the continuity check);
+    fixed on main by df03da1 (phase_motion: a repair with fewer than three live steps).
+    """
     result = soak.run_seed(3940)
     assert result['failures'] == [], result['failures']

@@ -191,15 +191,22 @@ class Corners:
         self.inv_j = 1.0 / j_max
         self.eps_in = np.asarray(path.eps_in[1:-1], dtype=float)
         self.eps_out = np.asarray(path.eps_out[1:-1], dtype=float)
-        self.each = [None] * len(path.points)
-        # Corner's axis tables from lists (the same values as Corner() computes, built faster).
-        columns = (self.e1, self.e2, np.abs(self.e1), np.abs(self.e2), self.inv_a, self.inv_j)
-        for m, (e1, e2, row, eps_in, eps_out) in enumerate(zip(
-                self.e1, self.e2, zip(*(c.tolist() for c in columns)), path.eps_in[1:-1],
-                path.eps_out[1:-1]), 1):
-            corner = self.each[m] = Corner.__new__(Corner)
-            corner.e1, corner.e2, corner.eps_in, corner.eps_out = e1, e2, eps_in, eps_out
-            corner._axes = list(zip(*row))
+        #: (M,) whether no blend fits at the waypoint (Corner.blocked; the ends: False).
+        self.blocked = [False] + ((self.eps_in <= 0.0) & (self.eps_out <= 0.0)).tolist() + [
+            False]
+        self.each = _CornerList(self)
+
+    def corner(self, m):
+        """Return the scalar :class:`Corner` at waypoint m (1 <= m <= M - 2)."""
+        r = m - 1
+        corner = Corner.__new__(Corner)
+        corner.e1, corner.e2 = self.e1[r], self.e2[r]
+        corner.eps_in, corner.eps_out = float(self.eps_in[r]), float(self.eps_out[r])
+        # Corner's axis table from lists (the same values as Corner() computes, built faster).
+        columns = (self.e1[r], self.e2[r], np.abs(self.e1[r]), np.abs(self.e2[r]),
+                   self.inv_a[r], self.inv_j[r])
+        corner._axes = list(zip(*(c.tolist() for c in columns)))
+        return corner
 
     def _search_out(self, rows, v_in):
         """Return the _SpeedSearch of v_out at the corners in rows (R,), v_in (R,) fixed."""
@@ -267,6 +274,18 @@ class Corners:
         v_in = np.asarray(v_in, dtype=float)
         return self._search_out(rows, v_in).run(np.asarray(cap, dtype=float))
 
+    def reaches(self, rows, v_in, v_out):
+        """
+        Return (d_in, d_out) (R,): Corner.reach of the corners in rows (R,) at once, bit for bit.
+
+        v_in, v_out: (R,) blend speeds (units/s); the distances are the
+        lengths reserved along e1 and e2 under the bound time.
+        """
+        v_in = np.asarray(v_in, dtype=float)
+        v_out = np.asarray(v_out, dtype=float)
+        t = self._search_out(rows, v_in).times(v_out, np.arange(v_in.size))
+        return 0.5 * v_in * t, 0.5 * v_out * t
+
     def pieces(self, v_in, v_out):
         """
         Return the exact blends at every corner: (d_in, d_out (M - 2,), durations, coeffs, owner).
@@ -305,6 +324,34 @@ class Corners:
         return d_in, d_out, durations[kept], coeffs[kept], owner
 
 
+class _CornerList:
+    """
+    Corners.each: a list (M) of None (the ends) or the scalar Corner at each waypoint.
+
+    Each Corner is built when first asked for: the sweeps take most corners'
+    outcome from the batch and never ask.
+    """
+
+    def __init__(self, corners):
+        self._corners = corners
+        self._made = {}
+
+    def __len__(self):
+        """Return M, the number of waypoints."""
+        return len(self._corners.blocked)
+
+    def __getitem__(self, m):
+        """Return the Corner at waypoint m, None at the ends."""
+        if not 0 < m < len(self) - 1:
+            if -len(self) <= m < len(self):
+                return None
+            raise IndexError(m)
+        made = self._made.get(m)
+        if made is None:
+            made = self._made[m] = self._corners.corner(m)
+        return made
+
+
 class _SpeedSearch:
     """search_speed on many corners at once (see Corners.max_speeds_out); arrays (R, D), (R,)."""
 
@@ -313,14 +360,18 @@ class _SpeedSearch:
         self.alpha0, self.beta0 = alpha0, beta0
         self.fixed, self.eps_fixed, self.eps_free = fixed, eps_fixed, eps_free
 
-    def excess(self, x, rows):
-        """Return _free_excess elementwise at free speeds x for the corners in rows."""
+    def times(self, x, rows):
+        """Return _free_time elementwise (s) at free speeds x for the corners in rows."""
         y, c, b, ia, ij = (t[rows] for t in self.terms)
         dv = np.maximum(np.abs(x[:, None] * y - c), x[:, None] * b)
         alpha = np.maximum(self.alpha0[rows], np.max(dv * ia, axis=1, initial=0.0))
         beta = np.maximum(self.beta0[rows], np.max(dv * ij, axis=1, initial=0.0))
         t_jerk, t_edge = ramp_shape_many(alpha, beta)
-        half = 0.5 * (t_jerk + t_edge)
+        return t_jerk + t_edge
+
+    def excess(self, x, rows):
+        """Return _free_excess elementwise at free speeds x for the corners in rows."""
+        half = 0.5 * self.times(x, rows)
         return np.maximum(self.fixed[rows] * half - self.eps_fixed[rows],
                           x * half - self.eps_free[rows])
 

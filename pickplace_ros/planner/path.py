@@ -208,18 +208,64 @@ def reduce_waypoints(points, merge_colinear=True):
     if len(starts) < 2:
         raise PlanningError(f'all {n} waypoints are the same point {points[0].tolist()}: '
                             'pick and place coincide, nothing to move', index=0)
-    groups = np.split(np.arange(n), starts[1:])
     reps = points[starts]
     delta = np.diff(reps, axis=0)
     unit = delta / np.linalg.norm(delta, axis=1)[:, None]
     # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
     turn = np.linalg.norm(unit[1:] - unit[:-1], axis=1)
-    keep = np.ones(len(groups), dtype=bool)
+    keep = np.ones(len(starts), dtype=bool)
     if merge_colinear:
         keep[1:-1] = turn >= COLINEAR_PRECISION
-    members = [g.tolist() for g, k in zip(groups, keep) if k]
-    members[-1].reverse()
-    return members
+    return Members(n, starts, keep)
+
+
+class Members:
+    """
+    What reduce_waypoints returns: per kept waypoint, the input indices it stands for.
+
+    A sequence (M) of lists of input indices (a run of duplicates, its first
+    entry the representative; the place's run reversed, so that it keeps
+    the last), with the same as arrays: ``first`` (M,) the representatives,
+    and over all G runs of duplicates (kept or not) ``starts`` (G,), their
+    first input index, ``sizes`` (G,) and ``keep`` (G,) bool.
+    """
+
+    def __init__(self, n, starts, keep):
+        self.starts = np.asarray(starts, dtype=int)
+        self.keep = np.asarray(keep, dtype=bool)
+        self.sizes = np.diff(np.append(self.starts, n))
+        self._lo = self.starts[self.keep]
+        self._hi = self._lo + self.sizes[self.keep] - 1
+        self.first = self._lo.copy()
+        self.first[-1] = self._hi[-1]
+
+    def __len__(self):
+        """Return M, the number of kept waypoints."""
+        return self._lo.size
+
+    def __getitem__(self, i):
+        """Return the input indices of kept waypoint i (a list, the place's reversed)."""
+        if not -len(self) <= i < len(self):
+            raise IndexError(i)
+        group = list(range(int(self._lo[i]), int(self._hi[i]) + 1))
+        return group[::-1] if i % len(self) == len(self) - 1 else group
+
+    def group_max(self, values):
+        """Return (M,) the largest of values (N,) over each kept waypoint's inputs."""
+        vals = np.asarray(values, dtype=float).reshape(-1)
+        out = np.maximum.reduceat(vals, self.starts)
+        # Python's max where a run has several inputs: its choice between equal values
+        # (0.0 and -0.0) is the one this function has always made.
+        for g in np.flatnonzero(self.sizes > 1).tolist():
+            lo = int(self.starts[g])
+            out[g] = max(vals[lo:lo + int(self.sizes[g])].tolist())
+        return out[self.keep]
+
+    def per_input(self, values):
+        """Spread per-kept-waypoint values (M,) back to the inputs (N,), 0 for dropped ones."""
+        runs = np.zeros(self.starts.size)
+        runs[self.keep] = np.asarray(values, dtype=float).reshape(-1)
+        return np.repeat(runs, self.sizes)
 
 
 def clamp_radii(radii, lengths):
@@ -241,16 +287,15 @@ def clamp_radii(radii, lengths):
 
 
 def group_max(values, members):
-    """Return (M,) the largest of values (N,) over each kept waypoint's members."""
-    vals = np.asarray(values, dtype=float).tolist()
-    return np.array([max(vals[min(g[0], g[-1]):max(g[0], g[-1]) + 1]) for g in members])
+    """Return (M,) the largest of values (N,) over each kept waypoint's members (Members)."""
+    return members.group_max(values)
 
 
 def per_input(values, members, n):
     """Spread per-kept-waypoint values (M,) back to the n inputs (0 for dropped ones)."""
-    out = np.zeros(n)
-    for value, g in zip(np.asarray(values, dtype=float).tolist(), members):
-        out[min(g[0], g[-1]):max(g[0], g[-1]) + 1] = value
+    out = members.per_input(values)
+    if out.size != n:
+        raise ValueError(f'{out.size} inputs in members, {n} expected')
     out[0] = out[-1] = 0.0
     return out
 
@@ -273,7 +318,7 @@ def clean_path(waypoints, blend_radii, limits: Limits, merge_colinear=True) -> P
         raise PlanningError(f'limits have {limits.dimension} axes but the waypoints '
                             f'{pts.shape[1]}', value=limits.dimension)
     members = reduce_waypoints(pts, merge_colinear)
-    points = pts[[g[0] for g in members]]
+    points = pts[members.first]
     lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
     r = clamp_radii(group_max(radii, members), lengths)
     return Path(points, limits, r, r, per_input(r, members, len(pts)))

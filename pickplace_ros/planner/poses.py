@@ -269,7 +269,7 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
     virtual[:, :3] = pos
     virtual[1:, 3:] = np.cumsum(steps, axis=0)
     members = reduce_waypoints(virtual, merge_colinear=law.merge_colinear)
-    kept = np.array([g[0] for g in members])
+    kept = members.first
     points = virtual[kept]
     path = Path(points, limits)
     delta = np.diff(points, axis=0)

@@ -174,4 +174,46 @@ def durations(length, v0, v1, v_max, a_max, j_max):
     table = phase_durations(length, v0, v1, v_max, a_max, j_max)[3]
     # Summed exactly, as the scalar segment_duration does (math.fsum): the sweeps compare
     # these times with one another.
-    return np.array([math.fsum(row) for row in table.tolist()])
+    return exact_row_sums(table)
+
+
+def _two_sum(a, b):
+    """Return (s, e) elementwise: s = fl(a + b) and its exact rounding error e (Knuth)."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+def exact_row_sums(table):
+    """
+    Return (S,) math.fsum of every row of table (S, K) of finite floats: the same bits.
+
+    The rows are summed with error-free transformations (every partial sum's
+    rounding error kept), which is exact: sum = s + sum(errors).  The
+    candidate fl(s + fl(sum(errors))) is the correctly rounded sum, which
+    is what fsum returns, wherever the bound on what that candidate misses
+    (its own rounding error plus a bound of the errors' rounding) stays
+    below half the gap to either neighbouring float; the few rows where it
+    does not (a near tie) are summed by fsum itself.
+    """
+    table = np.asarray(table, dtype=float)
+    if table.shape[1] == 0:
+        return np.zeros(table.shape[0])
+    s = table[:, 0].copy()
+    errors = []
+    for q in range(1, table.shape[1]):
+        s, e = _two_sum(s, table[:, q])
+        errors.append(e)
+    if not errors:
+        return np.array([math.fsum(row) for row in table.tolist()])
+    err = np.sum(errors, axis=0)
+    bound = np.sum(np.abs(errors), axis=0) * (len(errors) * np.finfo(float).eps)
+    out, miss = _two_sum(s, err)
+    with np.errstate(invalid='ignore', over='ignore'):
+        gap = np.minimum(np.abs(np.nextafter(out, np.inf) - out),
+                         np.abs(out - np.nextafter(out, -np.inf)))
+        # A zero sum too: fsum's sign of zero is its own.
+        unsure = ~(np.abs(miss) + 2.0 * bound < 0.5 * gap) | (out == 0.0)
+    for i in np.flatnonzero(unsure).tolist():
+        out[i] = math.fsum(table[i].tolist())
+    return out

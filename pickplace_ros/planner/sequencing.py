@@ -94,12 +94,16 @@ def stop_everywhere_time(path):
                                        j_track).tolist())
 
 
-def speeds_fast(path, corners):
+def speeds_fast(path, corners, speculate=True):
     """
     Choose blend speeds for the time-optimal blend; see the module docstring.
 
     corners: the path's :class:`~pickplace_ros.planner.fast_blend.Corners`.
     Returns (start, end): lists (M - 1) of each segment's boundary speeds.
+    speculate: take each forward step's outcome from the batch of
+    :func:`_forward_guess` where that batch proves it, and test the backward
+    sweep's fits at once (False: every step scalar, as a reference; the
+    same speeds bit for bit).
     """
     n = path.segment_count
     start = [0.0] * n
@@ -114,11 +118,20 @@ def speeds_fast(path, corners):
     # those corners at once and use the result where the sweep finds that v_in.
     guess = [math.nan] + corners.max_speeds_out(np.arange(n - 1), np.array(scaled[1:n]),
                                                 np.array(caps_out[1:n])).tolist()
+    sure, spec_start, spec_head, spec_tail = _forward_guess(path, corners, scaled, guess)
+    if not speculate:
+        sure = [False] * n
+    # Whether the segment before corner m starts as the batch assumed (start and head).
+    as_guessed = True
     for m in range(1, n):
-        corner = corners.each[m]
-        if corner.blocked:
+        if corners.blocked[m]:
+            as_guessed = True  # the next segment starts at rest, as the batch assumed
             continue
         k = m - 1
+        if as_guessed and sure[m]:
+            end[k], start[m], tail[k], head[m] = scaled[m], guess[m], spec_tail[m], spec_head[m]
+            continue
+        corner = corners.each[m]
         cap_out = caps_out[m]
         avail = path.lengths[k] - head[k]
         v_in = min(scaled[m], _reach(path, k, start[k], avail))
@@ -134,8 +147,80 @@ def speeds_fast(path, corners):
             v_in = _reach(path, k, start[k], avail - d_in)
             d_in, d_out = corner.reach(v_in, v_out)
         end[k], start[m], tail[k], head[m] = v_in, v_out, d_in, d_out
+        as_guessed = v_out == spec_start[m] and d_out == spec_head[m]
+    _backward_sweep(path, corners, start, end, head, tail, speculate)
+    # A switch changes the neighbours' comparisons: revisit those until none changes.
+    todo = range(1, n)
+    for _ in range(STOP_SWITCH_PASSES):
+        switched = _stop_where_faster(path, corners, start, end, head, tail, todo)
+        todo = sorted({j for m in switched for j in (m - 1, m + 1) if 0 < j < n})
+        if not todo:
+            break
+    return start, end
+
+
+#: Relative margin by which the batch of _forward_guess must find a ramp shorter than its
+#: length before it trusts the scalar max_reachable_speed to reach the speed (that root is
+#: exact to a few ulps; the margin is many orders above that).
+_GUESS_MARGIN = 1e-6
+
+
+def _forward_guess(path, corners, scaled, guess):
+    """
+    Return the forward sweep's likely outcome at every corner, computed at once.
+
+    The guess: each corner m blends at (scaled[m], guess[m]), the segment
+    before it starting as the guess at m - 1 left it (at rest after a
+    blocked corner).  Returns lists (M - 1): sure[m], whether the scalar step
+    at m provably gives exactly that outcome when segment m - 1 starts as
+    guessed (v_in = scaled[m] because the segment reaches it with margin, or
+    starts at least that fast; v_out = guess[m] a number; the ramp fits
+    after the reserved length), and the guessed start[m], head[m] (the
+    out-speed and reserved length of corner m) and tail[m - 1] (as tail[m]).
+    """
+    n = path.segment_count
+    lengths, v_track, a_track, j_track = _track_arrays(path)
+    rows = np.arange(n - 1)
+    v_in = np.array(scaled[1:n])
+    v_out = np.array(guess[1:n])
+    blocked = np.array(corners.blocked[1:n], dtype=bool)
+    valid = ~blocked & (v_out == v_out)
+    with np.errstate(invalid='ignore'):
+        d_in, d_out = corners.reaches(rows, v_in, np.where(valid, v_out, 0.0))
+    d_in, d_out = np.where(valid, d_in, 0.0), np.where(valid, d_out, 0.0)
+    # The segment before corner m (index m - 1) starts at the guess of corner m - 1.
+    s0 = np.concatenate(([0.0], np.where(valid, v_out, 0.0)[:-1]))
+    h0 = np.concatenate(([0.0], d_out[:-1]))
+    avail = lengths[:-1] - h0
+    k_v, k_a, k_j = v_track[:-1], a_track[:-1], j_track[:-1]
+    with np.errstate(invalid='ignore'):
+        reached = (v_in <= s0) | (ramp_distance_many(s0, v_in, k_a, k_j)
+                                  <= np.maximum(0.0, avail) * (1.0 - _GUESS_MARGIN))
+        fit = (v_in <= s0) | _fits_many(s0, v_in, avail - d_in, k_a, k_j)
+    sure = valid & reached & fit & (v_in <= k_v) & (0.0 <= s0) & (s0 <= k_v)
+    pad = [False]
+    return (pad + sure.tolist(), [0.0] + np.where(valid, v_out, 0.0).tolist(),
+            [0.0] + d_out.tolist(), [0.0] + d_in.tolist())
+
+
+def _backward_sweep(path, corners, start, end, head, tail, batch=True):
+    """
+    Lower the higher speed of every segment whose ramp does not fit (in place, lists).
+
+    The fit of every segment is tested at once; a segment is tested again
+    alone only where the step after it changed its tail (batch False: every
+    segment alone; the same result).
+    """
+    n = path.segment_count
+    lengths, _, a_track, j_track = _track_arrays(path)
+    fit = _fits_many(np.array(start), np.array(end), lengths - np.array(head) - np.array(tail),
+                     a_track, j_track).tolist() if batch else [False] * n
+    changed = False
     for k in range(n - 1, -1, -1):
         avail = path.lengths[k] - head[k] - tail[k]
+        if not changed and fit[k]:
+            continue
+        changed = False
         if fits(start[k], end[k], avail, path.a_track[k], path.j_track[k]):
             continue
         if end[k] > start[k]:
@@ -145,14 +230,7 @@ def speeds_fast(path, corners):
             start[k] = _reach(path, k, end[k], avail)
             if k > 0:
                 tail[k - 1], head[k] = corners.each[k].reach(end[k - 1], start[k])
-    # A switch changes the neighbours' comparisons: revisit those until none changes.
-    todo = range(1, n)
-    for _ in range(STOP_SWITCH_PASSES):
-        switched = _stop_where_faster(path, corners, start, end, head, tail, todo)
-        todo = sorted({j for m in switched for j in (m - 1, m + 1) if 0 < j < n})
-        if not todo:
-            break
-    return start, end
+                changed = True
 
 
 def _stop_where_faster(path, corners, start, end, head, tail, todo):
@@ -174,8 +252,9 @@ def _stop_where_faster(path, corners, start, end, head, tail, todo):
     todo = list(todo)
     arrays = _track_arrays(path) + tuple(np.asarray(x, dtype=float)
                                          for x in (start, end, head, tail))
-    faster = _stop_faster_many(corners, arrays, todo, False).tolist()
-    faster_after = _stop_faster_many(corners, arrays, todo, True).tolist()
+    both = _stop_faster_many(corners, arrays, todo + todo, [False] * len(todo)
+                             + [True] * len(todo)).tolist()
+    faster, faster_after = both[:len(todo)], both[len(todo):]
     switched = []
     for m, stop, stop_after in zip(todo, faster, faster_after):
         if switched and switched[-1] == m - 1:
@@ -192,16 +271,17 @@ def _stop_faster_many(corners, arrays, todo, after_switch):
     Return (T,) bool: whether stopping at each corner of todo (T,) beats its blend.
 
     arrays: (lengths, v_track, a_track, j_track, start, end, head, tail) as
-    arrays; after_switch: compare as if the previous corner had switched to
-    a stop (its out-speed and reserved length 0).
+    arrays; after_switch: (T,) bool, compare as if the previous corner had
+    switched to a stop (its out-speed and reserved length 0).
     """
     m = np.asarray(todo, dtype=int)
     lengths, v_track, a_track, j_track, start, end, head, tail = arrays
     k0, k1 = m - 1, m
     a, b = end[k0], start[k1]
     zeros = np.zeros(m.size)
-    v_from = zeros if after_switch else start[k0]
-    len0 = lengths[k0] - (zeros if after_switch else head[k0])
+    after_switch = np.asarray(after_switch, dtype=bool)
+    v_from = np.where(after_switch, 0.0, start[k0])
+    len0 = lengths[k0] - np.where(after_switch, 0.0, head[k0])
     len1 = lengths[k1] - tail[k1]
     # Blending where stopping does not fit either is kept, as is a corner already at rest.
     ok = (~((a <= 0.0) & (b <= 0.0))

@@ -155,13 +155,19 @@ class Trajectory(MotionTrajectory):
         return np.append(self._t0, self.duration)
 
     def _group_intervals(self):
-        out = []
-        for kind, index, t0, d in zip(self._kinds, self._indices, self._t0, self._dur):
-            if out and out[-1][0] == kind and out[-1][1] == index:
-                out[-1][3] = t0 + d
-            else:
-                out.append([kind, index, t0, t0 + d])
-        return [tuple(item) for item in out]
+        """Return the intervals: runs of consecutive pieces of the same kind and index."""
+        count = self._dur.size
+        if count == 0:
+            return []
+        kinds = np.array(self._kinds)
+        indices = np.array(self._indices)
+        new = np.flatnonzero(np.concatenate((
+            [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
+        last = np.append(new[1:] - 1, count - 1)
+        # A run ends where its last piece does: that piece's start plus its duration.
+        ends = (self._t0[last] + self._dur[last]).tolist()
+        return [(self._kinds[q], self._indices[q], t0, t1)
+                for q, t0, t1 in zip(new.tolist(), self._t0[new].tolist(), ends)]
 
     def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """

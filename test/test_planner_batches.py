@@ -1,0 +1,189 @@
+# Copyright 2026 The pickplace_ros Authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The planner's batched steps against their scalar references, bit for bit.
+
+The fast sweeps take most corners' outcome from one batch, the segment
+times are summed without math.fsum per row, the kept waypoints' radii are
+spread by runs and the intervals grouped with numpy: each must give exactly
+what the one-at-a-time computation gives, on paths made to hit its edges
+(short and zero-radius segments, reversals, duplicates, straight-through
+points, per-axis limits far apart).
+"""
+
+import math
+
+import numpy as np
+from pickplace_ros.planner import Limits, plan, plan_poses
+from pickplace_ros.planner.fast_blend import Corners
+from pickplace_ros.planner.path import clean_path, reduce_waypoints
+from pickplace_ros.planner.segment_batch import exact_row_sums
+from pickplace_ros.planner.sequencing import speeds_fast
+import pytest
+
+
+def _tricky_path(seed, dim):
+    """Return (waypoints (N, dim), radii (N,), Limits): a seeded walk with awkward corners."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 60))
+    steps = rng.normal(size=(n, dim))
+    steps /= np.linalg.norm(steps, axis=1)[:, None]
+    steps *= rng.choice([1e-6, 1e-3, 0.02, 0.3, 2.0], size=n)[:, None]
+    flip = rng.uniform(size=n) < 0.15
+    steps[1:][flip[1:]] = -steps[:-1][flip[1:]]  # reversals
+    pts = np.cumsum(steps, axis=0)
+    radii = rng.choice([0.0, 0.001, 0.05, 0.3, 5.0], size=n)
+    scale = 10.0 ** rng.uniform(-1.0, 1.0, size=(3, dim))
+    return pts, radii, Limits(scale[0], 5.0 * scale[1], 50.0 * scale[2])
+
+
+@pytest.mark.parametrize('seed', range(60))
+def test_fast_sweeps_batched_equal_scalar(seed):
+    pts, radii, limits = _tricky_path(seed, 1 + seed % 6)
+    path = clean_path(pts, radii, limits)
+    if path.segment_count < 2:
+        pytest.skip('a single segment has no corner')
+    batched = speeds_fast(path, Corners(path))
+    scalar = speeds_fast(path, Corners(path), speculate=False)
+    assert [np.array(x).tobytes() for x in batched] == [np.array(x).tobytes() for x in scalar]
+
+
+@pytest.mark.parametrize('seed', range(12))
+def test_fast_sweeps_batched_equal_scalar_with_corner_limits(seed, monkeypatch):
+    # Pose paths bring per-corner limits (the true angular rates): the same comparison inside
+    # plan_poses, once with every sweep step scalar.
+    rng = np.random.default_rng(100 + seed)
+    pts, radii, _ = _tricky_path(100 + seed, 3)
+    axes = rng.normal(size=(len(pts), 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    turn = np.cumsum(rng.uniform(-1.0, 1.0, len(pts)))
+    quats = np.hstack([axes * np.sin(0.5 * turn)[:, None], np.cos(0.5 * turn)[:, None]])
+    angles = rng.choice([0.0, 0.1, 0.5], size=len(pts))
+    limits = Limits([1.0, 0.8, 0.5, 1.5, 1.2, 2.0], [5.0, 4.0, 2.5, 8.0, 6.0, 9.0],
+                    [50.0, 40.0, 25.0, 80.0, 70.0, 90.0])
+    batched = plan_poses(pts, quats, radii, angles, limits, 'fast')
+    from pickplace_ros.planner import sequencing
+
+    real = sequencing.speeds_fast
+    monkeypatch.setattr(sequencing, 'speeds_fast',
+                        lambda path, corners: real(path, corners, speculate=False))
+    from pickplace_ros.planner import blend_laws
+
+    monkeypatch.setattr(blend_laws, 'speeds_fast', sequencing.speeds_fast)
+    scalar = plan_poses(pts, quats, radii, angles, limits, 'fast')
+    t = np.linspace(0.0, batched.duration, 501)
+    assert batched.duration == scalar.duration
+    for a, b in zip(batched.sample(t), scalar.sample(t)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_exact_row_sums_are_fsum():
+    rng = np.random.default_rng(5)
+    rows = rng.uniform(0.0, 1.0, (20000, 7)) * 10.0 ** rng.integers(-15, 4, (20000, 7))
+    rows[rng.uniform(size=rows.shape) < 0.3] = 0.0
+    # Exact ties and near ties of the rounding: where a naive sum and fsum part.
+    rows[:200, 1] = rows[:200, 0] * 2.0 ** -53
+    rows[200:400, 1] = rows[200:400, 0] * 2.0 ** -53 * (1.0 + 2.0 ** -40)
+    rows[400:600, 2] = rows[400:600, 1] = rows[400:600, 0] * 2.0 ** -54
+    rows[600:700] = 0.0
+    expected = np.array([math.fsum(r) for r in rows.tolist()])
+    assert exact_row_sums(rows).tobytes() == expected.tobytes()
+    assert exact_row_sums(rows[:, :1]).tobytes() == rows[:, 0].tobytes()
+
+
+def _members_reference(points, merge_colinear):
+    """Return (first, group_max, per_input) as lists of lists would give them."""
+    members = [list(g) for g in reduce_waypoints(points, merge_colinear)]
+    first = [g[0] for g in members]
+
+    def group_max(values):
+        return np.array([max(values[min(g[0], g[-1]):max(g[0], g[-1]) + 1]) for g in members])
+
+    def per_input(values):
+        out = np.zeros(len(points))
+        for value, g in zip(values, members):
+            out[min(g[0], g[-1]):max(g[0], g[-1]) + 1] = value
+        out[0] = out[-1] = 0.0
+        return out
+    return first, group_max, per_input
+
+
+@pytest.mark.parametrize('merge_colinear', [True, False])
+@pytest.mark.parametrize('seed', range(10))
+def test_kept_waypoints_spread_like_the_lists(seed, merge_colinear):
+    from pickplace_ros.planner.path import group_max, per_input
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 40))
+    pts = np.cumsum(rng.normal(size=(n, 2)), axis=0)
+    dup = rng.uniform(size=n) < 0.3
+    pts[1:][dup[1:]] = pts[:-1][dup[1:]]  # runs of duplicates
+    mid = rng.uniform(size=n) < 0.2
+    for i in np.flatnonzero(mid[1:-1]) + 1:
+        pts[i] = 0.5 * (pts[i - 1] + pts[i + 1])  # straight-through points
+    if np.allclose(pts, pts[0]):
+        pts[-1] += 1.0
+    values = rng.choice([0.0, -0.0, 0.1, 0.2], size=n).tolist()
+    members = reduce_waypoints(pts, merge_colinear)
+    first, ref_max, ref_spread = _members_reference(pts, merge_colinear)
+    assert members.first.tolist() == first
+    assert group_max(values, members).tobytes() == ref_max(values).tobytes()
+    kept = rng.uniform(size=len(members))
+    assert per_input(kept, members, n).tobytes() == ref_spread(kept.tolist()).tobytes()
+    assert [members[i] for i in range(len(members))][-1][0] == first[-1]
+
+
+@pytest.mark.parametrize('mode', ['fast', 'normal', 'stop'])
+def test_intervals_group_the_pieces(mode):
+    pts, radii, limits = _tricky_path(3, 3)
+    traj = plan(pts, radii, limits, mode)
+    out = []
+    for kind, index, t0, d in zip(traj._kinds, traj._indices, traj._t0, traj._dur):
+        if out and out[-1][0] == kind and out[-1][1] == index:
+            out[-1][3] = t0 + d
+        else:
+            out.append([kind, index, t0, t0 + d])
+    assert traj.intervals == [tuple(item) for item in out]
+    assert len(traj.intervals) > 3
+
+
+def test_corner_reaches_equal_the_scalar_corner():
+    pts, radii, limits = _tricky_path(8, 3)
+    path = clean_path(pts, radii, limits)
+    corners = Corners(path)
+    rng = np.random.default_rng(8)
+    count = path.segment_count - 1
+    v_in, v_out = rng.uniform(0.0, 1.0, count), rng.uniform(0.0, 1.0, count)
+    d_in, d_out = corners.reaches(np.arange(count), v_in, v_out)
+    for r in range(count):
+        assert (d_in[r], d_out[r]) == corners.each[r + 1].reach(v_in[r], v_out[r])
+    assert corners.each[0] is None and corners.each[count + 1] is None
+
+
+def test_reach_margin_of_the_forward_guess_is_safe():
+    # The batch trusts max_reachable_speed to reach v wherever the ramp to v is shorter than
+    # the length by the margin; right at that margin (from below) it must.
+    from pickplace_ros.planner.kernel import ramp_distance
+    from pickplace_ros.planner.profile import max_reachable_speed
+    from pickplace_ros.planner.sequencing import _GUESS_MARGIN
+
+    rng = np.random.default_rng(9)
+    for _ in range(5000):
+        a, j = 10.0 ** rng.uniform(-1.0, 2.0), 10.0 ** rng.uniform(0.0, 3.0)
+        u = rng.uniform(0.0, 2.0) * rng.choice([0.0, 1e-9, 1.0])
+        v = u + 10.0 ** rng.uniform(-12.0, 0.5)
+        v_max = v * rng.choice([1.0, 1.5])
+        length = ramp_distance(u, v, a, j) / (1.0 - _GUESS_MARGIN)
+        assert max_reachable_speed(u, length, v_max, a, j) >= v

@@ -66,11 +66,16 @@ DECLARED_TYPES = {
 }
 
 
+#: Largest accepted limit (any unit): the planner squares and cubes limits, and at ~1e300
+#: they overflow to a NaN speed; 1e9 m/s (or rad/s, /s^2, /s^3) is no physical limit.
+MAX_LIMIT = 1e9
+
+
 def _limit_spec(default, linear, angular, what):
     return ParameterSpec(
         'double_array', default, f'{linear}, {angular}',
         f'{what} limit per axis: x, y, z in {linear}, then rotation-vector rx, ry, rz in '
-        f'{angular}; six finite values > 0. Applies to the next plan.')
+        f'{angular}; six finite values > 0 and <= {MAX_LIMIT:g}. Applies to the next plan.')
 
 
 def _or_list(words):
@@ -99,7 +104,9 @@ PARAMETERS = {
         'choice', 'fast', '',
         f'Blend mode when a request gives none: {_or_list(list(MODES))}.', choices=MODES),
     'frame_id': ParameterSpec(
-        'string', 'world', '', 'Frame of a request whose path.header.frame_id is empty.'),
+        'string', 'world', '',
+        'Frame of a request whose path.header.frame_id is empty: not empty, no leading /, '
+        'no whitespace or control characters.'),
     'joint_name': ParameterSpec(
         'string', 'end_effector', '', 'joint_names[0] of the streamed and returned trajectories.'),
     'max_waypoints': ParameterSpec(
@@ -151,6 +158,9 @@ def _check_array(name, value):
             return None, f'{name}[{i}] = {short(x)} is not a number'
         if not (math.isfinite(x) and x > 0.0):
             return None, f'{name}[{i}] = {float(x)!r}: limits must be finite and > 0'
+        if x > MAX_LIMIT:
+            return None, (f'{name}[{i}] = {float(x)!r}: limits must be at most {MAX_LIMIT:g} '
+                          '(the planner squares and cubes them)')
     return tuple(float(x) for x in items), None
 
 
@@ -184,8 +194,28 @@ def check_parameter(name, value, spec):
         return None, f'{name} must be a string, got {short(value)}'
     if spec.kind == 'choice' and value not in spec.choices:
         return None, f'{name} = {short(value)} is not one of {", ".join(spec.choices)}'
-    if spec.kind == 'string' and name == 'joint_name' and not value:
+    if spec.kind == 'string':
+        return _check_name(name, value)
+    return value, None
+
+
+def _check_name(name, value):
+    """Check a string parameter that names something (a joint, a frame): (value, reason)."""
+    if name == 'joint_name' and not value:
         return None, 'joint_name must not be empty'
+    if name != 'frame_id':
+        return value, None
+    # The frame of every answer to a request without one: '' is no frame (RViz and tf2
+    # refuse it), tf2 refuses a leading '/', and whitespace or control characters make a
+    # name no tool can type or match.
+    if not value:
+        return None, 'frame_id must not be empty (the frame of requests that give none)'
+    if value.startswith('/'):
+        return None, f"frame_id = {short(value)}: a tf2 frame id does not start with '/'"
+    odd = [c for c in value if c.isspace() or not c.isprintable()]
+    if odd:
+        return None, (f'frame_id = {short(value)}: contains whitespace or a control '
+                      f'character ({odd[0]!r})')
     return value, None
 
 
@@ -204,7 +234,8 @@ def descriptor(name, spec):
         desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
                                            step=1)]
     elif spec.kind == 'double_array':
-        desc.additional_constraints = '6 finite numbers > 0 (integers accepted)'
+        desc.additional_constraints = (f'6 finite numbers > 0 and <= {MAX_LIMIT:g} '
+                                       '(integers accepted)')
     elif spec.kind == 'choice':
         desc.additional_constraints = 'one of: ' + ', '.join(spec.choices)
     return desc

@@ -62,7 +62,8 @@ REJECTED_SETS = [
     ('max_velocity', [1, 2, 3]), ('max_velocity', [True] * 6), ('max_velocity', 1.0),
     ('max_velocity', DELETE), ('max_waypoints', 2.5), ('max_waypoints', 'many'),
     ('max_waypoints', [b'a']), ('max_waypoints', DELETE), ('blend_mode', 3),
-    ('blend_mode', ['fast']), ('joint_name', ''), ('max_queued_goals', -1),
+    ('blend_mode', ['fast']), ('joint_name', ''), ('frame_id', ''), ('frame_id', '/map'),
+    ('max_acceleration', [1e300] * 6), ('max_queued_goals', -1),
     ('max_queued_goals', 'eight'), ('default_blend_angle', [0.1]),
 ]
 
@@ -168,6 +169,12 @@ def test_integers_accepted_for_doubles(client, name, value, expected):
     ('blend_mode', 'fastest', ['blend_mode', 'fastest', 'fast, normal, special, stop']),
     ('blend_mode', 3, ['blend_mode', 'string']),
     ('joint_name', '', ['joint_name']),
+    ('frame_id', '', ['frame_id', 'empty']),
+    ('frame_id', '/world', ['frame_id', "'/world'", "start with '/'"]),
+    ('frame_id', 'my world', ['frame_id', 'whitespace', "' '"]),
+    ('frame_id', 'world\n', ['frame_id', 'control', "'\\n'"]),
+    ('max_velocity', [1e300] * 6, ['max_velocity[0]', '1e+300', 'at most 1e+09']),
+    ('max_jerk', [50.0, 50.0, 50.0, 80.0, 80.0, 1e10], ['max_jerk[5]', 'at most 1e+09']),
     ('max_waypoints', 1, ['max_waypoints', 'range']),
     ('max_waypoints', 2.5, ['max_waypoints', 'integer']),
     ('max_queued_goals', 1001, ['max_queued_goals', 'range']),
@@ -188,7 +195,7 @@ def test_invalid_values_rejected(client, name, value, words):
 
 def test_types_survive_rejected_sets(client):
     """
-    After each of 27 kinds of rejected set or delete, every parameter keeps its declared type.
+    After each of 30 kinds of rejected set or delete, every parameter keeps its declared type.
 
     Checked through both parameter services that report types
     (describe_parameters, as `ros2 param describe` and `ros2 param list

@@ -104,7 +104,10 @@ class Path:
         out = [np.broadcast_to(lim, (count, lim.size)).copy()
                for lim in (self.limits.velocity, self.limits.acceleration, self.limits.jerk)]
         special = self.corner_limits
-        if special is not None:
+        if isinstance(special, CornerLimits):
+            for i, arr in enumerate(out):
+                arr[special.rows - 1] = special.stack[:, i]
+        elif special is not None:
             rows = [m - 1 for m in range(1, count + 1) if special[m] is not None]
             if rows:
                 for arr, i in zip(out, range(3)):
@@ -125,19 +128,52 @@ class Path:
         cap_in[1:-1] = self.v_track[:-1]
         cap_out[1:-1] = self.v_track[1:]
         special = self.corner_limits
-        rows = [] if special is None else [m for m in range(1, count - 1)
-                                           if special[m] is not None]
-        if rows:
-            v_max = np.array([special[m][0] for m in rows])
-            rows_in = [m - 1 for m in rows]
-            for caps, dirs in ((cap_in, self.directions[rows_in]),
+        if isinstance(special, CornerLimits):
+            rows, v_max = special.rows, special.stack[:, 0]
+        else:
+            rows = np.array([] if special is None else [m for m in range(1, count - 1)
+                                                        if special[m] is not None], dtype=int)
+            v_max = np.array([special[m][0] for m in rows.tolist()])
+        if rows.size:
+            for caps, dirs in ((cap_in, self.directions[rows - 1]),
                                (cap_out, self.directions[rows])):
                 e = np.abs(dirs)
                 used = e > AXIS_COMPONENT_PRECISION
                 limit = np.where(used, v_max / np.where(used, e, 1.0), np.inf).min(axis=1)
-                for m, value in zip(rows, limit.tolist()):
-                    caps[m] = min(caps[m], value)
+                low = np.minimum(np.array(caps)[rows], limit).tolist()
+                for m, value in zip(rows.tolist(), low):
+                    caps[m] = value
         return cap_in, cap_out
+
+
+class CornerLimits:
+    """
+    Path.corner_limits as arrays: a sequence (M) of None or (v_max, a_max, j_max) (D,) each.
+
+    rows: (R,) the waypoints that have limits of their own, increasing;
+    stack: (R, 3, D) their v_max, a_max, j_max.  Indexing gives what the
+    list form holds (views of stack); Path reads the arrays directly.
+    """
+
+    def __init__(self, count, rows, stack):
+        self.rows = np.asarray(rows, dtype=int)
+        self.stack = np.asarray(stack, dtype=float)
+        self._count = count
+        self._where = dict(zip(self.rows.tolist(), range(self.rows.size)))
+
+    def __len__(self):
+        """Return M, the number of waypoints."""
+        return self._count
+
+    def __getitem__(self, m):
+        """Return None or the (v_max, a_max, j_max) in force at waypoint m."""
+        if not -self._count <= m < self._count:
+            raise IndexError(m)
+        r = self._where.get(m % self._count)
+        if r is None:
+            return None
+        v, a, j = self.stack[r]
+        return v, a, j
 
 
 def as_waypoints(waypoints, blend_radii):

@@ -125,7 +125,8 @@ from .blend_laws import law_for
 from .errors import PlanningError
 from .interface import MotionTrajectory
 from .limits import Limits
-from .path import as_budgets, as_waypoints, clamp_radii, group_max, Path, per_input
+from .path import as_budgets, as_waypoints, clamp_radii, CornerLimits, group_max, Path
+from .path import per_input
 from .path import reduce_waypoints
 from .sampling import DENSE_PER_PIECE, peak_ratios
 from .stopping import stop_trajectory, StopTrajectory
@@ -324,7 +325,7 @@ def _true_rates(orientations, kept, radius, zone):
 
 
 def _corner_limits(path, law):
-    """Return the corner limits: a list (M) of None or (v_max, a_max, j_max) (6,) each."""
+    """Return the corner limits: a sequence (M) of None or (v_max, a_max, j_max) (6,) each."""
     m_count = len(path.points)
     out = [None] * m_count
     if not law.blends:
@@ -343,9 +344,7 @@ def _corner_limits(path, law):
     full = np.stack([limits.velocity, limits.acceleration, limits.jerk])
     scaled = np.broadcast_to(full, (rows.size,) + full.shape).copy()
     scaled[:, :, 3:] *= lam[:, :, None]
-    for row, (v, a, j) in zip(rows.tolist(), scaled):
-        out[row + 1] = (v, a, j)
-    return out
+    return CornerLimits(m_count, rows + 1, scaled)
 
 
 class PoseTrajectory(MotionTrajectory):

@@ -394,15 +394,21 @@ def assemble(path, mode, start, end, blends):
     jerks = np.asarray(path.j_track)[:, None] * _SEGMENT_JERK_SIGNS
     rows, kept = phase_cubics_many(table, jerks, start)
     e = path.directions
-    seg = np.zeros((n, _SEGMENT_PHASES, N_COEFFS, dim))
-    seg[:, :, :4] = rows[:, :, :, None] * e[:, None, None, :]
-    seg[:, :, 0] += (path.points[:-1] + e * head[:, None])[:, None, :]
     seg_index = np.broadcast_to(np.arange(n)[:, None], kept.shape)[kept]
     # Segment k is slot 2k, the blend at waypoint m slot 2m - 1: the order of the motion.
     slots = np.concatenate((2 * seg_index, 2 * blends.corners[blends.owner] - 1))
     order = np.argsort(slots, kind='stable')
     durations = np.concatenate((table[kept], blends.durations))[order]
-    coeffs = np.concatenate((seg[kept], blends.coeffs))[order]
+    # Each piece written once, at its place in the motion: the phases of non-zero length only.
+    place = np.empty(order.size, dtype=int)
+    place[order] = np.arange(order.size)
+    coeffs = np.zeros((order.size, N_COEFFS, dim))
+    head_points = path.points[:-1] + e * head[:, None]
+    seg = coeffs[place[:seg_index.size]]
+    seg[:, :4] = rows[kept][:, :, None] * e[seg_index][:, None, :]
+    seg[:, 0] += head_points[seg_index]
+    coeffs[place[:seg_index.size]] = seg
+    coeffs[place[seg_index.size:]] = blends.coeffs
     is_blend = order >= seg_index.size
     indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order].tolist()
     kinds = ['blend' if b else 'segment' for b in is_blend.tolist()]

@@ -34,6 +34,7 @@ import platform
 import sys
 import time
 
+import answer_floor
 import motion
 import nlp
 import node
@@ -247,8 +248,8 @@ def planning_section(times, sample_time, seg):
     return lines
 
 
-def node_section(trips, conversions, streams, busy=None):
-    """Return the Markdown lines of the node section."""
+def node_section(trips, conversions, streams, busy=None, floor_lines=()):
+    """Return the Markdown lines of the node section (floor_lines after the round trips)."""
     runs = max(r.get('run', 1) for r in streams)
     lines = [
         '## Node',
@@ -276,6 +277,8 @@ def node_section(trips, conversions, streams, busy=None):
         '',
     ]
     lines += node.round_trip_table(trips, conversions)
+    if floor_lines:
+        lines += [''] + list(floor_lines)
     lines += [
         '',
         '### Setpoint stream',
@@ -436,29 +439,35 @@ def optimum_section(rows, refs):
 
 #: Where make bench keeps the headline figures of its run, for the next run to compare with.
 LAST_RUN = os.path.join(DOCS, 'bench_last.json')
+#: A timing this many times the previous run's is marked in the comparison.
+REGRESSION = 1.5
 
 
-def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, filename=LAST_RUN):
+def headline_figures(rows=(), refs=(), times=None, seg=None, trips=(), stages=(), streams=(),
+                     floor=None, mode_times=None):
     """
-    Return Markdown lines of this run's headline figures against the previous run's.
+    Return {name: (value, unit)}: the headline figures of whatever parts ran.
 
-    Collects the figures (motion-time ratios, planning times, the per-segment
-    cost, the node's round trips and their stages, the stream's worst p99s),
-    reads the previous run's from filename (JSON, if there is one), then
-    writes this run's there.  Each line: the figure, this run, the previous
-    run and their ratio (this / previous), so a regression shows as a ratio
-    well away from 1 on a figure that is not a timing's noise.
+    rows, refs: the motion-time suite and its NLP references; times, seg:
+    planning time per size and the per-segment cost; trips, stages,
+    streams: the node's round trips, their stages and the stream runs;
+    floor: bench/answer_floor.run's results; mode_times: planning time per
+    mode, 3-D and poses.  A part left out contributes nothing.
     """
     figures = {}
-    for key, value in ({f: r for f, _, r in motion.family_summary(rows)}['all']).items():
-        figures[f'motion {key} (geometric mean)'] = (value[0], '')
-    if refs:
+    if rows:
+        for key, value in ({f: r for f, _, r in motion.family_summary(rows)}['all']).items():
+            figures[f'motion {key} (geometric mean)'] = (value[0], '')
+    if rows and refs:
         for key, value in references.ratios(rows, refs).items():
             figures[f'motion {key} (geometric mean)'] = (value[0], '')
-    for n in sorted(times):
+    for n in sorted(times or {}):
         figures[f'planning {n} waypoints (fast)'] = (times[n], 's')
-    figures['segment profile, ours'] = (seg['ours_us'], 'us')
-    figures['segment profile, Ruckig'] = (seg['ruckig_us'], 'us')
+    for key in sorted(mode_times or {}):
+        figures[f'planning CPU {key}'] = (mode_times[key], 's')
+    if seg:
+        figures['segment profile, ours'] = (seg['ours_us'], 'us')
+        figures['segment profile, Ruckig'] = (seg['ruckig_us'], 'us')
     for trip, stage in zip(trips, stages):
         name = f'round trip {trip["waypoints"]} waypoints'
         figures[f'{name}, median'] = (trip['median'] * 1e3, 'ms')
@@ -467,6 +476,9 @@ def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, fi
             figures[f'{name}, stage {key}'] = (stage[key] * 1e3, 'ms')
     if trips:
         figures['small-request round trip (floor), median'] = (trips[0]['floor'] * 1e3, 'ms')
+    for row in (floor or {}).get('default', {}).get('sizes', ()):
+        for key in ('serialize', 'deserialize'):
+            figures[f'rclpy {key} {row["waypoints"]} waypoints'] = (row[key] * 1e3, 'ms')
     for rate in sorted({r['rate'] for r in streams}):
         sel = [r for r in streams if r['rate'] == rate]
         figures[f'stream {rate:g} Hz, worst p99 delay'] = (
@@ -475,6 +487,19 @@ def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, fi
             max(r['publish'][1] for r in sel) * 1e3, 'ms')
         figures[f'stream {rate:g} Hz, setpoints missing'] = (
             float(sum(r['missing'] for r in sel)), '')
+    return figures
+
+
+def compare_figures(figures, filename=LAST_RUN, save=True):
+    """
+    Return Markdown lines of figures against the previous run's kept in filename.
+
+    Reads the previous run's figures (JSON, if there is one); with save,
+    writes these there for the next run.  Each line: the figure, this run,
+    the previous run and their ratio (this / previous), so a regression
+    shows as a ratio well away from 1 on a figure that is not a timing's
+    noise; a ratio above REGRESSION on a timing is marked.
+    """
     previous, when = {}, None
     try:
         with open(filename, encoding='utf-8') as f:
@@ -482,35 +507,47 @@ def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, fi
         previous, when = saved['figures'], saved.get('date')
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
-    with open(filename, 'w', encoding='utf-8') as f:
-        json.dump({'date': now, 'figures': {k: v for k, (v, _) in figures.items()}}, f,
-                  indent=1, sort_keys=True)
+    if save:
+        now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
+        with open(filename, 'w', encoding='utf-8') as f:
+            json.dump({'date': now, 'load': os.getloadavg()[0],
+                       'figures': {k: v for k, (v, _) in figures.items()}}, f,
+                      indent=1, sort_keys=True)
     lines = ['## Against the previous run', '',
              (f'The previous run: {when} (`{os.path.relpath(filename, ROOT)}`, written at the '
-              'end of every run). Ratio: this run / the previous; timings vary with the load '
-              'of the shared machine, computed figures (motion ratios) do not.')
+              'end of every full run). Ratio: this run / the previous; timings vary with the '
+              'load of the shared machine, computed figures (motion ratios) do not. '
+              f"**slower** marks a timing more than {REGRESSION:g}x the previous run's.")
              if previous else 'No previous run to compare with: this run is the first.', '',
              '| figure | this run | previous run | ratio |', '|---|---:|---:|---:|']
     for key, (value, unit) in figures.items():
-        unit = f' {unit}' if unit else ''
         old = previous.get(key)
         if not isinstance(old, (int, float)):
-            lines.append(f'| {key} | {value:.4g}{unit} | - | - |')
+            lines.append(f'| {key} | {value:.4g}{" " + unit if unit else ""} | - | - |')
             continue
         ratio = f'{value / old:.3f}' if old else ('1' if value == old else '-')
+        if unit in ('s', 'ms', 'us') and old and value / old > REGRESSION:
+            ratio += ' **slower**'
+        unit = f' {unit}' if unit else ''
         lines.append(f'| {key} | {value:.4g}{unit} | {old:.4g}{unit} | {ratio} |')
     return lines
 
 
+def compare_with_previous_run(rows, refs, times, seg, trips, stages, streams, filename=LAST_RUN,
+                              floor=None, mode_times=None):
+    """Return compare_figures of a full run's headline_figures, and keep them in filename."""
+    return compare_figures(headline_figures(rows, refs, times, seg, trips, stages, streams,
+                                            floor, mode_times), filename)
+
+
 def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams, wall,
-                 filename, previous=(), busy=None, mode_times=None):
+                 filename, previous=(), busy=None, mode_times=None, floor_lines=()):
     """
     Write docs/benchmarks.md.
 
     previous: the lines of compare_with_previous_run; busy: node.run's
     stream_while_planning rows; mode_times: bench/planning.py's per-mode
-    planning times, if any.
+    planning times, if any; floor_lines: floor_section's, after the round trips.
     """
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     load = ', '.join(f'{x:.2f}' for x in info['load'])
@@ -544,21 +581,64 @@ def write_report(info, rows, refs, times, sample_time, seg, trips, conversions, 
     lines += planning_section(times, sample_time, seg) + ['']
     if mode_times:
         lines += planning.modes_section(mode_times) + ['']
-    lines += node_section(trips, conversions, streams, busy) + ['']
+    lines += node_section(trips, conversions, streams, busy, floor_lines) + ['']
     lines += list(previous) + ['']
     with open(filename, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines))
 
 
+#: The parts of a run, in order; --parts picks some for a short run.
+PARTS = ('motion', 'planning', 'floor', 'node')
+
+
+def floor_section(floor, trips):
+    """Return the Markdown lines of the answer path's floor (bench/answer_floor.py)."""
+    default = {r['waypoints']: r for r in floor['default']['sizes']}
+    lines = [
+        "### The answer path's floor: rclpy's own conversions",
+        '',
+        "`bench/answer_floor.py`: the node's exact plan-only response for each round-trip "
+        "size (built by the node's own functions, outside any node), converted by "
+        "`rclpy.serialization.serialize_message` (what the node's send pays: the generated "
+        'C `convert_from_py` reading every field through its Python property, then CDR) and '
+        "`deserialize_message` (what the client's take pays: CDR, then `convert_to_py` "
+        "calling every nested message's Python constructor and property setters, ~11 "
+        "messages a point); the generated classes' share timed one call at a time; each "
+        'variant in a process of its own.',
+        '',
+    ]
+    lines += answer_floor.table(floor)
+    lines.append('')
+    for trip in trips:
+        row = default.get(trip['waypoints'])
+        if row is None:
+            continue
+        both = row['serialize'] + row['deserialize']
+        lines.append(
+            f'- {trip["waypoints"]} waypoints: ' "rclpy's two conversions alone take "
+            f'{both * 1e3:.1f} ms, {both / trip["median"]:.0%} of the median round trip '
+            f'({trip["median"] * 1e3:.1f} ms); with the small-request round trip '
+            f'({trip["floor"] * 1e3:.2f} ms) the floor is {(both + trip["floor"]) * 1e3:.1f} ms.')
+    return lines
+
+
 def main(argv=None):
-    """Run all benchmarks, write the report and plots; return 0."""
+    """Run all benchmarks (or --parts of them), write the report and plots; return 0."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--seeds', type=int, default=5, help='random paths per random family')
     parser.add_argument('--calls', type=int, default=100, help='service calls per size')
     parser.add_argument('--repeats', type=int, default=3, help='stream runs per rate')
     parser.add_argument('--nlp-cases', default=','.join(references.NLP_CASES),
                         help='comma-separated suite cases to solve the NLP references for')
+    parser.add_argument('--parts', default=','.join(PARTS),
+                        help='a short run of some of ' + ', '.join(PARTS) + ': compared with '
+                        'the last full run, nothing written')
     args = parser.parse_args(argv)
+    parts = set(args.parts.split(','))
+    if parts - set(PARTS):
+        parser.error(f'unknown parts {sorted(parts - set(PARTS))}; use {", ".join(PARTS)}')
+    if parts != set(PARTS):
+        return short_run(parts, args)
     progress = Progress()
     os.makedirs(DOCS, exist_ok=True)
     info = machine()
@@ -574,16 +654,11 @@ def main(argv=None):
     motion.plot(rows, os.path.join(DOCS, 'motion_times.png'))
     print('\n'.join(motion.summary_table(rows)), flush=True)
 
-    progress('planning time against waypoints')
-    results = planning.main(['--sizes', ','.join(str(n) for n in SIZES)])
-    times = {n: results[n] for n in SIZES}
+    times, sample_time, mode_times, seg = planning_part(progress)
     plot_planning(times, os.path.join(DOCS, 'planning_time.png'))
-    progress('planning time per mode, 3-D paths and poses')
-    mode_times = planning.compare_modes()['new']
-    progress('per-segment cost against Ruckig')
-    seg = planning.segment_cost(repeat=5)
-    progress(f'  segment_profile {seg["ours_us"]:.2f} us, Ruckig {seg["ruckig_us"]:.2f} us '
-             f'per segment (ratio {seg["ratio"]:.1f})')
+    progress("the answer path's floor (rclpy's conversions of the exact responses)")
+    floor = answer_floor.run()
+    print('\n'.join(answer_floor.table(floor)), flush=True)
 
     progress('node: service round trip and setpoint stream')
     busy = []
@@ -592,12 +667,50 @@ def main(argv=None):
     node.plot(streams, os.path.join(DOCS, 'stream_interarrival.png'))
 
     report = os.path.join(DOCS, 'benchmarks.md')
-    previous = compare_with_previous_run(rows, refs, times, seg, trips, conversions, streams)
-    write_report(info, rows, refs, times, results['sample'], seg, trips, conversions, streams,
-                 time.monotonic() - progress.start, report, previous, busy, mode_times)
+    previous = compare_with_previous_run(rows, refs, times, seg, trips, conversions, streams,
+                                         floor=floor, mode_times=mode_times)
+    write_report(info, rows, refs, times, sample_time, seg, trips, conversions, streams,
+                 time.monotonic() - progress.start, report, previous, busy, mode_times,
+                 floor_section(floor, trips))
     print('\n'.join(previous), flush=True)
     print('\n'.join(summary_section(rows, refs, times, seg, trips, streams)), flush=True)
     progress(f'wrote {os.path.relpath(report, ROOT)} and docs/*.png')
+    return 0
+
+
+def planning_part(progress):
+    """Return (times per size, sampling time, mode_times, seg): the planning benchmarks."""
+    progress('planning time against waypoints')
+    results = planning.main(['--sizes', ','.join(str(n) for n in SIZES)])
+    times = {n: results[n] for n in SIZES}
+    progress('planning time per mode, 3-D paths and poses')
+    mode_times = planning.compare_modes()['new']
+    progress('per-segment cost against Ruckig')
+    seg = planning.segment_cost(repeat=5)
+    progress(f'  segment_profile {seg["ours_us"]:.2f} us, Ruckig {seg["ruckig_us"]:.2f} us '
+             f'per segment (ratio {seg["ratio"]:.1f})')
+    return times, results['sample'], mode_times, seg
+
+
+def short_run(parts, args):
+    """Run only parts; print their figures against the last full run's; write nothing."""
+    progress = Progress()
+    found = {}
+    if 'motion' in parts:
+        progress('motion-time suite (our modes, Ruckig stop-and-go, TOPP-RA), no NLP')
+        found['rows'] = motion.run(args.seeds, progress=progress)
+    if 'planning' in parts:
+        found['times'], _, found['mode_times'], found['seg'] = planning_part(progress)
+    if 'floor' in parts:
+        progress("the answer path's floor")
+        found['floor'] = answer_floor.run()
+    if 'node' in parts:
+        progress('node: service round trip and setpoint stream')
+        found['trips'], found['stages'], found['streams'] = node.run(
+            args.calls, repeats=args.repeats, progress=progress)
+    lines = compare_figures(headline_figures(**found), save=False)
+    print(f'load average {os.getloadavg()[0]:.1f}; parts: {", ".join(sorted(parts))}')
+    print('\n'.join(lines), flush=True)
     return 0
 
 

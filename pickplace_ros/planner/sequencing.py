@@ -404,7 +404,7 @@ def assemble(path, mode, start, end, blends):
     place[order] = np.arange(order.size)
     coeffs = np.zeros((order.size, N_COEFFS, dim))
     head_points = path.points[:-1] + e * head[:, None]
-    seg = coeffs[place[:seg_index.size]]
+    seg = np.zeros((seg_index.size, N_COEFFS, dim))
     seg[:, :4] = rows[kept][:, :, None] * e[seg_index][:, None, :]
     seg[:, 0] += head_points[seg_index]
     coeffs[place[:seg_index.size]] = seg

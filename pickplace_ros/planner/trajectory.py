@@ -94,11 +94,22 @@ class PieceBuilder:
         return np.array(self._dur), coeffs, self._kinds, self._indices
 
 
-def derivative_coeffs(coeffs):
-    """Return the coefficients of the first derivative, same shape (P, 7, D)."""
-    out = np.zeros_like(coeffs)
-    out[:, :-1] = coeffs[:, 1:] * _DERIV[None, :, None]
-    return out
+def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
+    """
+    Return the coefficients of the first derivative, same shape (P, 7, D).
+
+    degree: a bound of the pieces' degree (coefficients above it are zero,
+    and so are the derivative's from degree on, not computed).  Each row of
+    a piece's coefficients is contiguous in memory, so the product runs
+    over one contiguous block per piece.
+    """
+    count, size, dim = coeffs.shape
+    flat = np.ascontiguousarray(coeffs).reshape(count, size * dim)
+    out = np.empty((count, size * dim))
+    keep = max(0, min(degree, size - 1)) * dim
+    np.multiply(flat[:, dim:dim + keep], np.repeat(_DERIV[:keep // dim], dim), out=out[:, :keep])
+    out[:, keep:] = 0.0
+    return out.reshape(count, size, dim)
 
 
 def _horner(coeffs, tau):
@@ -132,8 +143,9 @@ class Trajectory(MotionTrajectory):
                  limits: Limits, mode: str) -> None:
         self._dur = np.asarray(durations, dtype=float)
         self._c = [np.asarray(coeffs, dtype=float)]
-        for _ in range(3):
-            self._c.append(derivative_coeffs(self._c[-1]))
+        for k in range(3):
+            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
+            self._c.append(derivative_coeffs(self._c[-1], N_COEFFS - 1 - k))
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)

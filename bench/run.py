@@ -633,6 +633,8 @@ def main(argv=None):
     parser.add_argument('--parts', default=','.join(PARTS),
                         help='a short run of some of ' + ', '.join(PARTS) + ': compared with '
                         'the last full run, nothing written')
+    parser.add_argument('--floor-sizes', default=','.join(map(str, answer_floor.SIZES)),
+                        help="waypoints of the floor part's responses (short runs)")
     args = parser.parse_args(argv)
     parts = set(args.parts.split(','))
     if parts - set(PARTS):
@@ -703,7 +705,7 @@ def short_run(parts, args):
         found['times'], _, found['mode_times'], found['seg'] = planning_part(progress)
     if 'floor' in parts:
         progress("the answer path's floor")
-        found['floor'] = answer_floor.run()
+        found['floor'] = answer_floor.run(tuple(int(n) for n in args.floor_sizes.split(',')))
     if 'node' in parts:
         progress('node: service round trip and setpoint stream')
         found['trips'], found['stages'], found['streams'] = node.run(

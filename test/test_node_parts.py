@@ -73,7 +73,7 @@ def reason(name, value):
     ('max_queued_goals', 0, 0),
     ('max_queued_goals', 1000, 1000),
     ('joint_name', 'tool0', 'tool0'),
-    ('frame_id', '', ''),
+    ('frame_id', 'base_link', 'base_link'),
 ])
 def test_accepted_values(name, value, expected):
     got, why = check_parameter(name, value, PARAMETERS[name])
@@ -96,6 +96,7 @@ def test_accepted_values(name, value, expected):
     ('max_queued_goals', 1001, ['range']),
     ('blend_mode', 'FAST', ["'FAST'", ', '.join(MODES)]),
     ('frame_id', 5, ['string']),
+    ('frame_id', '', ['frame_id', 'empty']),
     ('joint_name', '', ['empty']),
     ('blend_mode', 'x' * 1000, ['1000 characters']),
 ])

@@ -196,18 +196,6 @@ class Corners:
             False]
         self.each = _CornerList(self)
 
-    def corner(self, m):
-        """Return the scalar :class:`Corner` at waypoint m (1 <= m <= M - 2)."""
-        r = m - 1
-        corner = Corner.__new__(Corner)
-        corner.e1, corner.e2 = self.e1[r], self.e2[r]
-        corner.eps_in, corner.eps_out = float(self.eps_in[r]), float(self.eps_out[r])
-        # Corner's axis table from lists (the same values as Corner() computes, built faster).
-        columns = (self.e1[r], self.e2[r], np.abs(self.e1[r]), np.abs(self.e2[r]),
-                   self.inv_a[r], self.inv_j[r])
-        corner._axes = list(zip(*(c.tolist() for c in columns)))
-        return corner
-
     def _search_out(self, rows, v_in):
         """Return the _SpeedSearch of v_out at the corners in rows (R,), v_in (R,) fixed."""
         e1, e2 = self.e1[rows], self.e2[rows]
@@ -348,8 +336,20 @@ class _CornerList:
             raise IndexError(m)
         made = self._made.get(m)
         if made is None:
-            made = self._made[m] = self._corners.corner(m)
+            made = self._made[m] = self._corner(m)
         return made
+
+    def _corner(self, m):
+        """Return a new scalar Corner at waypoint m (1 <= m <= M - 2) of the Corners."""
+        every, r = self._corners, m - 1
+        corner = Corner.__new__(Corner)
+        corner.e1, corner.e2 = every.e1[r], every.e2[r]
+        corner.eps_in, corner.eps_out = float(every.eps_in[r]), float(every.eps_out[r])
+        # Corner's axis table from lists (the same values as Corner() computes, built faster).
+        columns = (every.e1[r], every.e2[r], np.abs(every.e1[r]), np.abs(every.e2[r]),
+                   every.inv_a[r], every.inv_j[r])
+        corner._axes = list(zip(*(c.tolist() for c in columns)))
+        return corner
 
 
 class _SpeedSearch:

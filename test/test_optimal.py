@@ -26,8 +26,10 @@ import os
 
 import numpy as np
 from pickplace_ros.cli import load_problem
-from pickplace_ros.planner import Limits, optimal, phase_lp, plan, plan_poses
+from pickplace_ros.planner import (Limits, lp_solver, optimal, phase_lp, phase_motion, plan,
+                                   plan_poses)
 import pytest
+from scipy import sparse
 import trajcheck
 
 EXAMPLES = os.path.join(os.path.dirname(__file__), '..', 'config', 'examples')
@@ -277,3 +279,95 @@ def test_cruise_separates_the_path_at_no_cost(monkeypatch):
     assert found[-1] == [] and uncut.fallback is None
     assert cut.duration <= uncut.duration * (1 + 1e-3)
     assert cut.duration < 0.95 * fast.duration
+
+
+def test_warm_start_gives_the_cold_answer(monkeypatch):
+    """
+    An LP started from the last optimal basis finds what a cold start finds, in fewer iterations.
+
+    The zig-zag's last LP at 2 % longer durations is solved three ways: from
+    the basis of its solve at the optimum's (as the planner's iterates do),
+    from scratch by the direct binding, and by scipy's milp.  All three hold
+    every row; the warm start needs a fraction of the cold start's simplex
+    iterations (a count, not a time).
+    """
+    lp, h_opt = _zigzag_lps(monkeypatch)
+    h = 1.02 * h_opt
+    counts = {}
+    answers = {}
+    for how in ('warm', 'cold', 'milp'):
+        lp._basis = None
+        if how == 'warm':
+            assert lp.solve_fixed(h_opt) is not None
+        monkeypatch.setattr(lp_solver, 'DIRECT', how != 'milp')
+        before = lp_solver.COUNTS['iterations']
+        answers[how] = lp.solve_fixed(h)
+        counts[how] = lp_solver.COUNTS['iterations'] - before
+        assert answers[how] is not None and lp.holds(h, answers[how]), how
+    assert counts['milp'] == 0 and counts['cold'] > 0
+    assert counts['warm'] <= 0.5 * counts['cold'], counts
+
+
+def test_basis_carries_over_to_more_rows():
+    """A basis on rows {0, 2} starts an LP on rows {0, 1, 2} (the new row basic), not on {0}."""
+    cost = np.array([1.0, 1.0])
+    A = sparse.csr_array([[1.0, 1.0], [1.0, -1.0], [1.0, 0.0]])
+    lo, hi = np.array([1.0, -5.0, 0.2]), np.array([np.inf, 5.0, np.inf])
+    lb, ub = np.zeros(2), np.full(2, 10.0)
+    x, basis = lp_solver.solve(cost, A[[0, 2]], lo[[0, 2]], hi[[0, 2]], lb, ub, 100, [0, 2])
+    assert x is not None and x.sum() == pytest.approx(1.0)
+    start = basis.on(np.array([0, 1, 2]), 2)
+    assert start is not None
+    assert start.row_status[1] == lp_solver._core.HighsBasisStatus.kBasic
+    x2, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100, [0, 1, 2], basis)
+    assert x2 is not None and x2.sum() == pytest.approx(1.0) and x2[0] >= 0.2 - 1e-9
+    # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
+    assert basis.on(np.array([2]), 2) is None
+    assert basis.on(np.array([0, 2]), 3) is None
+
+
+def test_zigzag_plan_takes_few_lps():
+    """
+    The zig-zag's plan takes 14 LPs and about 1,900 simplex iterations (counts, not times).
+
+    Checked one by one from the fast plan's durations it took 33 LPs; the
+    leap (unchecked first steps) and warm starts cut both.  Bounds with room.
+    """
+    before = dict(lp_solver.COUNTS)
+    _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    lps = lp_solver.COUNTS['lps'] - before['lps']
+    iterations = lp_solver.COUNTS['iterations'] - before['iterations']
+    assert 0 < lps <= 20 and iterations <= 3000, (lps, iterations)
+
+
+def test_milp_fallback_plans_the_same(monkeypatch):
+    """Without scipy's HiGHS binding (milp, cold starts) the zig-zag plans alike, checked."""
+    fast, direct = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    monkeypatch.setattr(lp_solver, 'DIRECT', False)
+    _, cold = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
+    assert cold.duration == pytest.approx(direct.duration, rel=2e-3)
+
+
+def test_repair_with_two_live_steps_is_exact():
+    """
+    A phase left with two non-zero steps (the LP shrank the rest) still meets its end exactly.
+
+    Found by the soak (seed 3940, 4 axes): a segment of 8 groups, 6 at zero
+    length, was repaired by a 3 x 2 least-squares fit and jumped 6.4 um into
+    its blend.  Split steps give the repair its three unknowns; the repair
+    itself now refuses a fit that misses.
+    """
+    rng = np.random.default_rng(3940)
+    steps = np.array([0.0, 0.0, 0.0, 9.47e-3, 0.0, 9.47e-3])
+    jerk = rng.normal(0.0, 50.0, (6, 1))
+    start = np.array([[0.0], [0.3], [1.0]])
+    target = phase_motion.integrate(start, steps, jerk)[-1] + np.array([[8e-6], [8e-8], [2e-10]])
+    with pytest.raises(ArithmeticError):
+        phase_motion.repair(start, target, steps, jerk)
+    fine_steps, fine_jerk = phase_motion.refine(steps, jerk)
+    assert fine_steps.sum() == pytest.approx(steps.sum(), rel=1e-15)
+    assert np.allclose(phase_motion.integrate(start, fine_steps, fine_jerk)[-1],
+                       phase_motion.integrate(start, steps, jerk)[-1], rtol=0.0, atol=1e-15)
+    fixed = phase_motion.repair(start, target, fine_steps, fine_jerk)
+    end = phase_motion.integrate(start, fine_steps, fixed)[-1]
+    assert np.allclose(end, target, rtol=0.0, atol=1e-14)

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A jerk-limited stop: a time-scaling of the rest of a plan, else a per-axis brake.
+A jerk-limited stop: along the path (a path brake or a time-scaling), else a per-axis brake.
 
 Stopping a running trajectory x(t) at t_stop must keep the position,
 velocity and acceleration continuous (the controller follows the setpoints),
@@ -49,20 +49,32 @@ paths (waypoints millimetres apart) these phases recur every few
 milliseconds and no braking start exists.  The search tries MAX_STARTS
 starts and MAX_BRAKING s of braking at most.
 
+The brake re-planned along the path (:mod:`~pickplace_ros.planner.path_brake`)
+lifts the S-curve's rigidity: a path speed of any shape, from a phase-plane
+LP over the remaining path, which follows the plan through the phases where
+braking cannot start and brakes between them.  It is tried first (unless
+the plan's own rest is already as early as the per-axis brake's, which no
+stop can beat), and its rest bounds the time-scaling search after it; the
+earlier rest of the two is kept (method 'path-brake' or 'time-scaling').
+
 The fallback that always exists: every axis braked from its state at
 t_stop by its own time-optimal jerk-limited profile
 (:mod:`~pickplace_ros.planner.braking`), which keeps every per-axis limit
-from any state within them but leaves the path.  The stop is the
-time-scaling (or the plan's own next rest) if it rests within
+from any state within them but leaves the path.  The stop is the path
+brake, the time-scaling (or the plan's own next rest) if one rests within
 PATH_PREFERENCE times the brake's time of t_stop, else the brake; the
 result says which (``method``), when it rests (``rest_time``) and how far
 the brake may stray from the remaining path (``path_deviation``, an upper
-bound from samples, see :func:`path_deviation`).
+bound from samples, see :func:`path_deviation`; 0.0 along the path).  The
+per-axis brake is left for the stops where the LP finds no rest within its
+horizon (4 brake durations) or the dense check rejects its result at every
+margin.
 
 The dense check evaluates y', y'', y''' analytically (from the plan's own
-derivatives) at CHECK_RATE samples per second of braking, at the S-curve's
-phase changes (both sides) and where sigma crosses a piece boundary of the
-plan (both sides), and accepts a peak of at most (1 + LIMIT_SLACK) times
+derivatives) at CHECK_RATE samples per second of braking, CHECKS_PER_PHASE
+inside every phase of the curve, at its phase changes (both sides, the plan
+read on the same side) and where sigma crosses a piece boundary of the plan
+(both sides), and accepts a peak of at most (1 + LIMIT_SLACK) times
 each limit (the plan's own values at its limits carry rounding of that
 order).
 
@@ -88,11 +100,16 @@ import numpy as np
 from .braking import Brake
 from .interface import first_of, MotionTrajectory
 from .kernel import phase_cubics, ramp_phases, ramp_time
+from .path_brake import path_brake
 from .tolerances import (DIVISOR_FLOOR, LEFT_SIDE_PRECISION, LIMIT_SLACK, REST_PRECISION,
                          STOP_SCALE_PRECISION, STOP_SPEED_PRECISION)
 
 #: Samples per second of braking in the dense limit check of the result (Hz).
 CHECK_RATE = 5000.0
+#: Bisection steps for the slowest S-curve within a budget (on its closed-form duration).
+BUDGET_STEPS = 40
+#: Samples inside every phase of a braking curve in the dense check, besides the rate's.
+CHECKS_PER_PHASE = 8
 #: Samples per second in the checks while searching (Hz); the result is checked at CHECK_RATE.
 SEARCH_RATE = 1000.0
 #: The largest scale tried, lambda (A0, J0): a plan that is slowing down by
@@ -108,6 +125,9 @@ MAX_BRAKING = 3.0
 #: A stop along the path is kept if it rests within this many times the per-axis brake's
 #: time (from t_stop): staying on the path (no deviation) is worth a somewhat longer stop.
 PATH_PREFERENCE = 10.0
+#: The path brake is tried where the best time-scaling rests later than the per-axis
+#: brake's time (a lower bound of every stop) by more than this fraction of it.
+PATH_BRAKE_GAIN = 0.01
 #: Samples of the brake and of the plan in the deviation measure (see path_deviation).
 DEVIATION_SAMPLES = 801
 #: The part of the remaining plan the brake is compared with, in brake durations from t_stop.
@@ -187,6 +207,7 @@ class _Problem:
 
     def __init__(self, traj, limits, rate):
         self.traj = traj
+        self.limits = limits
         self.vmax = np.asarray(limits.velocity, dtype=float)
         self.amax = np.asarray(limits.acceleration, dtype=float)
         self.jmax = np.asarray(limits.jerk, dtype=float)
@@ -210,15 +231,20 @@ class _Problem:
         the plan's piece boundaries crossed).
         """
         n = max(2, int(math.ceil(curve.duration * rate)) + 1)
-        tau = np.linspace(0.0, curve.duration, n)
+        # And CHECKS_PER_PHASE inside every phase of the curve: a short stop (a path brake from
+        # near rest lasts ~1 ms) would otherwise be checked at a handful of points only.
+        inside = (np.arange(1, CHECKS_PER_PHASE + 1) / (CHECKS_PER_PHASE + 1.0))[None, :]
+        tau = np.union1d(np.linspace(0.0, curve.duration, n),
+                         (curve.starts[:, None] + curve.durations[:, None] * inside).ravel())
         grid = curve.state(tau)
         sigma_grid = t_b + grid[0]
         points = [(sigma_grid,) + grid[1:]]
-        # Both sides of the S-curve's own phase changes (s'' jumps there).
+        # Both sides of the curve's own phase changes (s'' jumps there), the plan read on the
+        # same side (a path brake's phase changes include the plan's boundaries).
         inner = curve.starts[1:]
         for side in ('left', 'right'):
             sig, s, ds, dds = curve.state(inner, side)
-            points.append((t_b + sig, s, ds, dds))
+            points.append((_left(t_b + sig) if side == 'left' else t_b + sig, s, ds, dds))
         # Where sigma crosses a piece boundary of the plan, both sides.
         crossed = self.bounds[(self.bounds > t_b) & (self.bounds < sigma_grid[-1])]
         left = None
@@ -229,7 +255,7 @@ class _Problem:
             tau_c = tau_c - (t_b + sig - crossed) / np.maximum(s, DIVISOR_FLOOR)
             _, s, ds, dds = curve.state(tau_c)
             points.append((crossed, s, ds, dds))
-            left = (_left(crossed), s, ds, dds)
+            left = (_left(crossed),) + curve.state(tau_c, 'left')[1:]
         return points, left
 
     def feasible(self, t_b, curve, rate):
@@ -288,21 +314,39 @@ class _Problem:
             return None
         search = min(SEARCH_RATE, self.rate)
 
+        def slowest(lo, hi):
+            """Return the least scale in [lo, hi] braking within the budget (duration(hi) < it)."""
+            for _ in range(BUDGET_STEPS):
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if duration(mid) < budget else (mid, hi)
+            return hi
+
         def descend(lam, rate, divisor):
-            """Return (curve, lam): the first scale from lam down (/ divisor) feasible at rate."""
+            """
+            Return (curve, lam, above): the first scale from lam down feasible at rate.
+
+            Divided by divisor each time, but never below the slowest scale
+            within the budget (a stop along the path found first makes the
+            budget tight: halving would jump past it); above: the last
+            infeasible scale (None if lam itself is feasible).
+            """
+            above = None
             while True:
                 curve = SCurve(lam * a0, lam * j0)
                 if curve.duration >= budget:
-                    return None, lam
+                    return None, lam, above
                 if self.feasible(t_b, curve, rate):
-                    return curve, lam
-                lam /= divisor
+                    return curve, lam, above
+                above, lam = lam, lam / divisor
+                if duration(lam) >= budget:
+                    lam = slowest(lam, above)
+                    if lam >= above:
+                        return None, lam, above
 
-        # Halve lambda until the limits hold (or braking gets too long) ...
-        curve, lam = descend(lam_hi, search, 2.0)
+        # Divide lambda until the limits hold (or braking gets too long) ...
+        curve, lam, above = descend(lam_hi, search, 2.0)
         if curve is None:
             return None
-        above = None if lam == lam_hi else 2.0 * lam
         # ... then close in on the largest feasible lambda between lam and above ...
         while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)
@@ -421,9 +465,10 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
     piece_boundaries, limits); t_stop in s on traj's time base (clipped to
     [0, duration]); limits: the Limits to keep (default traj.limits; for a
     pose plan on x, y, z and the true angular rates); rate: samples per
-    second of the dense limit check (Hz).  Along the path (a time-scaling)
-    where one rests within PATH_PREFERENCE times the per-axis brake's time,
-    else by that brake (see the module docstring).
+    second of the dense limit check (Hz).  Along the path (a path brake or
+    a time-scaling, the earlier rest) where one rests within PATH_PREFERENCE
+    times the per-axis brake's time, else by that brake (see the module
+    docstring).
     """
     limits = traj.limits if limits is None else limits
     duration = float(traj.duration)
@@ -435,20 +480,29 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
     brake = Brake(position[0], None if orientation is None else orientation[0], xv[0], xa[0],
                   limits)
     # The plan's own next rest (its end, or a waypoint of the stop mode) is a stop along the
-    # path; look for an earlier one, braking from one of the first MAX_STARTS starts.
+    # path; look for an earlier one: first the brake along the path (path_brake.py), unless
+    # that rest is already as early as the per-axis brake's (which no stop within the limits
+    # can beat: each axis is time-optimal), then a time-scaling braking from one of the first
+    # MAX_STARTS starts (the best rest so far bounds its search).
     deadline = t_stop + min(MAX_BRAKING, PATH_PREFERENCE * brake.duration)
     later = problem.bounds[(problem.bounds > t_stop) & (problem.bounds < duration)]
     starts = np.concatenate(([t_stop], later))
     best_rest = problem.first_rest(starts)
-    best_start, best_curve = best_rest, None
+    best_start, best_curve, method = best_rest, None, None
+    if best_rest > t_stop + brake.duration * (1.0 + PATH_BRAKE_GAIN):
+        curve = path_brake(problem, t_stop, min(best_rest, deadline) - t_stop, brake.duration)
+        if curve is not None:
+            best_rest, best_start, best_curve = t_stop + curve.duration, t_stop, curve
+            method = 'path-brake'
     for t_b in starts[:MAX_STARTS].tolist():
         if t_b >= min(best_rest, deadline):
             break
         curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b)
         if curve is not None and t_b + curve.duration < best_rest:
             best_rest, best_start, best_curve = t_b + curve.duration, t_b, curve
+            method = None
     if best_rest <= deadline:
-        return StopTrajectory(traj, t_stop, best_start, best_curve, limits)
+        return StopTrajectory(traj, t_stop, best_start, best_curve, limits, method=method)
     return StopTrajectory(traj, t_stop, t_stop, None, limits, brake=brake,
                           deviation=path_deviation(traj, t_stop, brake, limits))
 
@@ -481,8 +535,10 @@ class StopTrajectory(MotionTrajectory):
     PoseSample with sample_uniform giving (t, PoseSample)):
 
     - method: 'time-scaling' (the plan's path, time-scaled to rest, or the
-      plan's own next rest) or 'brake' (every axis braked by its own
-      jerk-limited profile from t_stop, :mod:`~pickplace_ros.planner.braking`).
+      plan's own next rest), 'path-brake' (the path re-timed from t_stop by
+      the LP of :mod:`~pickplace_ros.planner.path_brake`; curve is then its
+      PathCurve) or 'brake' (every axis braked by its own jerk-limited
+      profile from t_stop, :mod:`~pickplace_ros.planner.braking`).
     - duration, rest_time: time of rest in s (from the plan's t = 0).
     - path_deviation: an upper bound of the distance of the braking
       positions from the planned path, in the linear axes' units (m for
@@ -502,13 +558,13 @@ class StopTrajectory(MotionTrajectory):
     """
 
     def __init__(self, original, t_stop, brake_start, curve, limits=None, brake=None,
-                 deviation=0.0):
+                 deviation=0.0, method=None):
         self.original = original
         self.t_stop = float(t_stop)
         self.brake_start = float(brake_start)
         self.curve = curve
         self.brake = brake
-        self.method = 'time-scaling' if brake is None else 'brake'
+        self.method = method or ('time-scaling' if brake is None else 'brake')
         self.path_deviation = float(deviation)
         self.limits = original.limits if limits is None else limits
         self.mode = original.mode

@@ -94,11 +94,22 @@ class PieceBuilder:
         return np.array(self._dur), coeffs, self._kinds, self._indices
 
 
-def derivative_coeffs(coeffs):
-    """Return the coefficients of the first derivative, same shape (P, 7, D)."""
-    out = np.zeros_like(coeffs)
-    out[:, :-1] = coeffs[:, 1:] * _DERIV[None, :, None]
-    return out
+def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
+    """
+    Return the coefficients of the first derivative, same shape (P, 7, D).
+
+    degree: a bound of the pieces' degree (coefficients above it are zero,
+    and so are the derivative's from degree on, not computed).  Each row of
+    a piece's coefficients is contiguous in memory, so the product runs
+    over one contiguous block per piece.
+    """
+    count, size, dim = coeffs.shape
+    flat = np.ascontiguousarray(coeffs).reshape(count, size * dim)
+    out = np.empty((count, size * dim))
+    keep = max(0, min(degree, size - 1)) * dim
+    np.multiply(flat[:, dim:dim + keep], np.repeat(_DERIV[:keep // dim], dim), out=out[:, :keep])
+    out[:, keep:] = 0.0
+    return out.reshape(count, size, dim)
 
 
 def _horner(coeffs, tau):
@@ -132,8 +143,9 @@ class Trajectory(MotionTrajectory):
                  limits: Limits, mode: str) -> None:
         self._dur = np.asarray(durations, dtype=float)
         self._c = [np.asarray(coeffs, dtype=float)]
-        for _ in range(3):
-            self._c.append(derivative_coeffs(self._c[-1]))
+        for k in range(3):
+            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
+            self._c.append(derivative_coeffs(self._c[-1], N_COEFFS - 1 - k))
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
@@ -155,13 +167,19 @@ class Trajectory(MotionTrajectory):
         return np.append(self._t0, self.duration)
 
     def _group_intervals(self):
-        out = []
-        for kind, index, t0, d in zip(self._kinds, self._indices, self._t0, self._dur):
-            if out and out[-1][0] == kind and out[-1][1] == index:
-                out[-1][3] = t0 + d
-            else:
-                out.append([kind, index, t0, t0 + d])
-        return [tuple(item) for item in out]
+        """Return the intervals: runs of consecutive pieces of the same kind and index."""
+        count = self._dur.size
+        if count == 0:
+            return []
+        kinds = np.array(self._kinds)
+        indices = np.array(self._indices)
+        new = np.flatnonzero(np.concatenate((
+            [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
+        last = np.append(new[1:] - 1, count - 1)
+        # A run ends where its last piece does: that piece's start plus its duration.
+        ends = (self._t0[last] + self._dur[last]).tolist()
+        return [(self._kinds[q], self._indices[q], t0, t1)
+                for q, t0, t1 in zip(new.tolist(), self._t0[new].tolist(), ends)]
 
     def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """

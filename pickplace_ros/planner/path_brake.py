@@ -65,24 +65,27 @@ limit, re-planned with limits reduced by MARGINS.
 """
 
 import math
-import warnings
 
 import numpy as np
 from scipy import sparse
-from scipy.optimize import Bounds, LinearConstraint, milp
 
+from . import lp_solver
 from .braking import axis_brakes
 from .tolerances import LEFT_SIDE_PRECISION
 
-#: Uniform grid intervals over the horizon (the plan's piece boundaries are added).
+#: Uniform grid intervals over the horizon (the plan's piece boundaries are added as knots).
 GRID_INTERVALS = 50
+#: Knots are at least this fraction of the uniform grid's step apart: over a shorter
+#: interval the quintic of the LP's (s, s', s'') at its ends swings wildly (a 10 us piece of
+#: the plan gave s'' +-3000 / s^2 and 6 times the jerk limit).
+KNOT_GAP = 0.1
 #: Horizons of the LP in the per-axis brake's durations (plan time from t_stop), tried in
 #: turn while it finds no rest within (waiting out phases where braking cannot start).
 HORIZONS = (1.5, 4.0)
 #: Where in each interval the limits are rows (fractions; 1.0 on the left of the next knot).
 FRACTIONS = (0.0, 1.0)
 #: Linearisations of the jerk rows (each LP's b the next one's b_bar).
-ITERATIONS = 2
+ITERATIONS = 4
 #: The jerk rows' b_bar is floored here (J / sqrt(b_bar) at most 1000 J).
 B_FLOOR = 1e-6
 #: The tail starts at the last knot before s falls to this (s' small enough for its limits).
@@ -93,10 +96,9 @@ TAIL_SHARE = 0.5
 MARGINS = (0.999, 0.9, 0.75)
 #: Newton steps on a Hermite piece's duration (from length / mean speed).
 HERMITE_NEWTON = 8
-# HiGHS status 0: optimal.  Tight feasibility: a row at its limit is one the stop keeps
-# (LIMIT_SLACK is 1e-9); milp passes HiGHS's options on.
-_OPTIMAL = 0
-_OPTIONS = {'primal_feasibility_tolerance': 1e-10, 'dual_feasibility_tolerance': 1e-7}
+#: Simplex iterations an LP may take (a count, not a time: the result does not depend on
+#: the machine's load); a cold LP here takes a few hundred, a warm one tens.
+SIMPLEX_LIMIT = 20000
 #: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
 FOLLOW_PRECISION = 1e-5
 
@@ -108,10 +110,17 @@ class PathCurve:
     durations: (P,) s, coeffs: (P, 6) per piece s(u) = sum c_n u^n (u in s
     from the piece start).  Same interface as the S-curve of
     :mod:`.stopping`: starts (P,) s, duration s, distance (sigma(T) -
-    sigma(0), s) and state(tau, side).
+    sigma(0), s), state(tau, side) and along(t_b, tau, side).
+
+    knots: (H + 1,) the plan times (s, absolute) where the first H pieces
+    start and end (the LP's knots, among them plan boundaries), or None.
+    Those pieces start at sigma = knots[i] exactly, and along() reads the
+    plan inside [knots[i], knots[i + 1]) for piece i: the plan's piece on
+    the same side of a boundary as the curve's, whatever the rounding
+    (the plan's jerk and s'' may both jump there).  plan_knots: knots[1:-1].
     """
 
-    def __init__(self, durations, coeffs):
+    def __init__(self, durations, coeffs, knots=None):
         self.durations = np.asarray(durations, dtype=float)
         self._c = np.asarray(coeffs, dtype=float)
         self.starts = np.concatenate(([0.0], np.cumsum(self.durations)[:-1]))
@@ -119,13 +128,26 @@ class PathCurve:
         self._ic = self._c / np.arange(1, self._c.shape[1] + 1)    # of the integral / u
         lengths = self.durations * _horner(self._ic, self.durations)
         self._sigma0 = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
-        self.distance = float(lengths.sum())
+        count = self.durations.size
+        self._lo = np.full(count, -np.inf)
+        self._hi = np.full(count, np.inf)
+        self.plan_knots = np.zeros(0)
+        if knots is not None and len(knots) > 1:
+            knots = np.asarray(knots, dtype=float)
+            held = len(knots) - 1
+            self._lo[:held] = knots[:-1]
+            self._hi[:held] = np.nextafter(knots[1:], -np.inf)
+            self.plan_knots = knots[1:-1]
+            # Sigma at those piece starts from the knots (not the sum of the Hermite lengths,
+            # each exact to 1e-12 only), the pieces after continuing from the last knot.
+            self._sigma0[:held] = knots[:-1] - knots[0]
+            self._sigma0[held:] = (knots[-1] - knots[0]
+                                   + np.concatenate(([0.0], np.cumsum(lengths[held:])[:-1])))
+        self.distance = float(self._sigma0[-1] + lengths[-1]) if count else 0.0
 
     def state(self, tau, side='right'):
         """Return (sigma - sigma(0), s, s', s'') at times tau (K,) s; shapes (K,)."""
-        tau = np.clip(np.asarray(tau, dtype=float), 0.0, self.duration)
-        idx = np.clip(np.searchsorted(self.starts, tau, side=side) - 1, 0, self.starts.size - 1)
-        u = np.clip(tau - self.starts[idx], 0.0, self.durations[idx])
+        idx, u = self._locate(tau, side)
         c = self._c[idx]
         n = np.arange(c.shape[1])
         sigma = self._sigma0[idx] + u * _horner(self._ic[idx], u)
@@ -133,6 +155,18 @@ class PathCurve:
         ds = _horner(c[:, 1:] * n[1:], u)
         dds = _horner(c[:, 2:] * (n[2:] * n[1:-1]), u)
         return sigma, s, ds, dds
+
+    def along(self, t_b, tau, side='right'):
+        """Return (sigma (K,) plan time s, s, s', s'') at tau (K,) s of braking from t_b."""
+        sigma, s, ds, dds = self.state(tau, side)
+        idx = self._locate(tau, side)[0]
+        return np.clip(t_b + sigma, self._lo[idx], self._hi[idx]), s, ds, dds
+
+    def _locate(self, tau, side):
+        """Return (piece (K,), local time (K,) s) of times tau (K,) s, clipped to [0, T]."""
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, self.duration)
+        idx = np.clip(np.searchsorted(self.starts, tau, side=side) - 1, 0, self.starts.size - 1)
+        return idx, np.clip(tau - self.starts[idx], 0.0, self.durations[idx])
 
 
 def _horner(coeffs, u):
@@ -182,6 +216,27 @@ def tail_pieces(s0, d0, a_s, j_s):
     return out
 
 
+def _knots(t_stop, end, inner):
+    """
+    Return the LP's knots (N + 1,) s: t_stop, end, the plan boundaries inner, a uniform grid.
+
+    Knots closer than KNOT_GAP uniform steps are thinned: of two plan
+    boundaries the later is dropped, a uniform knot near one is dropped.
+    """
+    step = (end - t_stop) / GRID_INTERVALS
+    gap = KNOT_GAP * step
+    kept = [t_stop]
+    for t in inner.tolist():
+        if t - kept[-1] >= gap and end - t >= gap:
+            kept.append(t)
+    kept.append(end)
+    kept = np.array(kept)
+    uniform = t_stop + step * np.arange(1, GRID_INTERVALS)
+    after = np.searchsorted(kept, uniform)
+    near = np.minimum(kept[after] - uniform, uniform - kept[after - 1])
+    return np.union1d(kept, uniform[near >= gap])
+
+
 def _left(t):
     """Return times just before t (s): the left-hand piece at a piece boundary."""
     return t - LEFT_SIDE_PRECISION * np.maximum(1.0, np.abs(t))
@@ -199,18 +254,23 @@ class PathBrakeLP:
         self.vmax = np.asarray(limits.velocity, dtype=float)
         self.amax = np.asarray(limits.acceleration, dtype=float)
         self.jmax = np.asarray(limits.jerk, dtype=float)
-        knots = np.linspace(t_stop, end, GRID_INTERVALS + 1)
+        # Every plan boundary inside the horizon is a knot: on either side of it b_ss may
+        # differ, as the limits' terms switch there (a jerk jumps); a uniform grid alone,
+        # whose one b_ss spans a boundary, finds no rest on zig-zags that change every few ms.
+        inner = bounds[(bounds > t_stop) & (bounds < end)]
+        knots = _knots(t_stop, end, inner)
         self.knots = knots
         self.h = np.diff(knots)
         n = self.h.size
         self.n = n
         # Check points (interval k, fraction f): FRACTIONS of every interval, the right end
-        # read on the left of its knot, and both sides of every plan boundary inside.
+        # read on the left of its knot (the plan's piece before a boundary), and both sides
+        # of every plan boundary thinned out of the knots.
         k = np.repeat(np.arange(n), len(FRACTIONS))
         f = np.tile(np.array(FRACTIONS), n)
         sigma = knots[k] + f * self.h[k]
         sigma[f == 1.0] = _left(sigma[f == 1.0])
-        inner = bounds[(bounds > t_stop) & (bounds < end)]
+        inner = inner[~np.isin(inner, knots)]
         kb = np.clip(np.searchsorted(knots, inner, side='right') - 1, 0, n - 1)
         fb = (inner - knots[kb]) / self.h[kb]
         self.k = np.concatenate([k, kb, kb])
@@ -285,7 +345,7 @@ class PathBrakeLP:
         cost = np.zeros(n_var)
         cost[col_b] = np.concatenate(([0.0], h)) + np.concatenate((h, [0.0]))
         b_bar = np.ones(q)
-        x = None
+        x = basis = None
         # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
         keep = 1.0 - factor
         acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[axis_rows]
@@ -294,13 +354,11 @@ class PathBrakeLP:
                         + keep * np.abs(xj)).ravel()[axis_rows]
             lo = np.concatenate([np.zeros(2 * n), -acc_lim, -jerk_lim, np.zeros(q)])
             hi = np.concatenate([np.zeros(2 * n), acc_lim, jerk_lim, np.minimum(vcap, b_bar)])
-            with warnings.catch_warnings():
-                warnings.simplefilter('ignore', RuntimeWarning)   # options it passes on
-                res = milp(cost, constraints=LinearConstraint(A, lo, hi),
-                           bounds=Bounds(lb, ub), options=_OPTIONS)
-            if res.status != _OPTIMAL or res.x is None:
+            # Only bounds change between the linearisations: each starts from the last basis.
+            solved, basis = lp_solver.solve(cost, A, lo, hi, lb, ub, SIMPLEX_LIMIT, basis=basis)
+            if solved is None:
                 break
-            x = res.x
+            x = solved
             b_bar = np.maximum(speed @ x, 0.0)
             ub[col_b] = np.maximum(x[col_b], 0.0)
             ub[col_b[0]] = 1.0
@@ -344,7 +402,7 @@ class PathBrakeLP:
                 return None
             pieces.append(piece)
         pieces.extend(tail_pieces(s[m], ds[m], a_s, j_s))
-        return PathCurve([p[0] for p in pieces], [p[1] for p in pieces])
+        return PathCurve([p[0] for p in pieces], [p[1] for p in pieces], self.knots[:m + 1])
 
 
 def path_brake(problem, t_stop, budget, brake_duration):

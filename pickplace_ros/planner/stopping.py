@@ -167,6 +167,8 @@ class SCurve:
         self.starts = np.concatenate(([0.0], np.cumsum(self.durations)[:-1]))
         self.duration = float(self.durations.sum())
         self.distance = 0.5 * self.duration
+        #: Plan times its pieces are tied to (a PathCurve's knots): none.
+        self.plan_knots = np.zeros(0)
 
     @staticmethod
     def duration_of(a_s, j_s):
@@ -189,6 +191,11 @@ class SCurve:
         ds = 2.0 * r2 + 6.0 * r3 * u
         dds = 6.0 * r3
         return sigma, s, ds, dds
+
+    def along(self, t_b, tau, side='right'):
+        """Return (sigma (K,) plan time s, s, s', s'') at tau (K,) s of braking from t_b."""
+        sigma, s, ds, dds = self.state(tau, side)
+        return t_b + sigma, s, ds, dds
 
 
 def _compose(rates, s, ds, dds):
@@ -215,12 +222,12 @@ class _Problem:
         self.bounds = np.asarray(traj.piece_boundaries, dtype=float)
 
     def within(self, derivs):
-        """Return True if (y', y'', y''') (K, D) keep every limit up to LIMIT_SLACK."""
+        """Return (K,) True where (y', y'', y''') (K, D) keep every limit up to LIMIT_SLACK."""
         top = 1.0 + LIMIT_SLACK
+        ok = np.ones(derivs[0].shape[0], dtype=bool)
         for y, lim in zip(derivs, (self.vmax, self.amax, self.jmax)):
-            if (np.abs(y) > lim * top).any():
-                return False
-        return True
+            ok &= np.all(np.abs(y) <= lim * top, axis=1)
+        return ok
 
     def check_points(self, t_b, curve, rate):
         """
@@ -236,17 +243,19 @@ class _Problem:
         inside = (np.arange(1, CHECKS_PER_PHASE + 1) / (CHECKS_PER_PHASE + 1.0))[None, :]
         tau = np.union1d(np.linspace(0.0, curve.duration, n),
                          (curve.starts[:, None] + curve.durations[:, None] * inside).ravel())
-        grid = curve.state(tau)
-        sigma_grid = t_b + grid[0]
-        points = [(sigma_grid,) + grid[1:]]
+        grid = curve.along(t_b, tau)
+        points = [grid]
         # Both sides of the curve's own phase changes (s'' jumps there), the plan read on the
         # same side (a path brake's phase changes include the plan's boundaries).
         inner = curve.starts[1:]
         for side in ('left', 'right'):
-            sig, s, ds, dds = curve.state(inner, side)
-            points.append((_left(t_b + sig) if side == 'left' else t_b + sig, s, ds, dds))
-        # Where sigma crosses a piece boundary of the plan, both sides.
+            sig, s, ds, dds = curve.along(t_b, inner, side)
+            points.append((_left(sig) if side == 'left' else sig, s, ds, dds))
+        # Where sigma crosses a piece boundary of the plan, both sides (the curve's own knots
+        # at plan boundaries are phase changes, above).
+        sigma_grid = grid[0]
         crossed = self.bounds[(self.bounds > t_b) & (self.bounds < sigma_grid[-1])]
+        crossed = crossed[~np.isin(crossed, curve.plan_knots)]
         left = None
         if crossed.size:
             tau_c = np.interp(crossed, sigma_grid, tau)
@@ -260,12 +269,26 @@ class _Problem:
 
     def feasible(self, t_b, curve, rate):
         """Return True if braking from t_b along curve keeps every limit, checked at rate (Hz)."""
-        points, left = self.check_points(t_b, curve, rate)
-        if left is not None:
-            points.append(left)
-        sigma = np.concatenate([p[0] for p in points])
-        s, ds, dds = (np.concatenate([p[k] for p in points]) for k in (1, 2, 3))
-        return self.within(_compose(self.traj.rates(sigma), s, ds, dds))
+        return self.feasible_each([(t_b, curve)], rate)[0]
+
+    def feasible_each(self, brakes, rate):
+        """
+        Return [bool]: for each (t_b, curve) of brakes, whether it keeps every limit.
+
+        Checked at rate (Hz), the plan sampled once for all (its per-call
+        cost is most of a short check's).
+        """
+        parts = []
+        for t_b, curve in brakes:
+            points, left = self.check_points(t_b, curve, rate)
+            parts.append(points if left is None else points + [left])
+        sizes = [sum(p[0].size for p in points) for points in parts]
+        flat = [p for points in parts for p in points]
+        sigma = np.concatenate([p[0] for p in flat])
+        s, ds, dds = (np.concatenate([p[k] for p in flat]) for k in (1, 2, 3))
+        ok = self.within(_compose(self.traj.rates(sigma), s, ds, dds))
+        ends = np.cumsum(sizes)
+        return [bool(ok[end - size:end].all()) for end, size in zip(ends.tolist(), sizes)]
 
     def scale_base(self, xv):
         """Return (A0, J0) in 1/s, 1/s^2: the straight-line stop at velocity xv (D,)."""
@@ -296,58 +319,42 @@ class _Problem:
                     cap = min(cap, max(0.0, -sign * xj[i] / abs(xv[i])))
         return max(cap, 0.0)
 
-    def fastest_brake(self, t_b, budget):
+    def scale_bracket(self, t_b, budget, rates):
+        """
+        Return (A0, J0, lam_lo, lam_hi) of braking from t_b, or None (none within budget).
+
+        rates: the plan's (v, a, j) (D,) at t_b; lam_hi: the largest scale
+        the start allows (jerk_cap, MAX_SCALE); lam_lo: the least whose
+        braking is shorter than budget (s).
+        """
+        a0, j0 = self.scale_base(rates[0])
+        lam_hi = min(MAX_SCALE, self.jerk_cap(rates) / j0)
+        if not lam_hi > 0.0 or SCurve.duration_of(lam_hi * a0, lam_hi * j0) >= budget:
+            return None
+        return a0, j0, _slowest_scale(lambda lam: SCurve.duration_of(lam * a0, lam * j0),
+                                      budget, lam_hi), lam_hi
+
+    def fastest_brake(self, t_b, budget, rates):
         """
         Return the fastest SCurve for braking from t_b that keeps the limits, or None.
 
         budget: braking must be shorter than this (s); a longer one is of
-        no use (the caller has an earlier rest already).
+        no use (the caller has an earlier rest already); rates: the plan's
+        (v, a, j) (D,) at t_b.
         """
-        rates = tuple(x[0] for x in self.traj.rates([t_b]))
-        a0, j0 = self.scale_base(rates[0])
-        lam_hi = min(MAX_SCALE, self.jerk_cap(rates) / j0)
-
-        def duration(lam):
-            return SCurve.duration_of(lam * a0, lam * j0)
-
-        if not lam_hi > 0.0 or duration(lam_hi) >= budget:
+        bracket = self.scale_bracket(t_b, budget, rates)
+        if bracket is None:
             return None
+        a0, j0, lam, lam_hi = bracket
         search = min(SEARCH_RATE, self.rate)
-
-        def slowest(lo, hi):
-            """Return the least scale in [lo, hi] braking within the budget (duration(hi) < it)."""
-            for _ in range(BUDGET_STEPS):
-                mid = math.sqrt(lo * hi)
-                lo, hi = (lo, mid) if duration(mid) < budget else (mid, hi)
-            return hi
-
-        def descend(lam, rate, divisor):
-            """
-            Return (curve, lam, above): the first scale from lam down feasible at rate.
-
-            Divided by divisor each time, but never below the slowest scale
-            within the budget (a stop along the path found first makes the
-            budget tight: halving would jump past it); above: the last
-            infeasible scale (None if lam itself is feasible).
-            """
-            above = None
-            while True:
-                curve = SCurve(lam * a0, lam * j0)
-                if curve.duration >= budget:
-                    return None, lam, above
-                if self.feasible(t_b, curve, rate):
-                    return curve, lam, above
-                above, lam = lam, lam / divisor
-                if duration(lam) >= budget:
-                    lam = slowest(lam, above)
-                    if lam >= above:
-                        return None, lam, above
-
-        # Divide lambda until the limits hold (or braking gets too long) ...
-        curve, lam, above = descend(lam_hi, search, 2.0)
-        if curve is None:
+        # The slowest scale within the budget first: where it fails (the stop found so far is
+        # the better one, the usual case) one check settles this start; then the fastest.
+        if not self.feasible(t_b, SCurve(lam * a0, lam * j0), search):
             return None
-        # ... then close in on the largest feasible lambda between lam and above ...
+        above = lam_hi
+        if self.feasible(t_b, SCurve(lam_hi * a0, lam_hi * j0), search):
+            lam, above = lam_hi, None
+        # Close in on the largest feasible lambda between lam and above ...
         while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)
             if self.feasible(t_b, SCurve(mid * a0, mid * j0), search):
@@ -356,18 +363,65 @@ class _Problem:
                 above = mid
         # ... and confirm it on the full-rate check, backing off if a peak fell between
         # the search's samples.
-        return descend(lam, self.rate, STOP_SCALE_PRECISION)[0]
+        while True:
+            curve = SCurve(lam * a0, lam * j0)
+            if curve.duration >= budget:
+                return None
+            if self.feasible(t_b, curve, self.rate):
+                return curve
+            lam /= STOP_SCALE_PRECISION
 
     def first_rest(self, times, chunk=1024):
-        """Return the first of times (ascending, s) where the plan is at rest, else its end."""
+        """
+        Return (t, rates): the first of times (ascending, s) where the plan rests, else its end.
+
+        rates: the plan's (v, a, j) (K, D) at the first chunk of times.
+        """
+        head = None
         for k in range(0, len(times), chunk):
             t = np.asarray(times[k:k + chunk], dtype=float)
-            xv, xa, _ = self.traj.rates(t)
+            xv, xa, xj = self.traj.rates(t)
+            head = (xv, xa, xj) if head is None else head
             rest = (np.all(np.abs(xv) <= REST_PRECISION * self.vmax, axis=1)
                     & np.all(np.abs(xa) <= REST_PRECISION * self.amax, axis=1))
             if rest.any():
-                return float(t[np.argmax(rest)])
-        return float(self.traj.duration)
+                return float(t[np.argmax(rest)]), head
+        return float(self.traj.duration), head
+
+
+def _hopeful_starts(problem, starts, limit, rates):
+    """
+    Return [(k, t_b)]: the braking starts whose slowest S-curve resting before limit holds.
+
+    starts (K,) s, rates: the plan's (v, a, j) (>= K, D) there.  One check
+    at SEARCH_RATE for all (the plan sampled once): where the slowest
+    scale within the budget fails, no faster one is tried (the search
+    assumes feasibility falls with the scale).
+    """
+    brakes, index = [], []
+    for k, t_b in enumerate(starts.tolist()):
+        if t_b >= limit:
+            break
+        bracket = problem.scale_bracket(t_b, limit - t_b, tuple(r[k] for r in rates))
+        if bracket is not None:
+            a0, j0, lam, _ = bracket
+            brakes.append((t_b, SCurve(lam * a0, lam * j0)))
+            index.append((k, t_b))
+    if not brakes:
+        return []
+    ok = problem.feasible_each(brakes, min(SEARCH_RATE, problem.rate))
+    return [item for item, good in zip(index, ok) if good]
+
+
+def _slowest_scale(duration, budget, hi):
+    """Return the least scale in (0, hi] whose braking is shorter than budget (s)."""
+    lo = hi
+    while duration(lo) < budget:
+        lo /= 2.0
+    for _ in range(BUDGET_STEPS):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if duration(mid) < budget else (mid, hi)
+    return hi
 
 
 def _configuration(sample):
@@ -487,17 +541,18 @@ def stop_trajectory(traj: MotionTrajectory, t_stop: float, limits=None,
     deadline = t_stop + min(MAX_BRAKING, PATH_PREFERENCE * brake.duration)
     later = problem.bounds[(problem.bounds > t_stop) & (problem.bounds < duration)]
     starts = np.concatenate(([t_stop], later))
-    best_rest = problem.first_rest(starts)
+    best_rest, head = problem.first_rest(starts)
     best_start, best_curve, method = best_rest, None, None
     if best_rest > t_stop + brake.duration * (1.0 + PATH_BRAKE_GAIN):
         curve = path_brake(problem, t_stop, min(best_rest, deadline) - t_stop, brake.duration)
         if curve is not None:
             best_rest, best_start, best_curve = t_stop + curve.duration, t_stop, curve
             method = 'path-brake'
-    for t_b in starts[:MAX_STARTS].tolist():
+    for k, t_b in _hopeful_starts(problem, starts[:MAX_STARTS], min(best_rest, deadline), head):
         if t_b >= min(best_rest, deadline):
             break
-        curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b)
+        curve = problem.fastest_brake(t_b, min(best_rest, deadline) - t_b,
+                                      tuple(r[k] for r in head))
         if curve is not None and t_b + curve.duration < best_rest:
             best_rest, best_start, best_curve = t_b + curve.duration, t_b, curve
             method = None
@@ -600,6 +655,7 @@ class StopTrajectory(MotionTrajectory):
         if self.curve is not None:
             out.append(self.brake_start + self.curve.starts[1:])
             crossed = own[(own > self.brake_start) & (own < self.sigma_end)]
+            crossed = crossed[~np.isin(crossed, self.curve.plan_knots)]
             if crossed.size:
                 tau = np.linspace(0.0, self.curve.duration, CROSSING_GRID)
                 sigma = self.brake_start + self.curve.state(tau)[0]
@@ -628,9 +684,8 @@ class StopTrajectory(MotionTrajectory):
         where = np.where(rest, self.sigma_end, t)
         s, ds, dds = np.ones(t.size), np.zeros(t.size), np.zeros(t.size)
         if braking.any():
-            sig, s[braking], ds[braking], dds[braking] = self.curve.state(
-                t[braking] - self.brake_start)
-            where[braking] = self.brake_start + sig
+            where[braking], s[braking], ds[braking], dds[braking] = self.curve.along(
+                self.brake_start, t[braking] - self.brake_start)
         x = self.original.sample(where)
         rates = [np.array(r, dtype=float) for r in self.original.split_rates(x)]
         composed = _compose(tuple(r[braking] for r in rates), s[braking], ds[braking],

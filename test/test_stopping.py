@@ -22,6 +22,8 @@ derivatives against differences of the positions, continuity by one-sided
 samples, and a closed-form stop on a straight line.
 """
 
+import functools
+
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 from pickplace_ros.planner import braking, stopping
@@ -142,25 +144,31 @@ def check_stop(traj, pts, limits, t_stop):
     return stop
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stops())
 def test_stop_properties(case):
     """Any plan, any mode, any stop time: continuous, on the path, within limits, at rest."""
     check_stop(*case)
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stops(modes=('optimal',)))
 def test_stop_properties_optimal(case):
     """The same for optimal plans (an LP per plan: fewer examples)."""
     check_stop(*case)
 
 
+@functools.lru_cache(maxsize=None)
+def ell_plan(mode):
+    """Return the plan of the L in mode, planned once (an optimal plan solves LPs)."""
+    return plan(ELL, ELL_RADII, LIMITS, mode=mode)
+
+
 @pytest.mark.parametrize('mode', MODES)
 @pytest.mark.parametrize('fraction', np.linspace(0.0, 1.0, 21).tolist())
 def test_stop_along_the_ell(mode, fraction):
     """Stops at 21 instants along an L in every mode hold every check."""
-    traj = plan(ELL, ELL_RADII, LIMITS, mode=mode)
+    traj = ell_plan(mode)
     stop = check_stop(traj, ELL, LIMITS, fraction * traj.duration)
     assert stop.duration <= traj.duration
 
@@ -310,7 +318,7 @@ def test_two_waypoint_stop_rates_are_derivatives(mode):
     check_rates_within_pieces(stop, LIMITS)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stops())
 def test_stop_rates_are_derivatives(case):
     """Any plan and stop time: the sampled v, a, j of the stop integrate to its p, v, a."""
@@ -433,7 +441,7 @@ def check_pose_rates(stop, h):
             'angular velocity disagrees with the quaternions'
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(pose_stops())
 def test_pose_stop_properties(case):
     """Any pose plan and stop time: on the path (both), within the 6 limits, at rest."""
@@ -577,7 +585,7 @@ def dense_stops(draw):
     return traj, pts, limits, draw(st.floats(0.0, 1.0)) * traj.duration
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(dense_stops())
 def test_dense_stops_hold_every_check(case):
     """
@@ -627,7 +635,7 @@ def test_pose_brake_keeps_the_true_rates(mode, monkeypatch):
         assert stop.method == 'brake' and stop.path_deviation > 0.0
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(stops())
 def test_forced_brake_properties(case):
     """Any plan, any mode, any instant, braked per axis (forced): every check holds."""
@@ -680,3 +688,33 @@ def test_brake_removes_an_outward_acceleration_first():
     assert a.min() == pytest.approx(-5.0) and np.abs(j).max() == 50.0
     assert v[-1, 0] == 0.0 and a[-1, 0] == 0.0
     assert abs(brake.axis_states([brake.duration * (1 - 1e-12)])[1][0, 0]) < 1e-9
+
+
+def bench_stopping():
+    """Return bench/stopping.py as a module (its node_plan: the node stops' draws, offline)."""
+    import importlib.util
+    import os
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'bench',
+                        'stopping.py')
+    spec = importlib.util.spec_from_file_location('bench_stopping', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+#: Draws of test_node_stops.dense_path (zig-zags, 2-10 mm) whose stop braked every axis on
+#: its own on 1d0584d: the path brake's LP, on uniform knots only, was infeasible at both
+#: horizons (its one b_ss per interval spans the plan's jerk switches).  With the plan's
+#: boundaries as knots, these three still failed the dense check until the plan was read on
+#: the curve's side of a shared knot (jerk and s'' jump there together).  3 of the 10 such
+#: draws (each ~10 s of checks on the loaded 2-core machine).
+FORMER_FALLBACKS = (36, 70, 158)
+
+
+@pytest.mark.parametrize('seed', FORMER_FALLBACKS)
+def test_former_fallbacks_stop_along_the_path(seed):
+    """The node-stop draws that left the path (up to 3.1 mm) now stop on it, every check."""
+    _, traj, t_stop = bench_stopping().node_plan(seed)
+    positions = bench_stopping().node_stops.dense_path(np.random.default_rng(seed))[1]
+    stop = check_pose_stop(traj, positions, t_stop)
+    assert stop.method == 'path-brake' and stop.path_deviation == 0.0

@@ -68,20 +68,20 @@ def test_echo_and_hz_show_the_stream(planner):
     hz = Background(['ros2', 'topic', 'hz', SETPOINTS], env)
     try:
         assert wait_for_subscribers(client, SETPOINTS, 2), echo.output() + hz.output()
-        recorder = client.record_setpoints()
         response = client.plan(make_request(LONG_MOVE, [0.0, 0.1, 0.0], execute=True))
         assert response.success, response.message
-        count = len(response.trajectory.points)
-        assert recorder.wait_for_count(count, response.motion_time + 30.0)
-        assert hz.wait_for(r'average rate: [0-9.]+\n.*window: [0-9]+', 30.0), hz.output()
-        # echo prints slower than the node streams under load: wait for the last point.
+        # echo prints slower than the node streams under load: wait for the last point.  (The
+        # reference is the answer, not a recorder of our own: a subscriber the graph shows may
+        # not be matched by the node's writer yet, and would miss the first setpoints.)
         last = response.trajectory.points[-1].time_from_start
-        assert echo.wait_for(rf'sec: {last.sec}\n\s+nanosec: {last.nanosec}\n---', 60.0)
+        assert echo.wait_for(rf'sec: {last.sec}\n\s+nanosec: {last.nanosec}\n---',
+                             response.motion_time + 60.0), echo.output()[-2000:]
+        assert hz.wait_for(r'average rate: [0-9.]+\n.*window: [0-9]+', 30.0), hz.output()
     finally:
         echo.interrupt()
         hz.interrupt()
-    sent = {(m.points[0].time_from_start.sec, m.points[0].time_from_start.nanosec): m
-            for m in recorder.snapshot()[0]}
+    sent = {(p.time_from_start.sec, p.time_from_start.nanosec): p
+            for p in response.trajectory.points}
     # Up to the last complete message (the interrupt may cut one short).
     text = echo.output().rpartition('\n---\n')[0]
     shown = [d for d in yaml.safe_load_all(text) if isinstance(d, dict) and 'points' in d]
@@ -90,10 +90,10 @@ def test_echo_and_hz_show_the_stream(planner):
     assert all(a < b for a, b in zip(times, times[1:])), 'echoed in order, each once'
     for doc in shown:
         point = doc['points'][0]
-        message = sent[(point['time_from_start']['sec'], point['time_from_start']['nanosec'])]
-        assert doc['joint_names'] == list(message.joint_names)
-        assert doc['header']['frame_id'] == message.header.frame_id
-        translation = message.points[0].transforms[0].translation
+        planned = sent[(point['time_from_start']['sec'], point['time_from_start']['nanosec'])]
+        assert doc['joint_names'] == list(response.trajectory.joint_names)
+        assert doc['header']['frame_id'] == response.trajectory.header.frame_id
+        translation = planned.transforms[0].translation
         assert point['transforms'][0]['translation'] == {
             'x': translation.x, 'y': translation.y, 'z': translation.z}
     rates = [float(line.split(':')[1]) for line in hz.output().splitlines()

@@ -129,14 +129,56 @@ def segment_distances(p, waypoints):
     return np.linalg.norm(rel - (s * (ll > 0))[..., None] * d, axis=2)
 
 
+def _pair_distances(p, waypoints, rows, ks):
+    """Return the distances (R,) of samples p[rows] (p: (K, D)) to segments ks (R,), exactly."""
+    start, d = waypoints[ks], waypoints[ks + 1] - waypoints[ks]
+    ll = np.einsum('rd,rd->r', d, d)
+    rel = p[rows] - start
+    s = np.clip(np.einsum('rd,rd->r', rel, d) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+    return np.linalg.norm(rel - (s * (ll > 0))[:, None] * d, axis=1)
+
+
+#: Absolute slack, relative to the squared coordinate scale, under which two segments'
+#: screened squared distances count as equal (their rounding is ~1e-15 of that scale).
+SCREEN_SLACK = 1e-10
+
+
+def _screened_squares(p, waypoints):
+    """
+    Return (K, N - 1) squared sample-segment distances from matrix products: fast, rounded.
+
+    Expanded as |p - w|^2 - 2 s (p - w).d + s^2 |d|^2 with the dot products
+    of the (K, D) x (D, N) kind, so no (K, N, D) array is made.  Their error
+    is ~1e-15 of the squared coordinate scale: they choose candidates only.
+    """
+    start, d = waypoints[:-1], np.diff(waypoints, axis=0)
+    ll = np.einsum('sd,sd->s', d, d)
+    pp = np.einsum('kd,kd->k', p, p)[:, None]
+    rr = pp - 2.0 * (p @ start.T) + np.einsum('sd,sd->s', start, start)
+    rd = p @ d.T - np.einsum('sd,sd->s', start, d)
+    s = np.clip(rd / np.where(ll > 0, ll, 1.0), 0.0, 1.0) * (ll > 0)
+    return rr - 2.0 * s * rd + s * s * ll
+
+
 def distance_to_polyline(p, waypoints):
-    """Return the distance (K,) of each sample p (K, D) to the polyline through waypoints."""
+    """
+    Return the distance (K,) of each sample p (K, D) to the polyline through waypoints.
+
+    Each distance is computed exactly (as segment_distances does) to every
+    segment whose screened squared distance (_screened_squares) is within
+    SCREEN_SLACK of the sample's least: the nearest segment is always among
+    them, and most samples have one or two.
+    """
     p = np.asarray(p, dtype=float)
+    waypoints = np.asarray(waypoints, dtype=float)
     best = np.full(len(p), np.inf)
-    if len(waypoints) < 2:
+    if len(waypoints) < 2 or not len(p):
         return best
+    slack = SCREEN_SLACK * (1.0 + max(np.abs(waypoints).max(), np.abs(p).max())) ** 2
     for b in _blocks(len(p)):
-        best[b] = segment_distances(p[b], waypoints).min(axis=1)
+        squares = _screened_squares(p[b], waypoints)
+        rows, ks = np.nonzero(squares <= squares.min(axis=1)[:, None] + slack)
+        np.minimum.at(best[b], rows, _pair_distances(p[b], waypoints, rows, ks))
     return best
 
 
@@ -187,9 +229,17 @@ def check_geometry(p, waypoints, radii, tol=1e-9):
     zone = bound > 0
     centres, reach = waypoints[1:-1][zone], bound[zone] * (1 + 1e-9) + tol * scale
     inside = np.zeros(len(p), dtype=bool)
+    slack = SCREEN_SLACK * (scale + np.abs(p).max(initial=0.0)) ** 2
     for b in _blocks(len(p)):
-        gap = np.linalg.norm(p[b, None, :] - centres[None], axis=2)
-        inside[b] = (gap <= reach).any(axis=1)
+        # Screened squared gaps decide all but the samples within their rounding of a sphere's
+        # surface; those are measured exactly.
+        pb = p[b]
+        excess = (np.einsum('kd,kd->k', pb, pb)[:, None] - 2.0 * (pb @ centres.T)
+                  + np.einsum('zd,zd->z', centres, centres) - reach * reach)
+        inside[b] = (excess < -slack).any(axis=1)
+        rows, zs = np.nonzero((np.abs(excess) <= slack) & ~inside[b][:, None])
+        exact = np.linalg.norm(pb[rows] - centres[zs], axis=1) <= reach[zs]
+        inside[b][rows[exact]] = True
     # Only the samples outside every sphere need the polyline (the same verdict, less work).
     out = np.flatnonzero(~inside)
     bad = out[distance_to_polyline(p[out], waypoints) > tol * scale]

@@ -112,13 +112,20 @@ def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
     return out.reshape(count, size, dim)
 
 
-def _horner(coeffs, tau):
-    """Evaluate polynomials coeffs (K, 7, D) at local times tau (K,), giving (K, D)."""
-    out = coeffs[:, -1].copy()
+def _horner(columns, idx, tau):
+    """
+    Evaluate pieces idx (K,) of columns (7, D, P) at their local times tau (K,): (K, D).
+
+    The coefficients are stored power-major and piece-minor (see
+    Trajectory.__init__) so that every step of the Horner scheme runs over K
+    samples, not over D <= 6 axes: several times faster for D < 6, the same
+    operations in the same order per element, so the same bits.
+    """
+    out = columns[-1][:, idx]
     for k in range(N_COEFFS - 2, -1, -1):
-        out *= tau[:, None]
-        out += coeffs[:, k]
-    return out
+        out *= tau
+        out += columns[k][:, idx]
+    return np.ascontiguousarray(out.T)
 
 
 class Trajectory(MotionTrajectory):
@@ -146,6 +153,7 @@ class Trajectory(MotionTrajectory):
         for k in range(3):
             # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
             self._c.append(derivative_coeffs(self._c[-1], N_COEFFS - 1 - k))
+        self._columns = [np.ascontiguousarray(c.transpose(1, 2, 0)) for c in self._c]
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
@@ -200,7 +208,7 @@ class Trajectory(MotionTrajectory):
             tc = np.clip(t, 0.0, self.duration)
             idx = np.clip(np.searchsorted(self._t0, tc, side='right') - 1, 0, self._dur.size - 1)
             tau = np.clip(tc - self._t0[idx], 0.0, self._dur[idx])
-            out = tuple(_horner(c[idx], tau) for c in self._c)
+            out = tuple(_horner(c, idx, tau) for c in self._columns)
             # Pick and place are exact: the polynomials reproduce them only up to rounding.
             start = t <= 0.0
             out[0][start] = self.waypoints[0]

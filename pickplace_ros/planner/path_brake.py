@@ -26,19 +26,22 @@ a function of sigma (b_s, b_ss its sigma-derivatives)::
 
 so the velocity (b <= V^2 / x'^2) and the acceleration limits are linear in
 b, and the jerk limit is linear but for the factor s.  b is a chain of
-quadratics on a grid of sigma (every piece boundary of the plan a knot:
-inside an interval the plan is one polynomial piece), with (b, b_s) at the
-knots and b_ss per interval, linked by the exact double-integrator rows;
-the limits are rows at both ends of every interval and on both sides of every
-plan boundary inside one.  The
-jerk rows use the previous iterate b_bar: |x''' b + ...| <= J / sqrt(b_bar)
-together with b <= b_bar is a sufficient condition for the true one (s <=
-sqrt(b_bar)), so the plan itself (b = 1) is feasible for the first LP and
-every iterate is feasible for the next: the iterates are feasible and
-decrease.  The objective, the integral of b, pushes the path speed down
-pointwise: rest as early along the path as the limits allow.  Start: b = 1,
-b_s = 0 at t_stop (the plan's velocity and acceleration, continuous), end
-b = b_s = 0 at the horizon (at rest by then at the latest).
+quadratics on a grid of sigma (a uniform one plus every piece boundary of
+the plan as a knot, thinned to KNOT_GAP: b_ss may change where the plan's
+jerk does, and braking often can start only between two of them), with
+(b, b_s) at the knots and b_ss per interval, linked by the exact
+double-integrator rows; the limits are rows at both ends of every interval
+and on both sides of every plan boundary thinned out.  The LPs are solved
+by :func:`.lp_solver.solve`, each linearisation from the last one's basis
+(only bounds change).  The jerk rows use the previous iterate b_bar:
+|x''' b + ...| <= J / sqrt(b_bar) together with b <= b_bar is a
+sufficient condition for the true one (s <= sqrt(b_bar)), so the plan
+itself (b = 1) is feasible for the first LP and every iterate is
+feasible for the next: the iterates are feasible and decrease.  The
+objective, the integral of b, pushes the path speed down pointwise: rest
+as early along the path as the limits allow.  Start: b = 1, b_s = 0 at
+t_stop (the plan's velocity and acceleration, continuous), end b = b_s =
+0 at the horizon (at rest by then at the latest).
 
 Why braking along the path can be impossible at once: at the start (s = 1,
 s' = 0) y''' = x''' + x' s''.  An axis at its jerk limit whose velocity has
@@ -50,9 +53,10 @@ through such phases and brakes between them; only where it finds no rest
 within the horizon does the stop leave the path (the per-axis brake).
 
 The LP's b is realised in time as a C^1 path speed s(tau): per interval the
-cubic Hermite of (s, s') at its knots (s = sqrt(b), s' = b_s / 2) whose
-integral is the interval's sigma length exactly, so every knot of sigma
-(and every plan boundary) is met exactly.  Near rest b vanishes like
+quintic Hermite of (s, s', s'') at its knots (s = sqrt(b), s' = b_s / 2,
+s'' = s b_ss / 2) whose integral is the interval's sigma length, so every
+knot of sigma (and every plan boundary) is met, and the plan is read on
+the curve's side of a knot (:meth:`PathCurve.along`).  Near rest b vanishes like
 d^(4/3) (d the distance to go) and no chain of quadratics has a finite time
 to rest with zero acceleration, so the last part is a time-domain tail: from
 the last knot where s is still above TAIL_SPEED, s brakes to 0 by the 1-D

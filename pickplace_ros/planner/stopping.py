@@ -56,6 +56,10 @@ braking cannot start and brakes between them.  It is tried first (unless
 the plan's own rest is already as early as the per-axis brake's, which no
 stop can beat), and its rest bounds the time-scaling search after it; the
 earlier rest of the two is kept (method 'path-brake' or 'time-scaling').
+The search's cost is mostly the plan's sampling (a fixed cost per call),
+so before it the scales it would try first at every start (MAX_STARTS of
+them) are checked in one sampling; the starts where all fail (the usual
+case once the path brake has rested early) are not searched.
 
 The fallback that always exists: every axis braked from its state at
 t_stop by its own time-optimal jerk-limited profile
@@ -342,19 +346,50 @@ class _Problem:
         no use (the caller has an earlier rest already); rates: the plan's
         (v, a, j) (D,) at t_b.
         """
-        bracket = self.scale_bracket(t_b, budget, rates)
-        if bracket is None:
+        a0, j0 = self.scale_base(rates[0])
+        lam_hi = min(MAX_SCALE, self.jerk_cap(rates) / j0)
+
+        def duration(lam):
+            return SCurve.duration_of(lam * a0, lam * j0)
+
+        if not lam_hi > 0.0 or duration(lam_hi) >= budget:
             return None
-        a0, j0, lam, lam_hi = bracket
         search = min(SEARCH_RATE, self.rate)
-        # The slowest scale within the budget first: where it fails (the stop found so far is
-        # the better one, the usual case) one check settles this start; then the fastest.
-        if not self.feasible(t_b, SCurve(lam * a0, lam * j0), search):
+
+        def slowest(lo, hi):
+            """Return the least scale in [lo, hi] braking within the budget (duration(hi) < it)."""
+            for _ in range(BUDGET_STEPS):
+                mid = math.sqrt(lo * hi)
+                lo, hi = (lo, mid) if duration(mid) < budget else (mid, hi)
+            return hi
+
+        def descend(lam, rate, divisor):
+            """
+            Return (curve, lam, above): the first scale from lam down feasible at rate.
+
+            Divided by divisor each time, but never below the slowest scale
+            within the budget (a stop along the path found first makes the
+            budget tight: halving would jump past it); above: the last
+            infeasible scale (None if lam itself is feasible).
+            """
+            above = None
+            while True:
+                curve = SCurve(lam * a0, lam * j0)
+                if curve.duration >= budget:
+                    return None, lam, above
+                if self.feasible(t_b, curve, rate):
+                    return curve, lam, above
+                above, lam = lam, lam / divisor
+                if duration(lam) >= budget:
+                    lam = slowest(lam, above)
+                    if lam >= above:
+                        return None, lam, above
+
+        # Divide lambda until the limits hold (or braking gets too long) ...
+        curve, lam, above = descend(lam_hi, search, 2.0)
+        if curve is None:
             return None
-        above = lam_hi
-        if self.feasible(t_b, SCurve(lam_hi * a0, lam_hi * j0), search):
-            lam, above = lam_hi, None
-        # Close in on the largest feasible lambda between lam and above ...
+        # ... then close in on the largest feasible lambda between lam and above ...
         while above is not None and above > lam * STOP_SCALE_PRECISION:
             mid = math.sqrt(lam * above)
             if self.feasible(t_b, SCurve(mid * a0, mid * j0), search):
@@ -363,13 +398,7 @@ class _Problem:
                 above = mid
         # ... and confirm it on the full-rate check, backing off if a peak fell between
         # the search's samples.
-        while True:
-            curve = SCurve(lam * a0, lam * j0)
-            if curve.duration >= budget:
-                return None
-            if self.feasible(t_b, curve, self.rate):
-                return curve
-            lam /= STOP_SCALE_PRECISION
+        return descend(lam, self.rate, STOP_SCALE_PRECISION)[0]
 
     def first_rest(self, times, chunk=1024):
         """
@@ -391,26 +420,36 @@ class _Problem:
 
 def _hopeful_starts(problem, starts, limit, rates):
     """
-    Return [(k, t_b)]: the braking starts whose slowest S-curve resting before limit holds.
+    Return [(k, t_b)]: the braking starts where fastest_brake can find an S-curve before limit.
 
-    starts (K,) s, rates: the plan's (v, a, j) (>= K, D) there.  One check
-    at SEARCH_RATE for all (the plan sampled once): where the slowest
-    scale within the budget fails, no faster one is tried (the search
-    assumes feasibility falls with the scale).
+    starts (K,) s, rates: the plan's (v, a, j) (>= K, D) there.  The scales
+    its descent tries (lam_hi halved, the slowest within the budget) are
+    checked at SEARCH_RATE for all starts at once (the plan sampled once);
+    where every one fails it returns None (on dense plans the usual case,
+    the stop found so far being the better one), so it is not called.
     """
-    brakes, index = [], []
+    brakes, owner, index = [], [], []
     for k, t_b in enumerate(starts.tolist()):
         if t_b >= limit:
             break
         bracket = problem.scale_bracket(t_b, limit - t_b, tuple(r[k] for r in rates))
-        if bracket is not None:
-            a0, j0, lam, _ = bracket
+        if bracket is None:
+            continue
+        # The scales fastest_brake tries before it gives up: lam_hi halved while braking
+        # stays within the budget, then the slowest within it.
+        a0, j0, slowest, lam = bracket
+        while lam > slowest:
             brakes.append((t_b, SCurve(lam * a0, lam * j0)))
-            index.append((k, t_b))
+            owner.append(len(index))
+            lam /= 2.0
+        brakes.append((t_b, SCurve(slowest * a0, slowest * j0)))
+        owner.append(len(index))
+        index.append((k, t_b))
     if not brakes:
         return []
     ok = problem.feasible_each(brakes, min(SEARCH_RATE, problem.rate))
-    return [item for item, good in zip(index, ok) if good]
+    hopeful = {i for i, good in zip(owner, ok) if good}
+    return [item for i, item in enumerate(index) if i in hopeful]
 
 
 def _slowest_scale(duration, budget, hi):

@@ -397,7 +397,11 @@ class _Problem:
             else:
                 above = mid
         # ... and confirm it on the full-rate check, backing off if a peak fell between
-        # the search's samples.
+        # the search's samples.  A scale found next to an infeasible one (above) brakes with
+        # a peak at a limit, which may lie between the check's samples too (5.6e-5 over, seen
+        # between 5 kHz samples): half a precision step below it keeps a margin of 1e-3.
+        if above is not None:
+            lam /= math.sqrt(STOP_SCALE_PRECISION)
         return descend(lam, self.rate, STOP_SCALE_PRECISION)[0]
 
     def first_rest(self, times, chunk=1024):

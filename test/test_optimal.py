@@ -323,7 +323,30 @@ def test_basis_carries_over_to_more_rows():
     assert x2 is not None and x2.sum() == pytest.approx(1.0) and x2[0] >= 0.2 - 1e-9
     # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
     assert basis.on(np.array([2]), 2) is None
-    assert basis.on(np.array([0, 2]), 3) is None
+    assert basis.on(np.array([0, 2]), 1) is None
+
+
+def test_basis_carries_over_to_appended_columns():
+    """
+    A basis starts an LP with a column and two rows more (the smooth solve's |u| bound).
+
+    min x0 + x1 + 0.1 t with x0 + x1 >= 1, x0 >= 0.2 and t >= |x0 - x1|: the
+    new column starts nonbasic at its bound, the new rows basic, and the
+    warm start finds the cold answer (x0 = x1 = 0.5, t = 0).
+    """
+    A = sparse.csr_array([[1.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, -1.0, -1.0],
+                          [-1.0, 1.0, -1.0]])
+    lo, hi = np.array([1.0, 0.2, -np.inf, -np.inf]), np.array([np.inf, np.inf, 0.0, 0.0])
+    lb, ub = np.zeros(3), np.full(3, 10.0)
+    x, basis = lp_solver.solve(np.array([1.0, 1.0]), A[[0, 1]][:, [0, 1]], lo[:2], hi[:2],
+                               lb[:2], ub[:2], 100, [0, 1])
+    start = basis.on(np.arange(4), 3, lb)
+    assert start.col_status[2] == lp_solver._core.HighsBasisStatus.kLower
+    assert start.row_status[2] == start.row_status[3] == lp_solver._core.HighsBasisStatus.kBasic
+    cost = np.array([1.0, 1.0, 0.1])
+    warm, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100, np.arange(4), basis)
+    cold, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100)
+    assert np.allclose(warm, [0.5, 0.5, 0.0]) and np.allclose(cold, warm)
 
 
 def test_zigzag_plan_takes_few_lps():

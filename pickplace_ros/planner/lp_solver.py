@@ -70,11 +70,18 @@ class Basis:
         self.n_col = n_col
         self.highs_basis = highs_basis
 
-    def on(self, rows, n_col):
-        """Return a HighsBasis for the rows (sorted ids), or None (it does not fit them)."""
-        if n_col != self.n_col:
+    def on(self, rows, n_col, lb=None):
+        """
+        Return a HighsBasis for the rows (sorted ids) and n_col columns, or None (no fit).
+
+        Columns past the basis's own are new ones appended (the smooth LP's
+        jerk bounds): they start nonbasic at their lower bound lb[j] (at zero
+        if free), and the new rows basic, which keeps one basic variable per
+        row and, where the old LP's costs were zero, dual feasibility.
+        """
+        if n_col < self.n_col:
             return None
-        if np.array_equal(rows, self.rows):
+        if n_col == self.n_col and np.array_equal(rows, self.rows):
             return self.highs_basis
         # One basic variable per row: a new row brings its slack and a row that left
         # basic took its own, but one that left at a bound leaves one too many (then
@@ -89,6 +96,11 @@ class Basis:
         for i in np.flatnonzero(kept).tolist():
             row_status[pos[i]] = old[i]
         col_status = self.highs_basis.col_status
+        if n_col > self.n_col:
+            lower = np.full(n_col, -np.inf) if lb is None else np.asarray(lb, dtype=float)
+            status = _core.HighsBasisStatus
+            col_status = list(col_status) + [status.kLower if np.isfinite(b) else status.kZero
+                                             for b in lower[self.n_col:n_col].tolist()]
         out = _core.HighsBasis()
         out.col_status, out.row_status, out.valid = col_status, row_status, True
         return out
@@ -113,7 +125,7 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
                ('simplex_iteration_limit', int(iteration_limit)))
     for name, value in options:
         highs.setOptionValue(name, value)
-    start = None if basis is None else basis.on(rows, A.shape[1])
+    start = None if basis is None else basis.on(rows, A.shape[1], lb)
     # Presolve would discard a starting basis (from scratch it halves the time); Devex
     # starts from unit weights where steepest edge would first compute its own.
     highs.setOptionValue('presolve', 'on' if start is None else 'off')

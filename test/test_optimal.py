@@ -159,10 +159,11 @@ def test_blends_use_their_sphere():
 
 
 def test_fallback_returns_fast_and_says_why(monkeypatch):
-    """If no seed durations are feasible the fast plan comes back, labelled."""
+    """If no durations are feasible (no seed, no converged step) the fast plan comes back."""
     pts, radii = _zigzag(), np.full(7, 0.05)
     fast = plan(pts, radii, LIMITS_2D, mode='fast')
     monkeypatch.setattr(optimal, 'SEED_SCALES', ())
+    monkeypatch.setattr(optimal, 'CONVERGE_BACK_OFF', ())
     best = plan(pts, radii, LIMITS_2D, mode='optimal')
     assert best.duration == fast.duration
     assert best.mode == 'optimal'
@@ -351,16 +352,19 @@ def test_basis_carries_over_to_appended_columns():
 
 def test_zigzag_plan_takes_few_lps():
     """
-    The zig-zag's plan takes 14 LPs and about 1,900 simplex iterations (counts, not times).
+    The zig-zag's plan takes 12 LPs and about 800 simplex iterations (counts, not times).
 
     Checked one by one from the fast plan's durations it took 33 LPs; the
-    leap (unchecked first steps) and warm starts cut both.  Bounds with room.
+    leap (unchecked first steps, checked at 1/3/10 % slow-downs) and warm
+    starts 14 LPs and 1,900 iterations; unchecked steps to convergence from
+    the fast plan's states, only their result checked by a warm smooth
+    solve, cut both.  Bounds with room.
     """
     before = dict(lp_solver.COUNTS)
     _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
     lps = lp_solver.COUNTS['lps'] - before['lps']
     iterations = lp_solver.COUNTS['iterations'] - before['iterations']
-    assert 0 < lps <= 20 and iterations <= 3000, (lps, iterations)
+    assert 0 < lps <= 14 and iterations <= 1300, (lps, iterations)
 
 
 def test_milp_fallback_plans_the_same(monkeypatch):

@@ -221,15 +221,17 @@ def _optimise(lp, seed, rescue=True, guess=None):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
-    At most MAX_LPS linear programs are solved.  From the first feasible
-    seed, :func:`_converge` takes unchecked SLP steps to convergence and
-    checks only their result (its smooth solve is the check).  If that
-    check fails and rescue is set, the checked route follows from the
+    At most MAX_LPS linear programs are solved.  :func:`_converge` takes
+    unchecked SLP steps to convergence and checks only their result (its
+    smooth solve is the check), from guess (n_var,: the fast plan's states
+    at the seed durations, or the last pass's solution; None: unknown)
+    where there is one, else from the first feasible seed.  If that check
+    fails and rescue is set, the checked route follows from the feasible
     seed: :func:`_leap` takes the large first steps without checking each,
-    then :func:`_polish` the small last ones, each checked; without rescue
+    then :func:`_polish` the small last ones, each checked.  Without rescue
     (a window of a later pass: seed is the last pass's durations, feasible,
-    and guess (n_var,) its solution, so no seed LP is solved) the result is
-    None.  Every returned iterate is feasible.
+    and guess its solution, so no seed LP is solved) the result is None.
+    Every returned iterate is feasible.
     """
     budget = [MAX_LPS]
 
@@ -238,6 +240,10 @@ def _optimise(lp, seed, rescue=True, guess=None):
         return lp.solve_fixed(h)
 
     h, x = seed, None
+    if rescue and guess is not None:
+        found = _converge(lp, seed, guess, budget)
+        if found is not None:
+            return found
     if rescue:
         for scale in SEED_SCALES:
             h = seed * scale
@@ -289,7 +295,10 @@ def _converge(lp, h, x, budget, gain_floor=None):
         change = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
         if number == 0 and change < (1e-9 if gain_floor is None else gain_floor):
             # Nothing to gain here (a later pass's window near its optimum: None, keep it).
-            return None if gain_floor is not None else _smooth(lp, h, x)
+            if gain_floor is not None:
+                return None
+            smooth = lp.solve_fixed(h, smooth=True)
+            return None if smooth is None else (h, smooth)
         cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
         if number >= CONVERGE_FREE and abs(change) < CONVERGE_TOL:
             break
@@ -426,7 +435,9 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states, rescue=True):
         guess[idx[3]] = states[p][3][first:last]
     guess[lp.n_state:] = h[glob]
     lp.guess_working_set(h[glob], guess)
-    found = _optimise(lp, h[glob], rescue, guess)
+    known = all((chain.phases[p].kind, chain.phases[p].index) in chain.fast_start
+                for p, _, _ in ranges)
+    found = _optimise(lp, h[glob], rescue, guess if known or not rescue else None)
     if found is None:
         return False
     h[glob] = found[0]

@@ -111,6 +111,8 @@ CONVERGED = 1e-3
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 PASSES = 2
+#: LP columns (about) of a batch of independent windows solved as one LP.
+BATCH_COLUMNS = 1000
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
 CRUISE_TOL = 1e-9
@@ -217,7 +219,7 @@ class _Chain:
         self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
-def _optimise(lp, seed, rescue=True, guess=None):
+def _optimise(lp, seed, rescue=True, guess=None, gain_floor=None):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
@@ -225,13 +227,12 @@ def _optimise(lp, seed, rescue=True, guess=None):
     unchecked SLP steps to convergence and checks only their result (its
     smooth solve is the check), from guess (n_var,: the fast plan's states
     at the seed durations, or the last pass's solution; None: unknown)
-    where there is one, else from the first feasible seed.  If that check
-    fails and rescue is set, the checked route follows from the feasible
-    seed: :func:`_leap` takes the large first steps without checking each,
-    then :func:`_polish` the small last ones, each checked.  Without rescue
-    (a window of a later pass: seed is the last pass's durations, feasible,
-    and guess its solution, so no seed LP is solved) the result is None.
-    Every returned iterate is feasible.
+    where there is one (gain_floor: see there).  Without rescue that is
+    all.  With rescue, if it fails or there is no guess, the first feasible
+    seed durations are found and converged from; if that fails too, the
+    checked route follows: :func:`_leap` takes the large first steps
+    without checking each, then :func:`_polish` the small last ones, each
+    checked.  Every returned iterate is feasible.
     """
     budget = [MAX_LPS]
 
@@ -239,24 +240,22 @@ def _optimise(lp, seed, rescue=True, guess=None):
         budget[0] -= 1
         return lp.solve_fixed(h)
 
-    h, x = seed, None
-    if rescue and guess is not None:
-        found = _converge(lp, seed, guess, budget)
+    if guess is not None:
+        found = _converge(lp, seed, guess, budget, gain_floor)
         if found is not None:
             return found
-    if rescue:
-        for scale in SEED_SCALES:
-            h = seed * scale
-            x = fixed(h)
-            if x is not None or budget[0] <= 1:
-                break
-        if x is None:
-            return None
-    else:
-        # A later pass: the seed is the last pass's solution, feasible; x is its guess.
-        x = guess
-    found = _converge(lp, h, x, budget, None if rescue else CONVERGE_FIRST)
-    if found is not None or not rescue:
+    if not rescue:
+        return None
+    x = None
+    for scale in SEED_SCALES:
+        h = seed * scale
+        x = fixed(h)
+        if x is not None or budget[0] <= 1:
+            break
+    if x is None:
+        return None
+    found = _converge(lp, h, x, budget)
+    if found is not None:
         return found
     h, x = _leap(lp, h, x, budget, fixed)
     h, x = _polish(lp, h, x, budget, fixed)
@@ -402,16 +401,15 @@ def _cut_knot(groups):
     return int(bounds[np.argmin(np.abs(bounds - 0.5 * len(groups)))])
 
 
-def _solve_window(chain, p0, p1, cut_start, cut_end, h, states, rescue=True):
+def _window_phases(chain, window):
     """
-    Optimise phases p0..p1 (segments) with fixed states at their cuts, in place.
+    Return (phases, ranges) of a window (p0, start, p1, end): copies cut to it.
 
-    cut_start, cut_end: None or (knot, (s, v, a)): the window starts (ends)
-    at that knot of phase p0 (p1) in that state.  h (n_groups,) and states
-    (per phase [pos, vel, acc, jerk]) are updated.  Returns False if the
-    window's LP had no feasible seed, or (rescue False: a later pass) if
-    nothing better was found; then h and states are unchanged.
+    start, end: None or (knot, (s, v, a)): the window starts (ends) at that
+    knot of segment phase p0 (p1) in that state.  ranges: per phase (p,
+    first step, last step) of the chain's phase p it holds.
     """
+    p0, cut_start, p1, cut_end = window
     phases, ranges = [], []
     for p in range(p0, p1 + 1):
         ph = copy.copy(chain.phases[p])
@@ -424,6 +422,25 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states, rescue=True):
             ph.end_state, ph.end_rest = np.asarray(cut_end[1], dtype=float), False
         phases.append(ph)
         ranges.append((p, first, last))
+    return phases, ranges
+
+
+def _solve_windows(chain, windows, h, states, rescue=True, gain_floor=None):
+    """
+    Optimise independent windows (p0, start, p1, end) as one LP, in place.
+
+    The windows share no phase step and no group, and each starts and ends
+    in a segment (at a fixed cut state, at rest or at the chain's ends), so
+    their chains side by side make one LP whose rows do not couple them:
+    its optimum is theirs, at one LP's overhead.  h (n_groups,) and states
+    (per phase [pos, vel, acc, jerk]) are updated.  Returns False, with h
+    and states unchanged, if nothing was found (see :func:`_optimise`).
+    """
+    phases, ranges = [], []
+    for window in windows:
+        part, rng = _window_phases(chain, window)
+        phases += part
+        ranges += rng
     glob = np.unique(np.concatenate([ph.groups for ph in phases]))
     for ph in phases:
         ph.groups = np.searchsorted(glob, ph.groups)
@@ -437,7 +454,7 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states, rescue=True):
     lp.guess_working_set(h[glob], guess)
     known = all((chain.phases[p].kind, chain.phases[p].index) in chain.fast_start
                 for p, _, _ in ranges)
-    found = _optimise(lp, h[glob], rescue, guess if known or not rescue else None)
+    found = _optimise(lp, h[glob], rescue, guess if known or not rescue else None, gain_floor)
     if found is None:
         return False
     h[glob] = found[0]
@@ -454,56 +471,87 @@ def _optimise_windows(chain, fast):
 
     The chain is first cut where the fast plan cruises (:func:`_cruise_cuts`)
     into sections that are optimised independently.  A section of up to
-    WHOLE_BLENDS blends is one LP.  A longer one is optimised in windows of
-    WINDOW_BLENDS blends, cut inside segments (at a boundary between two
-    step groups) with the state there fixed: first at the fast plan's state,
-    then, with the cuts moved by half a window, at the previous pass's;
-    PASSES passes in all.  The cost grows linearly with the path.  Every
-    window's result is feasible and joins its neighbours at the shared cut
-    states, so the chain stays feasible throughout.
+    WHOLE_BLENDS blends is one window.  A longer one is optimised in
+    windows of WINDOW_BLENDS blends, cut inside segments (at a boundary
+    between two step groups) with the state there fixed: first at the fast
+    plan's state, then, with the cuts moved by half a window, at the
+    previous pass's; PASSES passes in all (:func:`_section_windows`).  The
+    windows of one pass are independent, so they are solved together in
+    batches of up to BATCH_COLUMNS LP columns (:func:`_solve_batch`).  The
+    cost grows linearly with the path.  Every window's result is feasible
+    and joins its neighbours at the shared cut states, so the chain stays
+    feasible throughout.
     """
     h = chain.seed.copy()
     states = _fast_states(chain, fast, h)
     h, cruise = _cruise_cuts(chain, states, h)
     bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
         (len(chain.phases) - 1, None)]
-    for first, last in zip(bounds[:-1], bounds[1:]):
-        if not _optimise_section(chain, first, last, h, states):
-            return None
+    for number in range(PASSES):
+        windows = [window for first, last in zip(bounds[:-1], bounds[1:])
+                   for window in _section_windows(chain, first, last, number, states)]
+        batch, size = [], 0
+        for window in windows + [None]:
+            cols = None if window is None else _window_columns(chain, window)
+            if batch and (window is None or size + cols > BATCH_COLUMNS):
+                if not _solve_batch(chain, batch, h, states, number == 0):
+                    return None
+                batch, size = [], 0
+            if window is not None:
+                batch.append(window)
+                size += cols
     return [st[3] for st in states], h
 
 
-def _optimise_section(chain, first, last, h, states):
-    """
-    Optimise the phases between two cuts ((phase, None or (knot, state))) in place.
+def _window_columns(chain, window):
+    """Return about how many LP columns a window (p0, start, p1, end) has."""
+    p0, _, p1, _ = window
+    return sum(4 * len(ph.groups) * ph.dim for ph in chain.phases[p0:p1 + 1])
 
-    Returns False if a window of the first pass had no feasible LP.
+
+def _solve_batch(chain, batch, h, states, first_pass):
+    """
+    Solve a batch of windows of one pass, in place; False if one of the first pass failed.
+
+    Together first (no rescue: converged from their states or not at all);
+    in the first pass, a batch that fails so is solved window by window with
+    every rescue of :func:`_optimise`.  A later pass keeps a window (or a
+    batch) that gains less than CONVERGE_FIRST on its first step.
+    """
+    gain_floor = None if first_pass else CONVERGE_FIRST
+    if len(batch) > 1 or not first_pass:
+        if _solve_windows(chain, batch, h, states, False, gain_floor) or not first_pass:
+            return True
+    return all(_solve_windows(chain, [window], h, states) for window in batch)
+
+
+def _section_windows(chain, first, last, number, states):
+    """
+    Return the windows (p0, start, p1, end) of pass `number` of a section between two cuts.
+
+    first, last: (phase, None or (knot, state)) the section's ends.  A
+    section of up to WHOLE_BLENDS blends is one window in the first pass and
+    none after it.
     """
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[last[0]] - blends_before[first[0]])
-    windowed = n_blends > WHOLE_BLENDS
-    offsets = [0] if not windowed else [
-        (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
-    for number, offset in enumerate(offsets):
-        cuts = []
-        if windowed:
-            # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-            target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
-            for p in range(first[0] + 1, last[0]):
-                knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
-                if knot is None or blends_before[p] < target:
-                    continue
-                if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
-                    continue        # no fast state to cut at: fast crosses it in its blends
-                cuts.append((p, (knot, _knot_state(states, p, knot))))
-                target = blends_before[p] + WINDOW_BLENDS
-        ends = [first] + cuts + [last]
-        for (p0, start), (p1, end) in zip(ends[:-1], ends[1:]):
-            ok = _solve_window(chain, p0, p1, start, end, h, states, rescue=number == 0)
-            if not ok and number == 0:
-                return False
-    return True
+    if n_blends <= WHOLE_BLENDS:
+        return [(first[0], first[1], last[0], last[1])] if number == 0 else []
+    offset = (WINDOW_BLENDS // 2) * (number % 2)
+    cuts = []
+    # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
+    target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+    for p in range(first[0] + 1, last[0]):
+        knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
+        if knot is None or blends_before[p] < target:
+            continue
+        if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
+            continue        # no fast state to cut at: fast crosses it in its blends
+        cuts.append((p, (knot, _knot_state(states, p, knot))))
+        target = blends_before[p] + WINDOW_BLENDS
+    ends = [first] + cuts + [last]
+    return [(p0, start, p1, end) for (p0, start), (p1, end) in zip(ends[:-1], ends[1:])]
 
 
 def _cruise_cuts(chain, states, h):

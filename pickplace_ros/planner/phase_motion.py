@@ -35,14 +35,17 @@ def _transition(h):
 
 def integrate(start, steps, jerk):
     """Return knot states (n + 1, 3, c) from start (3, c), steps (n,) s, jerk (n, c)."""
-    out = [start]
-    state = start
-    for h, u in zip(steps, jerk):
-        p, v, a = state
-        state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
-                          v + h * (a + 0.5 * h * u), a + h * u])
-        out.append(state)
-    return np.stack(out)
+    h = np.asarray(steps, dtype=float)[:, None]
+    jerk = np.asarray(jerk, dtype=float).reshape(len(h), start.shape[1])
+    # Each quantity is its start plus the running sum of its increments, the acceleration's
+    # first, then the velocity's (which need the accelerations at the knots), then the
+    # position's: a cumulative sum adds in order, so this is the step-by-step recursion's
+    # arithmetic exactly, in three array operations per quantity.
+    acc = np.cumsum(np.vstack([start[2:3], h * jerk]), axis=0)
+    vel = np.cumsum(np.vstack([start[1:2], h * (acc[:-1] + 0.5 * h * jerk)]), axis=0)
+    pos = np.cumsum(np.vstack([start[0:1], h * (vel[:-1] + h * (0.5 * acc[:-1]
+                                                                + h * jerk / 6.0))]), axis=0)
+    return np.stack([pos, vel, acc], axis=1)
 
 
 #: Relative residual of a repaired end state above which the repair has failed, per unit of

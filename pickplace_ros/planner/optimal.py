@@ -45,16 +45,19 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    again, so the answer is exact: see :class:`.phase_lp.ChainLP`).
 2. The seed durations, scaled by the least factor of SEED_SCALES found
    feasible, are shortened by sequential linear programming: the dynamics
-   are linearised in the durations around the current feasible solution,
-   the total time minimised inside a trust region, and the new durations
-   accepted only if the exact LP is feasible for them (else the trust region
-   shrinks).  The first few steps (the large ones) go unchecked, each
-   linearised around the last, and only their result is checked, slowed
-   down by 1, 3 or 10 % (:func:`_leap`); the small last steps are checked
-   one by one (:func:`_polish`).  Every accepted iterate is a feasible
-   trajectory, so stopping early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
+   are linearised in the durations (exact in the states), the total time
+   minimised inside a trust region.  The steps go unchecked, each
+   linearised around the last: the trust region widens for the first
+   CONVERGE_FREE (the large gains), then narrows by CONVERGE_DECAY per step
+   until the iterate's second-order error is small, and only the end point
+   is checked, by the final smooth solve itself, slowed down by 0.02, 0.1
+   or 0.5 % (:func:`_converge`).  Where that check fails, checked steps
+   follow from the last feasible point (:func:`_leap`, :func:`_polish`).
+   Every accepted iterate is a feasible trajectory, so stopping early is
+   safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
-   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
+   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`);
+   a later pass keeps a window whose first step gains little.
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
@@ -73,7 +76,7 @@ polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
 durations are free, the number of steps is not); sequential LP finds a
-local optimum.  Planning takes about twenty LPs per window, each started
+local optimum.  Planning takes about ten LPs per window, each started
 from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
 a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
@@ -110,9 +113,8 @@ CONVERGED = 1e-3
 #: a chain that fits in one LP is better solved whole than in passes.)
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
-PASSES = 2
-#: LP columns (about) of a batch of independent windows solved as one LP.
-BATCH_COLUMNS = 1000
+PASSES = 3
+SMOOTH = True
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
 CRUISE_TOL = 1e-9
@@ -132,8 +134,6 @@ CONVERGE_FREE = 3
 CONVERGE_DECAY = 0.5
 CONVERGE_BACK_OFF = (2e-4, 1e-3, 5e-3)
 CONVERGE_FIRST = 2e-3
-#: ... and the relative change of the total time below which a narrowing step ends them.
-CONVERGE_TOL = 1e-5
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -219,20 +219,20 @@ class _Chain:
         self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
-def _optimise(lp, seed, rescue=True, guess=None, gain_floor=None):
+def _optimise(lp, seed, guess=None, gain_floor=None):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
     At most MAX_LPS linear programs are solved.  :func:`_converge` takes
     unchecked SLP steps to convergence and checks only their result (its
-    smooth solve is the check), from guess (n_var,: the fast plan's states
-    at the seed durations, or the last pass's solution; None: unknown)
-    where there is one (gain_floor: see there).  Without rescue that is
-    all.  With rescue, if it fails or there is no guess, the first feasible
-    seed durations are found and converged from; if that fails too, the
-    checked route follows: :func:`_leap` takes the large first steps
-    without checking each, then :func:`_polish` the small last ones, each
-    checked.  Every returned iterate is feasible.
+    smooth solve is the check): from guess (n_var,) if given (a later
+    pass: seed is the last pass's durations, feasible, and guess its
+    solution; gain_floor: see there), else from the first feasible seed
+    durations.  If that check fails, the checked route follows from the
+    feasible point: :func:`_leap` takes the large first steps without
+    checking each (not from a guess: it is near its optimum already), then
+    :func:`_polish` the small last ones, each checked.  Every returned
+    iterate is feasible.
     """
     budget = [MAX_LPS]
 
@@ -244,8 +244,9 @@ def _optimise(lp, seed, rescue=True, guess=None, gain_floor=None):
         found = _converge(lp, seed, guess, budget, gain_floor)
         if found is not None:
             return found
-    if not rescue:
-        return None
+        # The converged point failed its check: polish from the feasible guess instead.
+        h, x = _polish(lp, seed, guess, budget, fixed)
+        return (h, x) if x is guess else _smooth(lp, h, x)
     x = None
     for scale in SEED_SCALES:
         h = seed * scale
@@ -276,8 +277,9 @@ def _converge(lp, h, x, budget, gain_floor=None):
     by the smooth solve itself, at the slow-downs CONVERGE_BACK_OFF.
     (Measured on the bench suite: 7 steps land within 2e-4 of a feasible
     point in 9 of 10 windows, where checking every step took 2-3 LPs per
-    step.)  gain_floor: None, or return None at once if the first step
-    gains less than that fraction (a later pass's window near its optimum).
+    step.)  gain_floor: None, or return (h, x) itself at once if the first
+    step gains less than that fraction (a later pass's window near its
+    optimum, kept as it is).
     """
     total = float(lp.group_steps @ h)
     cur_h, cur_x, rho = h, x, TRUST_START
@@ -293,14 +295,12 @@ def _converge(lp, h, x, budget, gain_floor=None):
         new_h = np.maximum(step[lp.n_state:], 0.0)
         change = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
         if number == 0 and change < (1e-9 if gain_floor is None else gain_floor):
-            # Nothing to gain here (a later pass's window near its optimum: None, keep it).
+            # Nothing to gain here (a later pass's window near its optimum: keep it).
             if gain_floor is not None:
-                return None
-            smooth = lp.solve_fixed(h, smooth=True)
+                return h, x
+            smooth = lp.solve_fixed(h, smooth=SMOOTH)
             return None if smooth is None else (h, smooth)
         cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
-        if number >= CONVERGE_FREE and abs(change) < CONVERGE_TOL:
-            break
         rho = (min(TRUST_MAX, rho * 1.5) if number + 1 < CONVERGE_FREE
                else rho * CONVERGE_DECAY)
     if cur_x is x:
@@ -310,7 +310,7 @@ def _converge(lp, h, x, budget, gain_floor=None):
         if float(lp.group_steps @ scaled) >= total or budget[0] <= 0:
             break
         budget[0] -= 1
-        smooth = lp.solve_fixed(scaled, smooth=True)
+        smooth = lp.solve_fixed(scaled, smooth=SMOOTH)
         if smooth is not None:
             return scaled, smooth
     return None
@@ -318,7 +318,7 @@ def _converge(lp, h, x, budget, gain_floor=None):
 
 def _smooth(lp, h, x):
     """Return (h, the smoothest feasible x for h), or (h, x) if that solve fails."""
-    smooth = lp.solve_fixed(h, smooth=True)
+    smooth = lp.solve_fixed(h, smooth=SMOOTH)
     return h, x if smooth is None else smooth
 
 
@@ -425,22 +425,17 @@ def _window_phases(chain, window):
     return phases, ranges
 
 
-def _solve_windows(chain, windows, h, states, rescue=True, gain_floor=None):
+def _solve_window(chain, window, h, states, gain_floor=None):
     """
-    Optimise independent windows (p0, start, p1, end) as one LP, in place.
+    Optimise a window (p0, start, p1, end) of the chain, in place.
 
-    The windows share no phase step and no group, and each starts and ends
-    in a segment (at a fixed cut state, at rest or at the chain's ends), so
-    their chains side by side make one LP whose rows do not couple them:
-    its optimum is theirs, at one LP's overhead.  h (n_groups,) and states
-    (per phase [pos, vel, acc, jerk]) are updated.  Returns False, with h
-    and states unchanged, if nothing was found (see :func:`_optimise`).
+    h (n_groups,) and states (per phase [pos, vel, acc, jerk]) are
+    updated.  gain_floor: None (the first pass: from the first feasible
+    seed durations, with every rescue of :func:`_optimise`) or a later
+    pass's (from the states, feasible: see :func:`_converge`).  Returns
+    False, with h and states unchanged, if nothing was found.
     """
-    phases, ranges = [], []
-    for window in windows:
-        part, rng = _window_phases(chain, window)
-        phases += part
-        ranges += rng
+    phases, ranges = _window_phases(chain, window)
     glob = np.unique(np.concatenate([ph.groups for ph in phases]))
     for ph in phases:
         ph.groups = np.searchsorted(glob, ph.groups)
@@ -452,9 +447,7 @@ def _solve_windows(chain, windows, h, states, rescue=True, gain_floor=None):
         guess[idx[3]] = states[p][3][first:last]
     guess[lp.n_state:] = h[glob]
     lp.guess_working_set(h[glob], guess)
-    known = all((chain.phases[p].kind, chain.phases[p].index) in chain.fast_start
-                for p, _, _ in ranges)
-    found = _optimise(lp, h[glob], rescue, guess if known or not rescue else None, gain_floor)
+    found = _optimise(lp, h[glob], None if gain_floor is None else guess, gain_floor)
     if found is None:
         return False
     h[glob] = found[0]
@@ -476,8 +469,6 @@ def _optimise_windows(chain, fast):
     between two step groups) with the state there fixed: first at the fast
     plan's state, then, with the cuts moved by half a window, at the
     previous pass's; PASSES passes in all (:func:`_section_windows`).  The
-    windows of one pass are independent, so they are solved together in
-    batches of up to BATCH_COLUMNS LP columns (:func:`_solve_batch`).  The
     cost grows linearly with the path.  Every window's result is feasible
     and joins its neighbours at the shared cut states, so the chain stays
     feasible throughout.
@@ -488,41 +479,13 @@ def _optimise_windows(chain, fast):
     bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
         (len(chain.phases) - 1, None)]
     for number in range(PASSES):
-        windows = [window for first, last in zip(bounds[:-1], bounds[1:])
-                   for window in _section_windows(chain, first, last, number, states)]
-        batch, size = [], 0
-        for window in windows + [None]:
-            cols = None if window is None else _window_columns(chain, window)
-            if batch and (window is None or size + cols > BATCH_COLUMNS):
-                if not _solve_batch(chain, batch, h, states, number == 0):
+        for first, last in zip(bounds[:-1], bounds[1:]):
+            for window in _section_windows(chain, first, last, number, states):
+                found = _solve_window(chain, window, h, states,
+                                      None if number == 0 else CONVERGE_FIRST)
+                if not found and number == 0:
                     return None
-                batch, size = [], 0
-            if window is not None:
-                batch.append(window)
-                size += cols
     return [st[3] for st in states], h
-
-
-def _window_columns(chain, window):
-    """Return about how many LP columns a window (p0, start, p1, end) has."""
-    p0, _, p1, _ = window
-    return sum(4 * len(ph.groups) * ph.dim for ph in chain.phases[p0:p1 + 1])
-
-
-def _solve_batch(chain, batch, h, states, first_pass):
-    """
-    Solve a batch of windows of one pass, in place; False if one of the first pass failed.
-
-    Together first (no rescue: converged from their states or not at all);
-    in the first pass, a batch that fails so is solved window by window with
-    every rescue of :func:`_optimise`.  A later pass keeps a window (or a
-    batch) that gains less than CONVERGE_FIRST on its first step.
-    """
-    gain_floor = None if first_pass else CONVERGE_FIRST
-    if len(batch) > 1 or not first_pass:
-        if _solve_windows(chain, batch, h, states, False, gain_floor) or not first_pass:
-            return True
-    return all(_solve_windows(chain, [window], h, states) for window in batch)
 
 
 def _section_windows(chain, first, last, number, states):

@@ -85,6 +85,7 @@ simplex, a quarter the Python around each LP).
 """
 
 import copy
+import itertools
 import math
 
 import numpy as np
@@ -275,34 +276,23 @@ def _converge(lp, h, x, budget, gain_floor=None):
     ones narrow it by CONVERGE_DECAY each, so the iterate settles on a
     point whose linearisation is nearly exact; only that point is checked,
     by the smooth solve itself, at the slow-downs CONVERGE_BACK_OFF.
-    (Measured on the bench suite: 7 steps land within 2e-4 of a feasible
-    point in 9 of 10 windows, where checking every step took 2-3 LPs per
-    step.)  gain_floor: None, or return (h, x) itself at once if the first
+    (Measured on the bench suite and bench/optimal_speed.py's paths of
+    10-100 waypoints: 203 of 205 windows pass at 2e-4, one at 1e-3, where
+    checking every step took 2-3 LPs per step.)  gain_floor: None, or return (h, x) itself at once if the first
     step gains less than that fraction (a later pass's window near its
     optimum, kept as it is).
     """
     total = float(lp.group_steps @ h)
-    cur_h, cur_x, rho = h, x, TRUST_START
-    for number in range(CONVERGE_STEPS):
-        if budget[0] <= 1 + len(CONVERGE_BACK_OFF):
-            break
-        budget[0] -= 1
-        step = lp.solve_step(cur_h, cur_x, rho)
-        if step is None:
-            # The linearisation around an unchecked iterate has no solution in the trust
-            # region (a narrower one would not help): check where the iterate stands.
-            break
-        new_h = np.maximum(step[lp.n_state:], 0.0)
-        change = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
-        if number == 0 and change < (1e-9 if gain_floor is None else gain_floor):
+    cur_h, cur_x = h, x
+    steps = _unchecked(lp, h, x, budget, 1 + len(CONVERGE_BACK_OFF), CONVERGE_FREE)
+    for number, (new_h, new_x, gain) in enumerate(itertools.islice(steps, CONVERGE_STEPS)):
+        if number == 0 and gain < (1e-9 if gain_floor is None else gain_floor):
             # Nothing to gain here (a later pass's window near its optimum: keep it).
             if gain_floor is not None:
                 return h, x
             smooth = lp.solve_fixed(h, smooth=SMOOTH)
             return None if smooth is None else (h, smooth)
-        cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
-        rho = (min(TRUST_MAX, rho * 1.5) if number + 1 < CONVERGE_FREE
-               else rho * CONVERGE_DECAY)
+        cur_h, cur_x = new_h, new_x
     if cur_x is x:
         return None
     for back in CONVERGE_BACK_OFF:
@@ -314,6 +304,32 @@ def _converge(lp, h, x, budget, gain_floor=None):
         if smooth is not None:
             return scaled, smooth
     return None
+
+
+def _unchecked(lp, h, x, budget, reserve, widen):
+    """
+    Yield (h, x, relative gain) of unchecked SLP steps from (h, x), each around the last.
+
+    The trust region starts at TRUST_START, widens by half (to TRUST_MAX)
+    for the first `widen` steps and then narrows by CONVERGE_DECAY per
+    step.  Each step takes an LP of the budget; it ends when `reserve` are
+    left or a step has no solution (the linearisation around an unchecked
+    iterate need not have one inside the trust region, and a narrower one
+    would not help).
+    """
+    rho = TRUST_START
+    for number in itertools.count():
+        if budget[0] <= reserve:
+            return
+        budget[0] -= 1
+        step = lp.solve_step(h, x, rho)
+        if step is None:
+            return
+        new_h = np.maximum(step[lp.n_state:], 0.0)
+        gain = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ h)
+        h, x = new_h, np.concatenate([step[:lp.n_state], new_h])
+        yield h, x, gain
+        rho = min(TRUST_MAX, rho * 1.5) if number + 1 < widen else rho * CONVERGE_DECAY
 
 
 def _smooth(lp, h, x):
@@ -334,20 +350,11 @@ def _leap(lp, h, x, budget, fixed):
     feasible point, where checking every step spent three LPs per step.)
     """
     total = float(lp.group_steps @ h)
-    cur_h, cur_x, rho = h, x, TRUST_START
-    for _ in range(LEAP_STEPS):
-        if budget[0] <= 2 + len(LEAP_BACK_OFF):
-            break
-        budget[0] -= 1
-        step = lp.solve_step(cur_h, cur_x, rho)
-        if step is None:
-            break
-        new_h = np.maximum(step[lp.n_state:], 0.0)
-        gain = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
-        cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
+    cur_h, cur_x = h, x
+    steps = _unchecked(lp, h, x, budget, 2 + len(LEAP_BACK_OFF), LEAP_STEPS)
+    for cur_h, cur_x, gain in itertools.islice(steps, LEAP_STEPS):
         if gain < CONVERGED:
             break
-        rho = min(TRUST_MAX, rho * 1.5)
     for back in LEAP_BACK_OFF:
         scaled = cur_h * (1.0 + back)
         if float(lp.group_steps @ scaled) >= total or budget[0] <= 1:

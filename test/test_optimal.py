@@ -398,3 +398,19 @@ def test_repair_with_two_live_steps_is_exact():
     fixed = phase_motion.repair(start, target, fine_steps, fine_jerk)
     end = phase_motion.integrate(start, fine_steps, fixed)[-1]
     assert np.allclose(end, target, rtol=0.0, atol=1e-14)
+
+
+def test_integrate_is_the_step_recursion_bit_for_bit():
+    """integrate's running sums are the step-by-step recursion's arithmetic, exactly."""
+    rng = np.random.default_rng(11)
+    for n, c in ((0, 1), (1, 2), (17, 1), (40, 2)):
+        steps = rng.uniform(0.0, 0.1, n) * (rng.random(n) > 0.2)
+        jerk = rng.normal(0.0, 50.0, (n, c))
+        start = rng.normal(size=(3, c))
+        state, knots = start, [start]
+        for h, u in zip(steps, jerk):
+            p, v, a = state
+            state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
+                              v + h * (a + 0.5 * h * u), a + h * u])
+            knots.append(state)
+        assert np.array_equal(phase_motion.integrate(start, steps, jerk), np.stack(knots))

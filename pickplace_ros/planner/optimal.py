@@ -80,8 +80,9 @@ local optimum.  Planning takes about ten LPs per window, each started
 from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
 a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
-(``bench/optimal_speed.py`` measures it; about half of it is HiGHS's
-simplex, a quarter the Python around each LP).
+(``bench/optimal_speed.py`` measures it; on 10 and 100 waypoints 45 and
+40 % of it is HiGHS's simplex, 20-25 % handing each LP and its starting
+basis to HiGHS, 10-15 % building and checking the rows).
 """
 
 import copy

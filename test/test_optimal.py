@@ -401,7 +401,7 @@ def test_repair_with_two_live_steps_is_exact():
 
 
 def test_integrate_is_the_step_recursion_bit_for_bit():
-    """integrate's running sums are the step-by-step recursion's arithmetic, exactly."""
+    """The running sums of integrate are the step-by-step recursion's arithmetic, exactly."""
     rng = np.random.default_rng(11)
     for n, c in ((0, 1), (1, 2), (17, 1), (40, 2)):
         steps = rng.uniform(0.0, 0.1, n) * (rng.random(n) > 0.2)

@@ -279,9 +279,9 @@ def _converge(lp, h, x, budget, gain_floor=None):
     by the smooth solve itself, at the slow-downs CONVERGE_BACK_OFF.
     (Measured on the bench suite and bench/optimal_speed.py's paths of
     10-100 waypoints: 203 of 205 windows pass at 2e-4, one at 1e-3, where
-    checking every step took 2-3 LPs per step.)  gain_floor: None, or return (h, x) itself at once if the first
-    step gains less than that fraction (a later pass's window near its
-    optimum, kept as it is).
+    checking every step took 2-3 LPs per step.)  gain_floor: None, or
+    return (h, x) itself at once if the first step gains less than that
+    fraction (a later pass's window near its optimum, kept as it is).
     """
     total = float(lp.group_steps @ h)
     cur_h, cur_x = h, x

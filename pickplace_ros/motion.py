@@ -21,7 +21,8 @@ when the previous motion has come to rest, its first setpoint exactly one
 period after the previous one's last, if its first pose is where that one
 came to rest (else it is aborted, naming both poses).  The stop (~/stop, or
 cancelling the running goal) freezes the stream at the publisher's next
-sample and replaces its tail, computed from that instant.  All state is
+sample due a lead ahead (the node's measured stop cost: stop_lead) and
+replaces its tail, computed from that instant.  All state is
 guarded by one lock; the stop is computed outside it (Stopper).
 Motion starts streams and hands over from one to the next; GoalQueue keeps
 the goals waiting; Stopper computes and splices the stop.
@@ -37,6 +38,8 @@ import numpy as np
 from pickplace_ros import messages
 from pickplace_ros import streaming
 from pickplace_ros.setpoints import SetpointStreamer
+from pickplace_ros.stop_lead import StopLead
+from pickplace_ros.stop_lead import urgent
 
 #: Outcomes of a goal.
 SUCCEEDED, ABORTED, CANCELED = 'succeeded', 'aborted', 'canceled'
@@ -115,7 +118,7 @@ def stopping_message(stopped, t_stop, end_ns, now_ns, count, dropped):
     stopped: the StopTrajectory streamed; its method, rest pose and path_deviation (m) are
     reported, so the caller knows whether and how far the brake left the planned path.
     """
-    how = ('along the planned path' if stopped.path_deviation == 0.0 else
+    how = (f'along the planned path ({stopped.method})' if stopped.path_deviation == 0.0 else
            f'by the per-axis brake, at most {stopped.path_deviation:.2e} m off the planned '
            'path (no time-scaling of the path stops soon enough there)')
     rest = ', '.join(f'{x:.4f}' for x in np.ravel(stopped.end_position)[:3])
@@ -124,6 +127,22 @@ def stopping_message(stopped, t_stop, end_ns, now_ns, count, dropped):
             f'({max(0.0, (end_ns - now_ns) * 1e-9):.3f} s from now, {stopped.rest_time:.3f} s '
             f'of the trajectory), {count} setpoints in all'
             + (f'; {dropped} queued goal(s) aborted' if dropped else ''))
+
+
+def lead_message(asked, t_stop, lead, hold):
+    """
+    Return what the answer of a stop adds about its lead: asked at asked s, from t_stop s.
+
+    lead: s; hold: Stream.hold, (setpoints held, how late the first, s;
+    freeze to tail s or None).
+    """
+    text = f'; asked at t = {asked:.3f} s, led by {lead:.3f} s'
+    if hold[2] is not None:
+        text += f' (computed in {hold[2]:.3f} s)'
+    if hold[0]:
+        text += (f'; not ready when the stream reached t = {t_stop:.3f} s: {hold[0]} '
+                 f'setpoint(s) held, the first {hold[1] * 1e3:.1f} ms late, then sent at once')
+    return text
 
 
 class GoalQueue:
@@ -197,40 +216,48 @@ class Stopper:
 
     lock and streamer: Motion's; on_stopped(stream), called with the lock
     held once the stream's tail is replaced; drop_queue() aborts every
-    queued goal (a ~/stop) and returns how many.  One stop is computed at
-    a time (computing): a second one waits, then stops the stopped stream.
+    queued goal (a ~/stop) and returns how many; warn(text) logs a stop
+    that held the stream.  One stop is computed at a time (computing): a
+    second one waits, then stops the stopped stream.  lead: the StopLead
+    its measured costs go to.
     """
 
     lock: threading.Lock
     streamer: SetpointStreamer
     on_stopped: object
     drop_queue: object
+    warn: object = None
+    lead: StopLead = field(default_factory=StopLead)
     computing: threading.Lock = field(default_factory=threading.Lock)
 
     def stop(self, cancel=None):
         """
         Bring the running stream to rest along its path; return (success, message).
 
-        The publisher freezes the stream at its next sample (which goes out
-        on time) and holds every later one; the stop (streaming.brake) is
-        computed from that exact instant outside the lock, and the tail
-        replaced.  No margin to guess and nothing to retry: the stop starts
-        where it was asked, however long it takes to compute (the held
-        setpoints are that late).  cancel: the goal being cancelled (it
-        must be the running one), or None for ~/stop, which also aborts
-        every queued goal.
+        The stop starts at an instant a lead ahead (StopLead: the node's
+        own stop costs), which the publisher picks: it publishes the plan
+        up to there, on time, while the stop (streaming.brake) is computed
+        from that exact instant outside the lock; the tail is then spliced
+        in after it.  Only a stop not ready when the stream reaches its
+        instant holds the stream (the answer says so, the log warns).
+        cancel: the goal being cancelled (it must be the running one), or
+        None for ~/stop, which also aborts every queued goal.
         """
         with self.computing:
+            lead = self.lead.seconds()
             with self.lock:
                 stream = self.streamer.running()
                 if stream is None or (cancel is not None and stream.owner is not cancel):
                     return False, 'nothing is streaming'
-                t_stop = stream.freeze()
-                if t_stop is None:  # at its last sample: it comes to rest there by itself
-                    return True, self._ended_first(stream, self._dropped(cancel))
+                asked = (self.streamer.now_ns() - stream.t0_ns) * 1e-9
+                t_stop = stream.freeze(streaming.seconds_to_ns(lead))
+                if t_stop is None:  # the instant is its end: it comes to rest there by itself
+                    return True, self._ended_first(stream, self._dropped(cancel)) + (
+                        lead_message(asked, float(stream.times[-1]), lead, (0, 0.0, None)))
                 running = stream.trajectory
             try:
-                stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
+                with urgent():
+                    stopped, times, sample = streaming.brake(running, t_stop, stream.rate)
             except Exception:  # noqa: B902 (the publisher must not hold the stream for ever)
                 with self.lock:
                     stream.release()
@@ -243,8 +270,14 @@ class Stopper:
                     return False, f'stop failed: {reason}; the stream continues'
                 dropped = self._dropped(cancel)
                 self.on_stopped(stream)
-                end_ns, now_ns = stream.end_ns, self.streamer.now_ns()
-        return True, stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
+                end_ns, now_ns, hold = stream.end_ns, self.streamer.now_ns(), stream.hold
+            if hold[2] is not None:
+                self.lead.record(hold[2])
+        message = stopping_message(stopped, t_stop, end_ns, now_ns, len(times), dropped)
+        message += lead_message(asked, t_stop, lead, hold)
+        if hold[0] and self.warn is not None:
+            self.warn(f'stop held the stream: {message}')
+        return True, message
 
     def _dropped(self, cancel):
         """Abort the queued goals for a ~/stop (stop means stop); return how many (lock held)."""
@@ -252,7 +285,7 @@ class Stopper:
 
     def _ended_first(self, stream, dropped):
         """
-        Answer a stop that comes too late: the stream's next sample is its last (lock held).
+        Answer a stop that comes too late: its instant would be the stream's last (lock held).
 
         The motion comes to rest where that setpoint puts it (its place, or
         an earlier stop's rest).
@@ -275,7 +308,8 @@ class Motion:
         self._streamer.on_end = self._ended
         self.queue = GoalQueue()
         self._stopper = Stopper(self._lock, self._streamer, self._publish_views,
-                                lambda: self.queue.abort_all('dropped from the queue by ~/stop'))
+                                lambda: self.queue.abort_all('dropped from the queue by ~/stop'),
+                                node.get_logger().warning)
         #: on_feedback(goal, stream, index): a goal's stream entered a phase (lock held).
         self.on_feedback = None
         #: on_start(goal): a goal began streaming (lock held); queue.on_end: one ended.

@@ -117,17 +117,26 @@ class PublisherLink:
         self._commands.send(('start', sid, t0_ns, frame_id, joint_name, times,
                              plain(sample), starts))
 
-    def freeze(self, sid):
+    def freeze(self, sid, lead_ns=0):
         """
-        Begin a stop of stream sid: return the index of its instant, or None (see the process).
+        Begin a stop of stream sid lead_ns ahead: return its instant's index, or None.
 
-        The sample at that index still goes out on time; the later ones
-        wait until replace_tail (or release) however long the stop takes.
+        The samples up to that index go out on time, from the plan; the
+        later ones wait for replace_tail (or release) if it comes after
+        they are due (see the process).
         """
-        return self._ask(('freeze', sid))
+        return self._ask(('freeze', sid, int(lead_ns)))
 
     def replace_tail(self, sid, first, times, sample, starts):
-        """Hand a frozen stop's samples from index first on over; return first, or None."""
+        """
+        Hand a frozen stop's samples from index first on over.
+
+        Returns (first, held, late, took) or None (see
+        setpoint_process.PacedStream.take_tail): held, how many of them
+        were due before they came (0: in time), late, how late the first
+        of those was then (s), took, the time from the freeze to the tail
+        (s, the publisher's clock).
+        """
         return self._ask(('tail', sid, first, times, plain(sample), starts))
 
     def release(self, sid):

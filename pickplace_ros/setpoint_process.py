@@ -32,15 +32,19 @@ publication lateness, the samples held for a stop apart), and counter
 (8 shared bytes: stream id << 32 | samples published), so the node knows
 at any moment what is out without waiting for an event.
 
-A stop is held here, not guessed in the node: 'freeze' picks the stop
-instant, the next sample not yet published (it still goes out on time:
-the stop is equal to the plan up to its start), answers its index and
-publishes nothing past it until 'tail' brings the stop's samples computed
-from that exact instant (or 'release' gives up the stop).  Nothing, rather
-than the last setpoint again: a controller interpolating on
-time_from_start takes a gap as latency, while a repeated setpoint (at an
-older time, still moving) would break "every setpoint once, in order".
-The held samples then go out at once, in order, each once.
+A stop is led here, not guessed in the node: 'freeze' (with a lead L, ns)
+picks the stop instant, the first sample due L or more from now, and
+answers its index; the plan goes on out, on time, up to that instant (the
+stop is equal to the plan up to its start), while the node computes the
+stop from that exact instant, L being its own measure of how long that
+takes.  When 'tail' brings the stop's samples before the next one is due,
+the stream goes on without a gap.  If it is later, the samples past the
+instant are held (nothing, rather than the last setpoint again: a
+controller interpolating on time_from_start takes a gap as latency, while
+a repeated setpoint, at an older time, still moving, would break "every
+setpoint once, in order") and go out at once, in order, each once, when it
+comes; the 'tail' answer says how many and how late ('release' gives the
+stop up).
 Messages on the sockets are pickled tuples (multiprocessing.connection).
 """
 
@@ -113,9 +117,9 @@ class PacedStream:
     sid: the node's number for it; times (K,) s; sample: (field names,
     arrays) of a PoseSample, (K, ...) each; starts: (K,) bool or None, the
     samples whose publication the node wants to hear of (a goal's phases).
-    The node's Stream owns the samples (streaming.splice); here a stop's
-    tail replaces the arrays from its first index on (base), and nothing
-    before it is kept but the one message built ahead.
+    The node's Stream owns the samples (streaming.splice); here the arrays
+    hold the samples from index origin on, and a stop's tail replaces them
+    from its first index on, keeping those before it not yet out.
     """
 
     def __init__(self, sid, t0_ns, frame_id, joint_name, times, sample, starts):
@@ -128,30 +132,22 @@ class PacedStream:
         self.publish_max = 0
         #: Index of the stop instant while a stop is held (samples past it wait), or None.
         self.held = None
-        #: (index, due ns, phase start) of the stop instant's sample, which the tail's
-        #: arrays (from the next index on) do not hold.
-        self._instant = None
+        #: When the held stop was frozen, ns.
+        self._frozen_ns = 0
         self._message = None
-        self.lateness = np.zeros(0, dtype=np.int64)
-        #: (K,) bool: the samples that waited for a stop's tail (due before it came).
-        self.waited = np.zeros(0, dtype=bool)
-        self._take(0, times, sample, starts, 0)
-
-    def _take(self, base, times, sample, starts, now_ns):
-        """Hold times (K',) s, sample, starts as the samples from index base on, at now_ns."""
-        self.base = base
+        self.origin = 0
         self.times = np.asarray(times, dtype=float)
         self.sample = arrays(*sample)
         self.starts = starts
-        self.due_ns = streaming.due_times_ns(self.t0_ns, self.times)
-        self.lateness = np.concatenate([self.lateness[:base],
-                                        np.zeros(len(self.times), dtype=np.int64)])
-        self.waited = np.concatenate([self.waited[:base], self.due_ns < now_ns])
+        self.due_ns = streaming.due_times_ns(t0_ns, self.times)
+        self.lateness = np.zeros(len(self.times), dtype=np.int64)
+        #: (K,) bool: the samples that waited for a stop's tail (due before it came).
+        self.waited = np.zeros(len(self.times), dtype=bool)
 
     @property
     def count(self):
         """Return the number of samples of the stream (published ones included)."""
-        return self.base + len(self.times)
+        return self.origin + len(self.times)
 
     @property
     def pending(self):
@@ -159,10 +155,8 @@ class PacedStream:
         return self.next < self.count
 
     def due_of(self, index):
-        """Return when sample index is due, ns (node clock)."""
-        if index < self.base:
-            return self._instant[1]
-        return int(self.due_ns[index - self.base])
+        """Return when sample index (not yet out, or the last one out) is due, ns."""
+        return int(self.due_ns[index - self.origin])
 
     def next_due_ns(self):
         """Return when the next sample goes out, ns (node clock), or None while it is held."""
@@ -172,9 +166,7 @@ class PacedStream:
 
     def phase_starts(self, index):
         """Return True if the node wants to hear of the publication of sample index."""
-        if index < self.base:
-            return self._instant[2]
-        return self.starts is not None and bool(self.starts[index - self.base])
+        return self.starts is not None and bool(self.starts[index - self.origin])
 
     def message(self, index):
         """
@@ -184,41 +176,75 @@ class PacedStream:
         middleware (16 us here, against 60 us converting a message).
         """
         if self._message is None or self._message[0] != index:
-            at = index - self.base
+            at = index - self.origin
             point = messages.pose_trajectory_points(
                 self.times[at:at + 1], type(self.sample)(*(a[at:at + 1] for a in self.sample)))[0]
             self._message = index, serialize_message(
                 messages.setpoint_message(self.header, self.joint_names, point))
         return self._message[1]
 
-    def freeze(self):
+    def freeze(self, lead_ns=0, now_ns=None):
         """
-        Begin a stop: return the index of its instant (the next sample), or None if too late.
+        Begin a stop lead_ns ahead: return the index of its instant, or None if too late.
 
-        That sample still goes out on time (built now, before the arrays
-        give way to the tail); the ones after it wait for take_tail.  None:
-        the next sample is the last (the stream ends there anyway), or a
+        The instant is the first sample due lead_ns or more after now_ns
+        (default: now), and not out yet.  It and the samples before it go
+        out on time, from the plan; the ones after it wait for take_tail
+        if it has not come by then (the hold).  None: the instant would be
+        the last sample or past it (the stream ends there anyway), or a
         stop is held already.
         """
-        if self.held is not None or self.next >= self.count - 1:
+        if self.held is not None:
             return None
-        self.held = index = self.next
-        self._instant = index, self.due_of(index), self.phase_starts(index)
-        self.message(index)
+        now_ns = time.time_ns() if now_ns is None else now_ns
+        self._frozen_ns = now_ns
+        ahead = int(np.searchsorted(self.due_ns, now_ns + lead_ns, side='left')) + self.origin
+        index = max(self.next, ahead)
+        if index >= self.count - 1:
+            return None
+        self.held = index
         return index
 
     def take_tail(self, first, times, sample, starts, now_ns=None):
         """
-        Take a held stop's samples from index first (the stop instant + 1); return first or None.
+        Take a held stop's samples from index first (the instant + 1) on.
 
-        None: no stop held at first - 1 (the node's stop is not this one's).
-        now_ns: when it came (default: now); the samples due by then waited.
+        Returns (first, held, late, took): held, how many of them were due
+        before now_ns (default: now), the samples the hold delayed (0 when
+        the tail came in time); late, how late the first of them is then,
+        s (0.0); took, the time from the freeze to now_ns, s: what the lead
+        had to cover.  None: no stop held at first - 1 (the node's stop is
+        not this one's).
         """
         if self.held is None or first != self.held + 1:
             return None
         self.held = None
-        self._take(first, times, sample, starts, time.time_ns() if now_ns is None else now_ns)
-        return first
+        now_ns = time.time_ns() if now_ns is None else now_ns
+        keep = slice(self.next - self.origin, first - self.origin)  # not yet out, before first
+        self.times = np.concatenate([self.times[keep], np.asarray(times, dtype=float)])
+        self.sample = type(self.sample)(*(np.concatenate([a[keep], b]) for a, b in zip(
+            self.sample, arrays(*sample))))
+        self.starts = _joined_flags(self.starts, keep, starts, len(times))
+        self.origin = self.next
+        self.due_ns = streaming.due_times_ns(self.t0_ns, self.times)
+        if self._message is not None and self._message[0] >= first:
+            self._message = None
+        new_due = self.due_ns[first - self.origin:]
+        waited = new_due < now_ns
+        self.lateness = np.concatenate([self.lateness[:first],
+                                        np.zeros(len(new_due), dtype=np.int64)])
+        self.waited = np.concatenate([self.waited[:first], waited])
+        late = (now_ns - int(new_due[0])) * 1e-9 if waited.any() else 0.0
+        return first, int(waited.sum()), late, (now_ns - self._frozen_ns) * 1e-9
+
+
+def _joined_flags(old, keep, new, count):
+    """Return old[keep] then new ((count,) bool, or None for none), or None if both are None."""
+    if old is None and new is None:
+        return None
+    head = np.zeros(keep.stop - keep.start, dtype=bool) if old is None else old[keep]
+    tail = np.zeros(count, dtype=bool) if new is None else np.asarray(new, dtype=bool)
+    return np.concatenate([head, tail])
 
 
 @dataclasses.dataclass
@@ -297,11 +323,12 @@ class Pacer:
             stream = self.stream if self.stream is not None and (
                 self.stream.sid == command[1]) else None
             if kind == 'freeze':
-                self.commands.send(('freeze', None if stream is None else stream.freeze()))
+                self.commands.send(('freeze', None if stream is None else stream.freeze(
+                    *command[2:])))
             elif kind == 'tail':
-                first = None if stream is None else stream.take_tail(*command[2:])
-                self.commands.send(('tail', first))
-                if first is not None:
+                taken = None if stream is None else stream.take_tail(*command[2:])
+                self.commands.send(('tail', taken))
+                if taken is not None:
                     self._ended(stream)  # an empty tail: the stop instant was the last
             elif stream is not None:
                 stream.held = None

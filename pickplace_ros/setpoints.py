@@ -80,12 +80,12 @@ class SetpointStreamer:
                          stream.phase_starts() if owner is not None else None)
         return stream
 
-    def _freeze(self, stream):
-        """Stream.freeze_sink: the publisher picks the stop instant and holds what follows."""
-        return None if stream.progress is None else self._link.freeze(stream.sid)
+    def _freeze(self, stream, lead_ns):
+        """Stream.freeze_sink: the publisher picks the stop instant lead_ns ahead."""
+        return None if stream.progress is None else self._link.freeze(stream.sid, lead_ns)
 
     def _replace_tail(self, stream, first, times, sample, starts):
-        """Stream.tail_sink: the publisher takes the stop; return first, or None if refused."""
+        """Stream.tail_sink: the publisher takes the stop; return (first, held, late, took)."""
         if stream.progress is None:
             return None
         return self._link.replace_tail(stream.sid, first, times, sample,

@@ -173,12 +173,13 @@ class Stream:
     goal, or None (PlanPath); stopped_at: the time (s) a stop braked from.
 
     Who publishes sets the hooks: progress() returns next_index as it
-    counts it (until settle()); freeze_sink(stream) begins a stop and
-    returns its instant's index (nothing later goes out meanwhile) or
-    None; tail_sink(stream, first, times, sample, starts) hands the stop's
-    samples from index first on over, returns first (None: refused);
-    release_sink(stream) gives a frozen stop up.  Without them the stop
-    starts at the next sample.
+    counts it (until settle()); freeze_sink(stream, lead_ns) begins a stop
+    lead_ns ahead and returns its instant's index (the plan goes out up to
+    it, nothing later until the tail comes) or None; tail_sink(stream,
+    first, times, sample, starts) hands the stop's samples from index
+    first on over, returns (first, held, late, took) (None: refused; see
+    publisher_link.replace_tail); release_sink(stream) gives a frozen stop
+    up.  Without them the stop starts at the next sample (no lead).
     """
 
     def __init__(self, plan, t0_ns, owner=None):
@@ -199,6 +200,9 @@ class Stream:
         self.freeze_sink = self.tail_sink = self.release_sink = None
         #: Index of the stop instant while a stop is frozen in the publisher, or None.
         self.frozen = None
+        #: The last stop's (setpoints held for its tail, how late the first was s, freeze to
+        #: tail s or None: no publisher).
+        self.hold = (0, 0.0, None)
         self._published = 0
 
     @property
@@ -258,17 +262,18 @@ class Stream:
         """Return (position (3,) m, quaternion (4,)) of the last sample: where it comes to rest."""
         return self.sample.position[-1], self.sample.orientation[-1]
 
-    def freeze(self):
+    def freeze(self, lead_ns=0):
         """
-        Begin a stop; return its instant, the trajectory time (s) to brake from, or None.
+        Begin a stop lead_ns ahead; return its instant, the trajectory time (s) to brake from.
 
-        The instant is the next sample not yet published (the publisher's
-        choice, when there is one: it holds every later sample until the
-        tail comes, so the stop never starts later than planned).  None: the
-        next sample is the last, the stream ends there anyway.
+        The instant is the first sample not yet published due lead_ns or
+        more from now (the publisher's choice, when there is one: it
+        publishes the plan up to it and holds every later sample until the
+        tail comes, so the stop never starts later than that).  None: the
+        instant is the last sample or past it, the stream ends there anyway.
         """
         if self.freeze_sink is not None:
-            self.frozen = self.freeze_sink(self)
+            self.frozen = self.freeze_sink(self, lead_ns)
         else:
             upcoming = self.next_index
             self.frozen = upcoming if upcoming < len(self.times) - 1 else None
@@ -287,7 +292,7 @@ class Stream:
         stopped: the stop trajectory (equal to the running one up to t_stop
         s, then braking to rest); times (K',) and sample: it sampled at the
         stream's rate from 0.  'late': without a publisher to hold them,
-        samples past t_stop are out already.
+        samples past t_stop are out already.  Sets hold (see __init__).
         """
         frozen = self.frozen
         first = self.next_index if frozen is None else frozen + 1
@@ -300,11 +305,13 @@ class Stream:
             return 'the stop trajectory is not on the running time base'
         stopped_at = t_stop if self.stopped_at is None else min(t_stop, self.stopped_at)
         phase, waypoint = stop_phases(self.plan.trajectory, times, stopped_at)
-        if self.tail_sink is not None and self.tail_sink(
-                self, first, times[first:], type(sample)(*(a[first:] for a in sample)),
-                phase_starts(phase, waypoint)[first:]) is None:
+        taken = (first, 0, 0.0, None) if self.tail_sink is None else self.tail_sink(
+            self, first, times[first:], type(sample)(*(a[first:] for a in sample)),
+            phase_starts(phase, waypoint)[first:])
+        if taken is None:
             self.release()
             return 'the setpoint publisher did not take the stop'
+        self.hold = tuple(taken[1:])
         self.frozen = None
         self.points = self.points[:first] + messages.pose_trajectory_points(
             times, sample, start=first)

@@ -72,23 +72,53 @@ _ANSWER = re.compile(
     r'\((?P<rest>[^)]*)\) m, t = (?P<node>[-0-9.]+) s on the node clock \([-0-9.]+ s from '
     r'now, (?P<rest_time>[-0-9.]+) s of the trajectory\), (?P<count>\d+) setpoints in all')
 _DEVIATION = re.compile(r'at most (?P<d>[-0-9.e+]+) m off the planned path')
+_LEAD = re.compile(r'; asked at t = (?P<asked>[-0-9.]+) s, led by (?P<lead>[0-9.]+) s'
+                   r'( \(computed in (?P<took>[0-9.]+) s\))?')
+_HELD = re.compile(r': (?P<held>\d+) setpoint\(s\) held, the first (?P<late>[0-9.]+) ms late')
+#: Where a stop acts on the stream (the setpoints around its instant, where a stall would
+#: be, and those due when its tail reached the publisher) no two setpoints are published
+#: more than MAX_GAP periods apart, unless the answer says the stop held the stream (then by
+#: the hold it reports, into its first braking setpoint).  AROUND: setpoints each side.
+#: The largest gap from the last setpoint received before the stop was asked to AFTER past
+#: its instant is reported.  A setpoint publisher descheduled by the machine (1 wake-up in
+#: ~3,000 over 1.5 periods late at 500 Hz, load average 8 on 2 cores) makes a gap anywhere:
+#: the random stops allow SCHEDULING_MISSES of them, 1 + 1 in 50 stops.
+MAX_GAP = 1.5
+AROUND = 2
+AFTER = 10
+SCHEDULING_MISSES = (1, 50)
 
 
 def parse_answer(message):
-    """Return the stop answer's fields: t_stop, rest (3,), node, rest_time, count, deviation."""
+    """
+    Return the stop answer's fields.
+
+    t_stop, rest (3,), node, rest_time, count, deviation, method (the
+    brake's: time-scaling, path-brake, per-axis brake); asked and lead
+    (s), took (s, its computation, None if the stream ended first), held
+    (setpoints held for the stop) and late (s, the first of them).
+    """
     found = _ANSWER.search(message)
     assert found, f'not a stop answer: {message!r}'
     how = found['how']
-    if how == 'along the planned path':
-        deviation = 0.0
+    method = re.fullmatch(r'along the planned path \((?P<m>[-a-z]+)\)', how)
+    if method:
+        deviation, method = 0.0, method['m']
     else:
+        method = 'per-axis brake'
         off = _DEVIATION.search(how)
         assert off, f'the answer says neither on the path nor how far off: {message!r}'
         deviation = float(off['d'])
+    lead = _LEAD.search(message)
+    assert lead, f'the answer does not say when it was asked and its lead: {message!r}'
+    held = _HELD.search(message)
     return SimpleNamespace(t_stop=float(found['t_stop']), node=float(found['node']),
                            rest=np.array([float(x) for x in found['rest'].split(',')]),
                            rest_time=float(found['rest_time']), count=int(found['count']),
-                           deviation=deviation, message=message)
+                           deviation=deviation, method=method, asked=float(lead['asked']),
+                           lead=float(lead['lead']),
+                           took=float(lead['took']) if lead['took'] else None, held=int(held['held']) if held else 0,
+                           late=float(held['late']) * 1e-3 if held else 0.0, message=message)
 
 
 def unit(rng):
@@ -178,12 +208,16 @@ def check_limits_by_differences(rec, limits):
                                       jmax[3:])
 
 
-def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=None):
+def check_stopped_stream(rec, response, answer, before, limits, rate, first=None,
+                         strict=True):
     """
     Check a stopped stream rec against the response that started it and the stop's answer.
 
     before: how many setpoints had arrived when the stop was asked for;
-    t_stop: the plan is unchanged up to here (s; default the answer's).
+    first: the answer of an earlier stop of the same stream (the plan is
+    unchanged up to its t_stop).  Sets answer.gap, the largest publication
+    gap around the stop(s), s, and answer.misses, the gaps too long where
+    the stop acts (check_publication_gaps), which strict asserts are none.
     """
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     k = check_sequence(rec, rate, stamp)
@@ -197,7 +231,7 @@ def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=Non
                                atol=0.5 * 10.0 ** -POSITION_DIGITS + 1e-12)
     # Nothing already published is changed.
     plan = messages.trajectory_to_arrays(response.trajectory)
-    t_stop = answer.t_stop if t_stop is None else t_stop
+    t_stop = answer.t_stop if first is None else first.t_stop
     kept = max(before, int(np.sum(t < t_stop - 0.5 * 10.0 ** -TIME_DIGITS)))
     assert kept <= len(plan['t'])
     for key in ('t', 'position', 'orientation', 'velocity', 'acceleration', 'angular_velocity',
@@ -209,9 +243,46 @@ def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=Non
     bound = answer.deviation * (1.0 + 5e-3) + chord_error(limits, rate) + 1e-9
     assert gap.max() <= bound, (f'{gap.max():.3g} m off the planned path, the answer says at '
                                 f'most {answer.deviation:.3g} m: {answer.message}')
+    answer.gap, answer.misses = check_publication_gaps(
+        rec, [answer] if first is None else [first, answer], before, rate)
+    assert not strict or not answer.misses, answer.misses
 
 
-def stop_at(client, recorder, request, fraction, limits, rate=RATE):
+def check_publication_gaps(rec, answers, before, rate):
+    """
+    Return (the largest publication gap around stops, s; the gaps too long where they act).
+
+    Checked on the publication stamps the middleware gives each received
+    setpoint (the node's system clock), see MAX_GAP: answers, the parsed
+    answers of the stops of this stream, in order; before, how many
+    setpoints had arrived when the first was asked.  Each gap too long is
+    described by a line of text.
+    """
+    sent, t = rec['sent'], rec['t']
+    assert sent.size == t.size and np.all(sent > 0), 'every setpoint has a publication stamp'
+    gaps = np.diff(sent)
+    if not gaps.size:
+        return 0.0, []
+    allowed = np.full(len(gaps), MAX_GAP / rate)
+    checked = np.zeros(len(gaps), dtype=bool)
+    last = 0
+    for answer in answers:
+        instant = int(np.argmin(np.abs(t - answer.t_stop)))
+        last = max(last, instant)
+        checked[max(instant - AROUND, 0):instant + AROUND + 1] = True
+        if answer.held and instant < len(gaps):
+            allowed[instant] += answer.late + 1e-4  # printed to 0.1 ms
+        if answer.took is not None:  # the tail reached the publisher about then
+            due = int(np.searchsorted(t, answer.asked + answer.took))
+            checked[max(due - AROUND, 0):due + AROUND + 1] = True
+    misses = [f'setpoints {k} and {k + 1} (t = {t[k]:.4f} s) published {gaps[k] * 1e3:.2f} ms '
+              f'apart, {gaps[k] * rate:.2f} periods (stop from t = {answers[-1].t_stop:.3f} s): '
+              f'{answers[-1].message}' for k in np.flatnonzero(checked & (gaps > allowed))]
+    window = gaps[max(before - 1, 0):last + AFTER + 1]
+    return float(window.max(initial=0.0)), misses
+
+
+def stop_at(client, recorder, request, fraction, limits, rate=RATE, strict=True):
     """
     Execute request, ask ~/stop at fraction of its motion time, check what was received.
 
@@ -238,7 +309,7 @@ def stop_at(client, recorder, request, fraction, limits, rate=RATE):
     assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0), \
         f'{len(recorder.messages)} of {answer.count} setpoints arrived'
     rec = recorder.arrays()
-    check_stopped_stream(rec, response, answer, before, limits, rate)
+    check_stopped_stream(rec, response, answer, before, limits, rate, strict=strict)
     return response, answer, rec
 
 
@@ -257,24 +328,43 @@ def check_pose_zones(rec, quats, positions, response, angles):
                                   np.minimum(angles, MAX_BLEND_ANGLE))
 
 
+def limit_ratios(rec, limits):
+    """Return the largest |v| / vmax, |a| / amax and |da / dt| / jmax of any axis (3,)."""
+    t = rec['t']
+    bounds = [np.asarray(x, dtype=float) for x in (limits.velocity, limits.acceleration,
+                                                     limits.jerk)]
+    v = np.hstack([rec['velocity'], rec['angular_velocity']])
+    a = np.hstack([rec['acceleration'], rec['angular_acceleration']])
+    j = np.diff(a, axis=0) / np.diff(t)[:, None] if len(t) > 1 else np.zeros((0, 6))
+    return np.array([float(np.max(np.abs(x) / bound, initial=0.0))
+                     for x, bound in zip((v, a, j), bounds)])
+
+
 def random_stop(client, recorder, limits, seed, tally):
     """Draw path and instant of seed, stop there, check; count the outcome in tally."""
     rng = np.random.default_rng(seed)
     kind, positions, quats, radii = dense_path(rng)
     angles = np.full(len(positions), 0.2) if quats is not None else ()
     request = request_of(positions, quats, radii, angles)
-    response, answer, rec = stop_at(client, recorder, request, rng.uniform(-0.02, 0.5), limits)
+    response, answer, rec = stop_at(client, recorder, request, rng.uniform(-0.02, 0.5), limits,
+                                    strict=False)
+    tally.setdefault('kinds', set()).add(kind)
+    tally['setpoints'] = tally.get('setpoints', 0) + len(rec['t'])
+    methods = tally.setdefault('methods', {})
     if answer is None:
-        tally['ended first'] = tally.get('ended first', 0) + 1
+        methods['asked after the end'] = methods.get('asked after the end', 0) + 1
         return
     if answer.deviation == 0.0 and quats is not None:
         check_pose_zones(rec, quats, positions, response, angles)
     ended = answer.rest_time >= response.motion_time - 1e-9
-    key = 'at the end' if ended else ('on the path' if answer.deviation == 0.0 else 'brake')
-    tally[key] = tally.get(key, 0) + 1
+    key = 'at the plan\'s end' if ended else answer.method
+    methods[key] = methods.get(key, 0) + 1
+    tally['held'] = tally.get('held', 0) + (answer.held > 0)
     tally['worst deviation'] = max(tally.get('worst deviation', 0.0), answer.deviation)
-    tally['setpoints'] = tally.get('setpoints', 0) + len(rec['t'])
-    tally.setdefault('kinds', set()).add(kind)
+    tally['worst gap'] = max(tally.get('worst gap', 0.0), answer.gap)
+    tally.setdefault('misses', []).extend(answer.misses)
+    tally.setdefault('leads', []).append(answer.lead)
+    tally['ratios'] = np.maximum(tally.get('ratios', np.zeros(3)), limit_ratios(rec, limits))
 
 
 def report(text):
@@ -289,19 +379,30 @@ def run_random_stops(client, recorder, limits, seeds):
     for seed in seeds:
         random_stop(client, recorder, limits, seed, tally)
     assert tally['kinds'] == {'helix', 'zigzag', 'poses'}
+    leads = np.array(tally.get('leads', [np.nan]))
+    methods = ', '.join(f'{count} {name}' for name, count in sorted(tally['methods'].items()))
     report(f'{len(seeds)} random stops (seeds {seeds[0]}..{seeds[-1]}) at {RATE:g} Hz: '
-           f'{tally.get("on the path", 0)} along the path, {tally.get("brake", 0)} by the '
-           f'brake (worst reported deviation {tally["worst deviation"]:.3g} m), '
-           f'{tally.get("at the end", 0)} at the plan\'s end, {tally.get("ended first", 0)} '
-           f'asked after the end; {tally["setpoints"]} setpoints '
-           f'checked, {time.monotonic() - start:.1f} s')
+           f'{methods}; worst reported deviation {tally.get("worst deviation", 0.0):.3g} m; '
+           'worst |v|, |a|, |da/dt| / limit '
+           + ', '.join(f'{r:.6f}' for r in tally.get('ratios', np.zeros(3)))
+           + f'; lead {np.nanmin(leads):.3f}..{np.nanmax(leads):.3f} s, '
+           f'{tally.get("held", 0)} held the stream, worst publication gap around a stop '
+           f'{tally.get("worst gap", 0.0) * 1e3:.2f} ms ({tally.get("worst gap", 0.0) * RATE:.2f}'
+           f' periods), {len(tally.get("misses", []))} too long where a stop acts; '
+           f'{tally["setpoints"]} setpoints checked, {time.monotonic() - start:.1f} s')
+    # The lead follows the node's own stop costs, so a stop outlasting it is the exception
+    # (a cost far above the last ones'): were it the rule, the lead would not work.
+    assert tally.get('held', 0) <= len(seeds) // 2, f'{tally["held"]} of {len(seeds)} held'
+    misses = tally.get('misses', [])
+    allowed, per = SCHEDULING_MISSES
+    assert len(misses) <= allowed + len(seeds) // per, misses
     return tally
 
 
 def test_random_stops(client, recorder, config):
     """The first CI_STOPS seeded stops over dense paths pass every check on the stream."""
-    # How many brake, follow the path or reach the end depends on the node's margin (its
-    # stop computation time): reported, not asserted.
+    # How many brake by which method or reach the end depends on the lead (the node's stop
+    # computation time): reported, not asserted.
     run_random_stops(client, recorder, config, list(range(CI_STOPS)))
 
 
@@ -369,15 +470,15 @@ def test_stop_twice(client, recorder, config):
     before = len(recorder.snapshot()[0])
     first, second = client.stop(timeout=30.0), client.stop(timeout=30.0)
     assert first.success, first.message
-    # The stream is held from the first stop's instant until its tail is computed; a braking
-    # shorter than that computation is over (published at once) by the second stop, which
-    # then finds nothing streaming.
+    # The second stop's instant is a lead ahead: a braking over by then leaves it the first's
+    # rest (answered as a stop at the end), one over before it is asked finds nothing.
     assert second.success or second.message == 'nothing is streaming', second.message
     answers = [parse_answer(a.message) for a in (first, second) if a.success]
     last = answers[-1]
     assert recorder.wait_for_count(last.count, last.rest_time + 10.0)
     rec = recorder.arrays()
-    check_stopped_stream(rec, response, last, before, config, RATE, t_stop=answers[0].t_stop)
+    check_stopped_stream(rec, response, last, before, config, RATE,
+                         first=answers[0] if second.success else None)
     assert last.t_stop >= answers[0].t_stop
     report(f'stop twice: first from t = {answers[0].t_stop:.3f} s to rest at '
            f'{answers[0].rest_time:.3f} s, second '

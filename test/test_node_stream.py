@@ -262,27 +262,54 @@ FIELDS = ('position', 'linear_velocity', 'linear_acceleration', 'orientation',
 
 
 def plain_sample(count, position=0.0):
-    """Return (FIELDS, arrays) of count samples at rest at position (m, each axis)."""
+    """Return (FIELDS, arrays) of count samples at rest at position (m, each axis; or (count,))."""
     values = [np.zeros((count, 3)) for _ in FIELDS]
-    values[0] += position
+    values[0] += np.reshape(position, (-1, 1))
     values[3] = np.tile([0.0, 0.0, 0.0, 1.0], (count, 1))
     return FIELDS, tuple(values)
 
 
-def test_paced_stream_freezes_at_its_next_sample_and_takes_that_tail():
-    """The publisher's stream: a stop freezes it at the next sample; the tail comes after it."""
+def test_paced_stream_leads_the_stop_and_splices_it_in_time():
+    """A stop led by 250 ms: the plan goes out to its instant, the tail follows without a hold."""
     times = np.arange(10) / 10.0
-    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, plain_sample(10), None)
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times,
+                         plain_sample(10, np.arange(10.0)), np.ones(10, dtype=bool))
     assert stream.due_of(3) == 10**9 + 300_000_000
     stream.next = 5
-    assert stream.freeze() == 5 and stream.freeze() is None  # one stop held at a time
+    planned = {k: stream.message(k) for k in (5, 6, 7)}
+    # Asked at 0.43 s: the first sample due 0.25 s or more later is 7 (at 0.7 s).
+    assert stream.freeze(250_000_000, 10**9 + 430_000_000) == 7
+    assert stream.freeze(0, 10**9 + 430_000_000) is None  # one stop held at a time
+    assert stream.next_due_ns() == 10**9 + 500_000_000
+    stream.next = 6
+    tail = plain_sample(2, position=-1.0)
+    assert stream.take_tail(7, times[7:9], tail, None) is None  # not this freeze's
+    taken = stream.take_tail(8, np.array([0.8, 0.85]), tail, None, 10**9 + 650_000_000)
+    assert taken == (8, 0, 0.0, pytest.approx(0.22))  # in time: nothing held
+    assert stream.count == 10 and stream.held is None and not stream.waited.any()
+    # Samples 6 and 7 are still the plan's, on time; the tail follows.
+    for k in (6, 7):
+        assert stream.message(k) == planned[k] and stream.due_of(k) == 10**9 + k * 100_000_000
+        assert stream.phase_starts(k)
+    assert not stream.phase_starts(8)
+    assert stream.due_of(9) == 10**9 + 850_000_000
+    np.testing.assert_array_equal(stream.sample.position[:, 0], [6, 7, -1, -1])
+    stream.next = 8
+    assert stream.next_due_ns() == 10**9 + 800_000_000
+
+
+def test_paced_stream_holds_when_the_stop_is_late():
+    """A tail that comes after the next sample was due: that sample waited, reported apart."""
+    times = np.arange(10) / 10.0
+    stream = PacedStream(1, 10**9, 'world', 'end_effector', times, plain_sample(10), None)
+    stream.next = 5
+    assert stream.freeze(0, 10**9 + 450_000_000) == 5  # no lead: the next sample
     assert stream.next_due_ns() == 10**9 + 500_000_000  # the stop instant: on time
     stream.next = 6
     assert stream.next_due_ns() is None  # past it: held, however long the stop takes
     tail = plain_sample(2, position=-1.0)
-    # Only the samples after the instant are taken, and only for this freeze.
-    assert stream.take_tail(5, times[5:7], tail, None) is None
-    assert stream.take_tail(6, np.array([0.6, 0.65]), tail, None, 10**9 + 620_000_000) == 6
+    taken = stream.take_tail(6, np.array([0.6, 0.65]), tail, None, 10**9 + 620_000_000)
+    assert taken == (6, 1, pytest.approx(0.02), pytest.approx(0.17))
     assert stream.count == 8 and stream.pending and stream.held is None
     # Sample 6 waited for the tail (due before it came): its lateness is reported apart.
     np.testing.assert_array_equal(stream.waited, [False] * 6 + [True, False])
@@ -295,21 +322,24 @@ def test_paced_stream_freezes_at_its_next_sample_and_takes_that_tail():
     assert len(stream.lateness) == 8
 
 
-def test_paced_stream_keeps_the_instant_when_the_tail_comes_first():
-    """A tail taken before the stop instant is out: that sample still goes out, on time."""
+def test_paced_stream_freezes_only_before_its_end():
+    """An empty tail ends the stream at the instant; an instant at the last sample is none."""
     times = np.arange(10) / 10.0
     stream = PacedStream(1, 10**9, 'world', 'end_effector', times, plain_sample(10, 2.0),
                          np.ones(10, dtype=bool))
     stream.next = 3
-    assert stream.freeze() == 3
+    assert stream.freeze(0, 0) == 3
     before = stream.message(3)
-    assert stream.take_tail(4, np.zeros(0), plain_sample(0), None) == 4
+    assert stream.take_tail(4, np.zeros(0), plain_sample(0), None)[:2] == (4, 0)
     assert stream.pending and stream.count == 4
     assert stream.next_due_ns() == 10**9 + 300_000_000 and stream.phase_starts(3)
     assert stream.message(3) == before
     stream.next = 4
     assert not stream.pending
-    # The last sample is next: too late to freeze, the stream rests there by itself.
+    # The instant would be the last sample, or past the end: the stream rests there itself.
     other = PacedStream(2, 0, 'world', 'end_effector', times, plain_sample(10), None)
     other.next = 9
     assert other.freeze() is None
+    other.next = 2
+    assert other.freeze(850_000_000, 0) is None and other.held is None
+    assert other.freeze(750_000_000, 0) == 8

@@ -238,14 +238,18 @@ def check_stopped_stream(rec, response, answer, before, limits, rate, first=None
                 'angular_acceleration'):
         np.testing.assert_array_equal(rec[key][:kept], plan[key][:kept], err_msg=key)
     check_limits_by_differences(rec, limits)
-    # Within the reported deviation of the planned path (its samples' polyline).
-    gap = trajcheck.distance_to_polyline(rec['position'], plan['position'])
+    # Within the reported deviation of the planned path (its samples' polyline); the
+    # setpoints up to kept are the plan's own (above).
+    gap = trajcheck.distance_to_polyline(rec['position'][kept:], plan['position'])
     bound = answer.deviation * (1.0 + 5e-3) + chord_error(limits, rate) + 1e-9
-    assert gap.max() <= bound, (f'{gap.max():.3g} m off the planned path, the answer says at '
-                                f'most {answer.deviation:.3g} m: {answer.message}')
+    assert gap.max(initial=0.0) <= bound, (
+        f'{gap.max():.3g} m off the planned path, the answer says at most '
+        f'{answer.deviation:.3g} m: {answer.message}')
     answer.gap, answer.misses = check_publication_gaps(
         rec, [answer] if first is None else [first, answer], before, rate)
     assert not strict or not answer.misses, answer.misses
+    if answer.took is not None:  # braking starts a lead after the ask (printed to 1 ms)
+        assert answer.t_stop >= answer.asked + answer.lead - 1.5e-3, answer.message
 
 
 def check_publication_gaps(rec, answers, before, rate):
@@ -413,7 +417,7 @@ def test_soak_random_stops(client, recorder, config):
 
 
 def test_stop_during_the_lead_and_the_first_period(client, recorder, config):
-    """A stop asked before the first setpoint, or just after it, stops from the start."""
+    """A stop asked before the first setpoint, or just after it, brakes a lead later."""
     positions = dense_path(np.random.default_rng(1000))[1]
     for fraction in (-1.0, 0.0):
         _, answer, rec = stop_at(client, recorder, request_of(positions, None, ()), fraction,
@@ -490,9 +494,10 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
     """A stop while a large plan-only request is planned: both answered, both right."""
     rng = np.random.default_rng(1003)
     positions = dense_path(rng)[1]
-    # A helix of 600 waypoints 5 mm apart (radius 0.3 m): seconds of planning and sampling.
-    angle = np.arange(600) * 0.005 / 0.3
-    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(600)])
+    # A helix of 300 waypoints 5 mm apart (radius 0.3 m): seconds of planning, sampling and
+    # answering at RATE.
+    angle = np.arange(300) * 0.005 / 0.3
+    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(300)])
     out = {}
 
     def plan_big():
@@ -523,4 +528,4 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
     assert int(messages.duration_from_msg(planned.trajectory.header.stamp)) == 0
     report(f'stop while a {len(big)}-waypoint plan-only call ran: stop answered, the plan '
            f'{out["answered"] - asked:.2f} s after the stop was asked (planning '
-           f'{planned.planning_time:.2f} s)')
+           f'{planned.planning_time:.2f} s); the stop: {stopped.message}')

@@ -377,8 +377,11 @@ class Motion:
             if running is None or running.owner is not goal:
                 return  # it has just ended: nothing to cancel
         success, message = self.stop(cancel=goal)
-        if not success:
-            goal.message = f'cancel: {message}'
+        # Its result says where and when it came to rest, as ~/stop's answer does (after the
+        # outcome's words, also if a braking shorter than this answer has ended the goal).
+        text = message if success else f'cancel: {message}'
+        with self._lock:
+            goal.message = text if goal.outcome is None else f'{goal.message}; {text}'
 
     def current(self, goal):
         """Return (stream, index of the last published sample) of a running goal, or None."""

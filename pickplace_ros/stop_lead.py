@@ -22,7 +22,7 @@ from that instant until it is: a gap, then a burst), and no further (every
 second of lead is a second more of the plan before braking starts).
 StopLead keeps the wall time of the node's last WINDOW stops, from the
 freeze to the tail handed over, and leads by their PERCENTILE percentile
-times FACTOR plus MARGIN, within [LEAD_MIN, LEAD_MAX] s; urgent() runs the
+times FACTOR plus MARGIN, at most LEAD_MAX s; urgent() runs the
 computation ahead of the machine's other work, which keeps the lead short.
 """
 
@@ -40,8 +40,8 @@ WINDOW = 100
 PERCENTILE = 99.0
 FACTOR = 1.25
 MARGIN = 0.02
-#: Bounds of the lead, s: a stop slower than LEAD_MAX holds the stream rather than run on.
-LEAD_MIN, LEAD_MAX = 0.02, 1.0
+#: The longest lead, s: a stop slower than that holds the stream rather than run on.
+LEAD_MAX = 1.0
 #: Until MEASURED_FIRST stops are measured, a stop is taken to cost at least PRIOR_COST s:
 #: the slowest stop computation measured on the project's 2-core machine (0.141 s of CPU,
 #: a dense 6-D pose helix; bench/stopping.py), so that a node's first stops are led too.
@@ -72,8 +72,8 @@ class StopLead:
         return measured if len(self._costs) >= MEASURED_FIRST else max(measured, PRIOR_COST)
 
     def seconds(self):
-        """Return the lead of the next stop, s: FACTOR * cost + MARGIN, bounded."""
-        return min(LEAD_MAX, max(LEAD_MIN, FACTOR * self.cost() + MARGIN))
+        """Return the lead of the next stop, s: FACTOR * cost + MARGIN, at most LEAD_MAX."""
+        return min(LEAD_MAX, FACTOR * self.cost() + MARGIN)
 
 
 @contextlib.contextmanager

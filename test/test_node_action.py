@@ -35,16 +35,18 @@ from pickplace_ros.planner import Limits, plan_poses
 from pickplace_ros.streaming import phases
 import pytest
 from streamcheck import check_increasing
+from streamcheck import check_publication_gaps
 from streamcheck import check_sequence
 from streamcheck import check_taylor
+from streamcheck import parse_stop_answer
 
 #: About 1.6 s: out along x, blend, along y.
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 RADII = [0.0, 0.1, 0.0]
 #: LONG backwards: starts where LONG ends.
 BACK = LONG[::-1].copy()
-#: About 4 s, at cruise from 0.3 s to about 2.8 s: a cancel brakes at once (the publisher
-#: holds the stream at the cancel's instant however long the stop takes to compute).
+#: About 4 s, at cruise from 0.3 s to about 2.8 s: a cancel brakes a lead later (the node's
+#: stop computation time, at most stop_lead.LEAD_MAX), still at cruise.
 CRUISE = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 0.6, 0.0]])
 RATE = 100.0
 PERIOD_NS = 10_000_000
@@ -160,6 +162,16 @@ def test_cancel_mid_motion(client, recorder, limits):
     feedback, _ = run.feedback_snapshot()
     assert 'stopping' in {f.phase for f in feedback}
     assert all(f.time_from_start <= t[-1] for f in feedback)
+    # The result says where and when it rests, and the plan streams on to the stop's instant
+    # (a lead after the cancel) without a gap, on the publication stamps.
+    answer = parse_stop_answer(result.message)
+    assert result.message.startswith('canceled: brought to rest along the path; stopping')
+    assert abs(answer.rest_time - t[-1]) <= 0.5e-3 + 1e-9 and answer.count == len(t)
+    np.testing.assert_allclose(p[-1], answer.rest, rtol=0, atol=0.5e-4 + 1e-12)
+    assert answer.t_stop >= answer.asked + answer.lead - 1.5e-3, result.message
+    before = int(np.searchsorted(t, answer.asked))  # setpoints out when it was asked
+    _, misses = check_publication_gaps(recorder.arrays(), [answer], before, RATE)
+    assert not misses, misses
 
 
 def test_three_goals_back_to_back(client, recorder):

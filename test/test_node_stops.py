@@ -43,10 +43,8 @@ and during the last period, a stop twice, a stop while a plan-only call
 plans.  With -s each test prints a line starting with 'reliability:'.
 """
 
-import re
 import threading
 import time
-from types import SimpleNamespace
 
 import numpy as np
 from pickplace_ros import messages
@@ -54,7 +52,8 @@ from pickplace_ros.client import make_request
 from pickplace_ros.planner import Limits, rotation
 from pickplace_ros.planner.poses import MAX_BLEND_ANGLE
 import pytest
-from streamcheck import check_sequence, check_taylor, receive_all
+from streamcheck import check_publication_gaps, check_sequence, check_taylor
+from streamcheck import parse_stop_answer, POSITION_DIGITS, receive_all, TIME_DIGITS
 import trajcheck
 
 #: Update rate of the random stops (Hz): many setpoints per stop, short motions.
@@ -64,61 +63,12 @@ RATE = 500.0
 #: the instant, the node's margin is twice its stop computation (0.1-0.5 s), then braking.
 STOPS = 200
 CI_STOPS = 24
-#: The answer prints t and positions to these many decimals (s, m).
-TIME_DIGITS, POSITION_DIGITS = 3, 4
-
-_ANSWER = re.compile(
-    r'stopping from t = (?P<t_stop>[-0-9.]+) s of the trajectory (?P<how>.*?): at rest at '
-    r'\((?P<rest>[^)]*)\) m, t = (?P<node>[-0-9.]+) s on the node clock \([-0-9.]+ s from '
-    r'now, (?P<rest_time>[-0-9.]+) s of the trajectory\), (?P<count>\d+) setpoints in all')
-_DEVIATION = re.compile(r'at most (?P<d>[-0-9.e+]+) m off the planned path')
-_LEAD = re.compile(r'; asked at t = (?P<asked>[-0-9.]+) s, led by (?P<lead>[0-9.]+) s'
-                   r'( \(computed in (?P<took>[0-9.]+) s\))?')
-_HELD = re.compile(r': (?P<held>\d+) setpoint\(s\) held, the first (?P<late>[0-9.]+) ms late')
-#: Where a stop acts on the stream (the setpoints around its instant, where a stall would
-#: be, and those due when its tail reached the publisher) no two setpoints are published
-#: more than MAX_GAP periods apart, unless the answer says the stop held the stream (then by
-#: the hold it reports, into its first braking setpoint).  AROUND: setpoints each side.
-#: The largest gap from the last setpoint received before the stop was asked to AFTER past
-#: its instant is reported.  A setpoint publisher descheduled by the machine (1 wake-up in
-#: ~3,000 over 1.5 periods late at 500 Hz, load average 8 on 2 cores) makes a gap anywhere:
-#: the random stops allow SCHEDULING_MISSES of them, 1 + 1 in 50 stops.
-MAX_GAP = 1.5
-AROUND = 2
-AFTER = 10
+#: Longest wait for a plan call's answer, s: a machine under load may take long, which is no
+#: failure of the stop.
+PLAN_TIMEOUT = 60.0
+#: The random stops allow SCHEDULING_MISSES gaps too long where a stop acts (see
+#: streamcheck.check_publication_gaps): 1 + 1 in 50 stops.
 SCHEDULING_MISSES = (1, 50)
-
-
-def parse_answer(message):
-    """
-    Return the stop answer's fields.
-
-    t_stop, rest (3,), node, rest_time, count, deviation, method (the
-    brake's: time-scaling, path-brake, per-axis brake); asked and lead
-    (s), took (s, its computation, None if the stream ended first), held
-    (setpoints held for the stop) and late (s, the first of them).
-    """
-    found = _ANSWER.search(message)
-    assert found, f'not a stop answer: {message!r}'
-    how = found['how']
-    method = re.fullmatch(r'along the planned path \((?P<m>[-a-z]+)\)', how)
-    if method:
-        deviation, method = 0.0, method['m']
-    else:
-        method = 'per-axis brake'
-        off = _DEVIATION.search(how)
-        assert off, f'the answer says neither on the path nor how far off: {message!r}'
-        deviation = float(off['d'])
-    lead = _LEAD.search(message)
-    assert lead, f'the answer does not say when it was asked and its lead: {message!r}'
-    held = _HELD.search(message)
-    return SimpleNamespace(t_stop=float(found['t_stop']), node=float(found['node']),
-                           rest=np.array([float(x) for x in found['rest'].split(',')]),
-                           rest_time=float(found['rest_time']), count=int(found['count']),
-                           deviation=deviation, method=method, asked=float(lead['asked']),
-                           lead=float(lead['lead']),
-                           took=float(lead['took']) if lead['took'] else None, held=int(held['held']) if held else 0,
-                           late=float(held['late']) * 1e-3 if held else 0.0, message=message)
 
 
 def unit(rng):
@@ -252,40 +202,6 @@ def check_stopped_stream(rec, response, answer, before, limits, rate, first=None
         assert answer.t_stop >= answer.asked + answer.lead - 1.5e-3, answer.message
 
 
-def check_publication_gaps(rec, answers, before, rate):
-    """
-    Return (the largest publication gap around stops, s; the gaps too long where they act).
-
-    Checked on the publication stamps the middleware gives each received
-    setpoint (the node's system clock), see MAX_GAP: answers, the parsed
-    answers of the stops of this stream, in order; before, how many
-    setpoints had arrived when the first was asked.  Each gap too long is
-    described by a line of text.
-    """
-    sent, t = rec['sent'], rec['t']
-    assert sent.size == t.size and np.all(sent > 0), 'every setpoint has a publication stamp'
-    gaps = np.diff(sent)
-    if not gaps.size:
-        return 0.0, []
-    allowed = np.full(len(gaps), MAX_GAP / rate)
-    checked = np.zeros(len(gaps), dtype=bool)
-    last = 0
-    for answer in answers:
-        instant = int(np.argmin(np.abs(t - answer.t_stop)))
-        last = max(last, instant)
-        checked[max(instant - AROUND, 0):instant + AROUND + 1] = True
-        if answer.held and instant < len(gaps):
-            allowed[instant] += answer.late + 1e-4  # printed to 0.1 ms
-        if answer.took is not None:  # the tail reached the publisher about then
-            due = int(np.searchsorted(t, answer.asked + answer.took))
-            checked[max(due - AROUND, 0):due + AROUND + 1] = True
-    misses = [f'setpoints {k} and {k + 1} (t = {t[k]:.4f} s) published {gaps[k] * 1e3:.2f} ms '
-              f'apart, {gaps[k] * rate:.2f} periods (stop from t = {answers[-1].t_stop:.3f} s): '
-              f'{answers[-1].message}' for k in np.flatnonzero(checked & (gaps > allowed))]
-    window = gaps[max(before - 1, 0):last + AFTER + 1]
-    return float(window.max(initial=0.0)), misses
-
-
 def stop_at(client, recorder, request, fraction, limits, rate=RATE, strict=True):
     """
     Execute request, ask ~/stop at fraction of its motion time, check what was received.
@@ -296,7 +212,7 @@ def stop_at(client, recorder, request, fraction, limits, rate=RATE, strict=True)
     Returns (response, parsed answer, received arrays).
     """
     recorder.clear()
-    response = client.plan(request)
+    response = client.plan(request, timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     wait_until(stamp + fraction * response.motion_time)
@@ -309,7 +225,7 @@ def stop_at(client, recorder, request, fraction, limits, rate=RATE, strict=True)
         check_stream_as_planned(rec, response, rate)
         return response, None, rec
     assert stopped.success, stopped.message
-    answer = parse_answer(stopped.message)
+    answer = parse_stop_answer(stopped.message)
     assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0), \
         f'{len(recorder.messages)} of {answer.count} setpoints arrived'
     rec = recorder.arrays()
@@ -335,8 +251,8 @@ def check_pose_zones(rec, quats, positions, response, angles):
 def limit_ratios(rec, limits):
     """Return the largest |v| / vmax, |a| / amax and |da / dt| / jmax of any axis (3,)."""
     t = rec['t']
-    bounds = [np.asarray(x, dtype=float) for x in (limits.velocity, limits.acceleration,
-                                                     limits.jerk)]
+    bounds = [np.asarray(x, dtype=float)
+              for x in (limits.velocity, limits.acceleration, limits.jerk)]
     v = np.hstack([rec['velocity'], rec['angular_velocity']])
     a = np.hstack([rec['acceleration'], rec['angular_acceleration']])
     j = np.diff(a, axis=0) / np.diff(t)[:, None] if len(t) > 1 else np.zeros((0, 6))
@@ -361,7 +277,7 @@ def random_stop(client, recorder, limits, seed, tally):
     if answer.deviation == 0.0 and quats is not None:
         check_pose_zones(rec, quats, positions, response, angles)
     ended = answer.rest_time >= response.motion_time - 1e-9
-    key = 'at the plan\'s end' if ended else answer.method
+    key = "at the plan's end" if ended else answer.method
     methods[key] = methods.get(key, 0) + 1
     tally['held'] = tally.get('held', 0) + (answer.held > 0)
     tally['worst deviation'] = max(tally.get('worst deviation', 0.0), answer.deviation)
@@ -439,12 +355,12 @@ def quiet_rate(motion_time, low=10, high=40):
 def test_stop_during_the_last_period(client, recorder, config):
     """A stop asked once the last full-period setpoint is out leaves the stream as planned."""
     positions = dense_path(np.random.default_rng(1001))[1]
-    plan_only = client.plan(request_of(positions, None, (), execute=False))
+    plan_only = client.plan(request_of(positions, None, (), execute=False), timeout=PLAN_TIMEOUT)
     rate = quiet_rate(plan_only.motion_time)
     assert client.set_parameters({'update_rate': rate})['update_rate'].successful
     try:
         recorder.clear()
-        response = client.plan(request_of(positions, None, ()))
+        response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
         assert response.success, response.message
         count = len(response.trajectory.points)
         assert recorder.wait_for_count(count - 1, response.motion_time + 10.0)
@@ -456,7 +372,7 @@ def test_stop_during_the_last_period(client, recorder, config):
     # or the stream had ended when it arrived.
     check_stream_as_planned(rec, response, rate)
     if stopped.success:
-        answer = parse_answer(stopped.message)
+        answer = parse_stop_answer(stopped.message)
         check_stopped_stream(rec, response, answer, count - 1, config, rate)
         np.testing.assert_allclose(answer.rest, positions[-1], atol=1e-4)
     else:
@@ -467,7 +383,7 @@ def test_stop_during_the_last_period(client, recorder, config):
 def test_stop_twice(client, recorder, config):
     """A second stop while the first one brakes keeps the first's stream (or one from later)."""
     positions = dense_path(np.random.default_rng(1002))[1]
-    response = client.plan(request_of(positions, None, ()))
+    response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     wait_until(stamp + 0.3 * response.motion_time)
@@ -477,7 +393,7 @@ def test_stop_twice(client, recorder, config):
     # The second stop's instant is a lead ahead: a braking over by then leaves it the first's
     # rest (answered as a stop at the end), one over before it is asked finds nothing.
     assert second.success or second.message == 'nothing is streaming', second.message
-    answers = [parse_answer(a.message) for a in (first, second) if a.success]
+    answers = [parse_stop_answer(a.message) for a in (first, second) if a.success]
     last = answers[-1]
     assert recorder.wait_for_count(last.count, last.rest_time + 10.0)
     rec = recorder.arrays()
@@ -504,7 +420,7 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
         out['response'] = client.plan(make_request(big), timeout=300.0)
         out['answered'] = time.monotonic()
 
-    response = client.plan(request_of(positions, None, ()))
+    response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     worker = threading.Thread(target=plan_big)
     worker.start()
@@ -515,7 +431,7 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
         asked = time.monotonic()
         stopped = client.stop(timeout=30.0)
         assert stopped.success, stopped.message
-        answer = parse_answer(stopped.message)
+        answer = parse_stop_answer(stopped.message)
         assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0)
         check_stopped_stream(recorder.arrays(), response, answer, before, config, RATE)
     finally:

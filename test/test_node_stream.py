@@ -19,6 +19,7 @@ Each test waits for its own stream to end, so the module's one node process
 is idle between tests.
 """
 
+import os
 import re
 import signal
 import time
@@ -29,6 +30,7 @@ from pickplace_ros.client import make_request
 from pickplace_ros.client import NodeProcess
 from pickplace_ros.setpoint_process import lateness_summary
 from pickplace_ros.setpoint_process import PacedStream
+from pickplace_ros.stop_lead import LEAD_MAX, MARGIN, PRIOR_COST, StopLead, urgent
 import pytest
 from streamcheck import check_sequence
 from streamcheck import receive_all
@@ -39,8 +41,8 @@ SHORT_RADII = [0.0, 0.03, 0.0]
 #: About 1.6 s of motion: long enough to act on mid-stream.
 LONG = np.array([[0.0, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.6, 0.0]])
 LONG_RADII = [0.0, 0.1, 0.0]
-#: About 3.4 s of motion: a stop from 0.6 s comes to rest well before the end (the
-#: publisher holds the stream at the stop's instant while it is computed).
+#: About 3.4 s of motion: a stop asked at 0.6 s comes to rest well before the end (it
+#: brakes a lead later: the node's stop computation time, at most stop_lead.LEAD_MAX).
 STOPPABLE = np.array([[0.0, 0.0, 0.0], [1.5, 0.0, 0.0], [1.5, 1.5, 0.0]])
 
 
@@ -343,3 +345,31 @@ def test_paced_stream_freezes_only_before_its_end():
     other.next = 2
     assert other.freeze(850_000_000, 0) is None and other.held is None
     assert other.freeze(750_000_000, 0) == 8
+
+
+def test_stop_lead_follows_the_measured_costs():
+    """The lead: the prior until five stops are measured, then their p99, bounded."""
+    lead = StopLead(window=100)
+    assert lead.seconds() == pytest.approx(1.25 * PRIOR_COST + MARGIN)
+    for _ in range(4):
+        lead.record(0.01)
+    assert lead.cost() == PRIOR_COST  # four measured: the prior still counts
+    lead.record(0.01)
+    assert lead.cost() == pytest.approx(0.01)
+    assert lead.seconds() == pytest.approx(1.25 * 0.01 + MARGIN)
+    lead.record(0.4)  # one slow stop among six: the p99 follows it
+    assert 0.3 < lead.cost() < 0.4
+    lead.record(5.0)
+    assert lead.seconds() == LEAD_MAX
+    for _ in range(100):  # the window forgets them
+        lead.record(0.05)
+    assert lead.seconds() == pytest.approx(1.25 * 0.05 + MARGIN)
+
+
+def test_urgent_restores_the_thread_policy():
+    """The stop's computation runs under SCHED_RR where allowed; the thread is as before after."""
+    before = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    with urgent():
+        during = os.sched_getscheduler(0)
+    assert during in (os.SCHED_RR, before[0])
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before

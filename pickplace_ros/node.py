@@ -30,7 +30,8 @@ interface and the parts:
 - setpoints: the running stream handed to the setpoint publisher, a
   process of its own (setpoint_process, over publisher_link) that
   publishes each setpoint at its due time whatever this process does;
-- motion: the running stream, the goal queue and the stop;
+- motion: the running stream, the goal queue and the stop (stop_lead:
+  how far ahead of the stream it starts, from its measured cost);
 - actions: the ~/execute_path action server over motion;
 - views: the latched topics; spinning: executor and signal handling.
 

@@ -144,13 +144,13 @@ def parse_stop_answer(message):
 
 def check_publication_gaps(rec, answers, before, rate):
     """
-    Return (the largest publication gap around stops, s; the gaps too long where they act).
+    Return (the largest gap around the stops but for reported holds, s; those too long).
 
     Checked on the publication stamps the middleware gives each received
     setpoint (the node's system clock), see MAX_GAP: answers, the parsed
     answers of the stops of this stream, in order; before, how many
-    setpoints had arrived when the first was asked.  Each gap too long is
-    described by a line of text.
+    setpoints had arrived when the first was asked.  Each gap too long
+    where a stop acts is described by a line of text.
     """
     sent, t = rec['sent'], rec['t']
     assert sent.size == t.size and np.all(sent > 0), 'every setpoint has a publication stamp'
@@ -172,5 +172,6 @@ def check_publication_gaps(rec, answers, before, rate):
     misses = [f'setpoints {k} and {k + 1} (t = {t[k]:.4f} s) published {gaps[k] * 1e3:.2f} ms '
               f'apart, {gaps[k] * rate:.2f} periods (stop from t = {answers[-1].t_stop:.3f} s): '
               f'{answers[-1].message}' for k in np.flatnonzero(checked & (gaps > allowed))]
-    window = gaps[max(before - 1, 0):last + AFTER + 1]
+    # The largest gap but for the holds the answers report.
+    window = (gaps - (allowed - MAX_GAP / rate))[max(before - 1, 0):last + AFTER + 1]
     return float(window.max(initial=0.0)), misses

@@ -43,10 +43,8 @@ and during the last period, a stop twice, a stop while a plan-only call
 plans.  With -s each test prints a line starting with 'reliability:'.
 """
 
-import re
 import threading
 import time
-from types import SimpleNamespace
 
 import numpy as np
 from pickplace_ros import messages
@@ -54,7 +52,8 @@ from pickplace_ros.client import make_request
 from pickplace_ros.planner import Limits, rotation
 from pickplace_ros.planner.poses import MAX_BLEND_ANGLE
 import pytest
-from streamcheck import check_sequence, check_taylor, receive_all
+from streamcheck import check_publication_gaps, check_sequence, check_taylor
+from streamcheck import parse_stop_answer, POSITION_DIGITS, receive_all, TIME_DIGITS
 import trajcheck
 
 #: Update rate of the random stops (Hz): many setpoints per stop, short motions.
@@ -64,31 +63,12 @@ RATE = 500.0
 #: the instant, the node's margin is twice its stop computation (0.1-0.5 s), then braking.
 STOPS = 200
 CI_STOPS = 24
-#: The answer prints t and positions to these many decimals (s, m).
-TIME_DIGITS, POSITION_DIGITS = 3, 4
-
-_ANSWER = re.compile(
-    r'stopping from t = (?P<t_stop>[-0-9.]+) s of the trajectory (?P<how>.*?): at rest at '
-    r'\((?P<rest>[^)]*)\) m, t = (?P<node>[-0-9.]+) s on the node clock \([-0-9.]+ s from '
-    r'now, (?P<rest_time>[-0-9.]+) s of the trajectory\), (?P<count>\d+) setpoints in all')
-_DEVIATION = re.compile(r'at most (?P<d>[-0-9.e+]+) m off the planned path')
-
-
-def parse_answer(message):
-    """Return the stop answer's fields: t_stop, rest (3,), node, rest_time, count, deviation."""
-    found = _ANSWER.search(message)
-    assert found, f'not a stop answer: {message!r}'
-    how = found['how']
-    if how == 'along the planned path':
-        deviation = 0.0
-    else:
-        off = _DEVIATION.search(how)
-        assert off, f'the answer says neither on the path nor how far off: {message!r}'
-        deviation = float(off['d'])
-    return SimpleNamespace(t_stop=float(found['t_stop']), node=float(found['node']),
-                           rest=np.array([float(x) for x in found['rest'].split(',')]),
-                           rest_time=float(found['rest_time']), count=int(found['count']),
-                           deviation=deviation, message=message)
+#: Longest wait for a plan call's answer, s: a machine under load may take long, which is no
+#: failure of the stop.
+PLAN_TIMEOUT = 60.0
+#: The random stops allow SCHEDULING_MISSES gaps too long where a stop acts (see
+#: streamcheck.check_publication_gaps): 1 + 1 in 50 stops.
+SCHEDULING_MISSES = (1, 50)
 
 
 def unit(rng):
@@ -178,12 +158,16 @@ def check_limits_by_differences(rec, limits):
                                       jmax[3:])
 
 
-def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=None):
+def check_stopped_stream(rec, response, answer, before, limits, rate, first=None,
+                         strict=True):
     """
     Check a stopped stream rec against the response that started it and the stop's answer.
 
     before: how many setpoints had arrived when the stop was asked for;
-    t_stop: the plan is unchanged up to here (s; default the answer's).
+    first: the answer of an earlier stop of the same stream (the plan is
+    unchanged up to its t_stop).  Sets answer.gap, the largest publication
+    gap around the stop(s), s, and answer.misses, the gaps too long where
+    the stop acts (check_publication_gaps), which strict asserts are none.
     """
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     k = check_sequence(rec, rate, stamp)
@@ -197,21 +181,28 @@ def check_stopped_stream(rec, response, answer, before, limits, rate, t_stop=Non
                                atol=0.5 * 10.0 ** -POSITION_DIGITS + 1e-12)
     # Nothing already published is changed.
     plan = messages.trajectory_to_arrays(response.trajectory)
-    t_stop = answer.t_stop if t_stop is None else t_stop
+    t_stop = answer.t_stop if first is None else first.t_stop
     kept = max(before, int(np.sum(t < t_stop - 0.5 * 10.0 ** -TIME_DIGITS)))
     assert kept <= len(plan['t'])
     for key in ('t', 'position', 'orientation', 'velocity', 'acceleration', 'angular_velocity',
                 'angular_acceleration'):
         np.testing.assert_array_equal(rec[key][:kept], plan[key][:kept], err_msg=key)
     check_limits_by_differences(rec, limits)
-    # Within the reported deviation of the planned path (its samples' polyline).
-    gap = trajcheck.distance_to_polyline(rec['position'], plan['position'])
+    # Within the reported deviation of the planned path (its samples' polyline); the
+    # setpoints up to kept are the plan's own (above).
+    gap = trajcheck.distance_to_polyline(rec['position'][kept:], plan['position'])
     bound = answer.deviation * (1.0 + 5e-3) + chord_error(limits, rate) + 1e-9
-    assert gap.max() <= bound, (f'{gap.max():.3g} m off the planned path, the answer says at '
-                                f'most {answer.deviation:.3g} m: {answer.message}')
+    assert gap.max(initial=0.0) <= bound, (
+        f'{gap.max():.3g} m off the planned path, the answer says at most '
+        f'{answer.deviation:.3g} m: {answer.message}')
+    answer.gap, answer.misses = check_publication_gaps(
+        rec, [answer] if first is None else [first, answer], before, rate)
+    assert not strict or not answer.misses, answer.misses
+    if answer.took is not None:  # braking starts a lead after the ask (printed to 1 ms)
+        assert answer.t_stop >= answer.asked + answer.lead - 1.5e-3, answer.message
 
 
-def stop_at(client, recorder, request, fraction, limits, rate=RATE):
+def stop_at(client, recorder, request, fraction, limits, rate=RATE, strict=True):
     """
     Execute request, ask ~/stop at fraction of its motion time, check what was received.
 
@@ -221,7 +212,7 @@ def stop_at(client, recorder, request, fraction, limits, rate=RATE):
     Returns (response, parsed answer, received arrays).
     """
     recorder.clear()
-    response = client.plan(request)
+    response = client.plan(request, timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     wait_until(stamp + fraction * response.motion_time)
@@ -234,11 +225,11 @@ def stop_at(client, recorder, request, fraction, limits, rate=RATE):
         check_stream_as_planned(rec, response, rate)
         return response, None, rec
     assert stopped.success, stopped.message
-    answer = parse_answer(stopped.message)
+    answer = parse_stop_answer(stopped.message)
     assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0), \
         f'{len(recorder.messages)} of {answer.count} setpoints arrived'
     rec = recorder.arrays()
-    check_stopped_stream(rec, response, answer, before, limits, rate)
+    check_stopped_stream(rec, response, answer, before, limits, rate, strict=strict)
     return response, answer, rec
 
 
@@ -257,24 +248,43 @@ def check_pose_zones(rec, quats, positions, response, angles):
                                   np.minimum(angles, MAX_BLEND_ANGLE))
 
 
+def limit_ratios(rec, limits):
+    """Return the largest |v| / vmax, |a| / amax and |da / dt| / jmax of any axis (3,)."""
+    t = rec['t']
+    bounds = [np.asarray(x, dtype=float)
+              for x in (limits.velocity, limits.acceleration, limits.jerk)]
+    v = np.hstack([rec['velocity'], rec['angular_velocity']])
+    a = np.hstack([rec['acceleration'], rec['angular_acceleration']])
+    j = np.diff(a, axis=0) / np.diff(t)[:, None] if len(t) > 1 else np.zeros((0, 6))
+    return np.array([float(np.max(np.abs(x) / bound, initial=0.0))
+                     for x, bound in zip((v, a, j), bounds)])
+
+
 def random_stop(client, recorder, limits, seed, tally):
     """Draw path and instant of seed, stop there, check; count the outcome in tally."""
     rng = np.random.default_rng(seed)
     kind, positions, quats, radii = dense_path(rng)
     angles = np.full(len(positions), 0.2) if quats is not None else ()
     request = request_of(positions, quats, radii, angles)
-    response, answer, rec = stop_at(client, recorder, request, rng.uniform(-0.02, 0.5), limits)
+    response, answer, rec = stop_at(client, recorder, request, rng.uniform(-0.02, 0.5), limits,
+                                    strict=False)
+    tally.setdefault('kinds', set()).add(kind)
+    tally['setpoints'] = tally.get('setpoints', 0) + len(rec['t'])
+    methods = tally.setdefault('methods', {})
     if answer is None:
-        tally['ended first'] = tally.get('ended first', 0) + 1
+        methods['asked after the end'] = methods.get('asked after the end', 0) + 1
         return
     if answer.deviation == 0.0 and quats is not None:
         check_pose_zones(rec, quats, positions, response, angles)
     ended = answer.rest_time >= response.motion_time - 1e-9
-    key = 'at the end' if ended else ('on the path' if answer.deviation == 0.0 else 'brake')
-    tally[key] = tally.get(key, 0) + 1
+    key = "at the plan's end" if ended else answer.method
+    methods[key] = methods.get(key, 0) + 1
+    tally['held'] = tally.get('held', 0) + (answer.held > 0)
     tally['worst deviation'] = max(tally.get('worst deviation', 0.0), answer.deviation)
-    tally['setpoints'] = tally.get('setpoints', 0) + len(rec['t'])
-    tally.setdefault('kinds', set()).add(kind)
+    tally['worst gap'] = max(tally.get('worst gap', 0.0), answer.gap)
+    tally.setdefault('misses', []).extend(answer.misses)
+    tally.setdefault('leads', []).append(answer.lead)
+    tally['ratios'] = np.maximum(tally.get('ratios', np.zeros(3)), limit_ratios(rec, limits))
 
 
 def report(text):
@@ -289,19 +299,30 @@ def run_random_stops(client, recorder, limits, seeds):
     for seed in seeds:
         random_stop(client, recorder, limits, seed, tally)
     assert tally['kinds'] == {'helix', 'zigzag', 'poses'}
+    leads = np.array(tally.get('leads', [np.nan]))
+    methods = ', '.join(f'{count} {name}' for name, count in sorted(tally['methods'].items()))
     report(f'{len(seeds)} random stops (seeds {seeds[0]}..{seeds[-1]}) at {RATE:g} Hz: '
-           f'{tally.get("on the path", 0)} along the path, {tally.get("brake", 0)} by the '
-           f'brake (worst reported deviation {tally["worst deviation"]:.3g} m), '
-           f'{tally.get("at the end", 0)} at the plan\'s end, {tally.get("ended first", 0)} '
-           f'asked after the end; {tally["setpoints"]} setpoints '
-           f'checked, {time.monotonic() - start:.1f} s')
+           f'{methods}; worst reported deviation {tally.get("worst deviation", 0.0):.3g} m; '
+           'worst |v|, |a|, |da/dt| / limit '
+           + ', '.join(f'{r:.6f}' for r in tally.get('ratios', np.zeros(3)))
+           + f'; lead {np.nanmin(leads):.3f}..{np.nanmax(leads):.3f} s, '
+           f'{tally.get("held", 0)} held the stream, worst publication gap around a stop '
+           f'{tally.get("worst gap", 0.0) * 1e3:.2f} ms ({tally.get("worst gap", 0.0) * RATE:.2f}'
+           f' periods), {len(tally.get("misses", []))} too long where a stop acts; '
+           f'{tally["setpoints"]} setpoints checked, {time.monotonic() - start:.1f} s')
+    # The lead follows the node's own stop costs, so a stop outlasting it is the exception
+    # (a cost far above the last ones'): were it the rule, the lead would not work.
+    assert tally.get('held', 0) <= len(seeds) // 2, f'{tally["held"]} of {len(seeds)} held'
+    misses = tally.get('misses', [])
+    allowed, per = SCHEDULING_MISSES
+    assert len(misses) <= allowed + len(seeds) // per, misses
     return tally
 
 
 def test_random_stops(client, recorder, config):
     """The first CI_STOPS seeded stops over dense paths pass every check on the stream."""
-    # How many brake, follow the path or reach the end depends on the node's margin (its
-    # stop computation time): reported, not asserted.
+    # How many brake by which method or reach the end depends on the lead (the node's stop
+    # computation time): reported, not asserted.
     run_random_stops(client, recorder, config, list(range(CI_STOPS)))
 
 
@@ -312,7 +333,7 @@ def test_soak_random_stops(client, recorder, config):
 
 
 def test_stop_during_the_lead_and_the_first_period(client, recorder, config):
-    """A stop asked before the first setpoint, or just after it, stops from the start."""
+    """A stop asked before the first setpoint, or just after it, brakes a lead later."""
     positions = dense_path(np.random.default_rng(1000))[1]
     for fraction in (-1.0, 0.0):
         _, answer, rec = stop_at(client, recorder, request_of(positions, None, ()), fraction,
@@ -334,12 +355,12 @@ def quiet_rate(motion_time, low=10, high=40):
 def test_stop_during_the_last_period(client, recorder, config):
     """A stop asked once the last full-period setpoint is out leaves the stream as planned."""
     positions = dense_path(np.random.default_rng(1001))[1]
-    plan_only = client.plan(request_of(positions, None, (), execute=False))
+    plan_only = client.plan(request_of(positions, None, (), execute=False), timeout=PLAN_TIMEOUT)
     rate = quiet_rate(plan_only.motion_time)
     assert client.set_parameters({'update_rate': rate})['update_rate'].successful
     try:
         recorder.clear()
-        response = client.plan(request_of(positions, None, ()))
+        response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
         assert response.success, response.message
         count = len(response.trajectory.points)
         assert recorder.wait_for_count(count - 1, response.motion_time + 10.0)
@@ -351,7 +372,7 @@ def test_stop_during_the_last_period(client, recorder, config):
     # or the stream had ended when it arrived.
     check_stream_as_planned(rec, response, rate)
     if stopped.success:
-        answer = parse_answer(stopped.message)
+        answer = parse_stop_answer(stopped.message)
         check_stopped_stream(rec, response, answer, count - 1, config, rate)
         np.testing.assert_allclose(answer.rest, positions[-1], atol=1e-4)
     else:
@@ -362,22 +383,22 @@ def test_stop_during_the_last_period(client, recorder, config):
 def test_stop_twice(client, recorder, config):
     """A second stop while the first one brakes keeps the first's stream (or one from later)."""
     positions = dense_path(np.random.default_rng(1002))[1]
-    response = client.plan(request_of(positions, None, ()))
+    response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     stamp = messages.duration_from_msg(response.trajectory.header.stamp)
     wait_until(stamp + 0.3 * response.motion_time)
     before = len(recorder.snapshot()[0])
     first, second = client.stop(timeout=30.0), client.stop(timeout=30.0)
     assert first.success, first.message
-    # The stream is held from the first stop's instant until its tail is computed; a braking
-    # shorter than that computation is over (published at once) by the second stop, which
-    # then finds nothing streaming.
+    # The second stop's instant is a lead ahead: a braking over by then leaves it the first's
+    # rest (answered as a stop at the end), one over before it is asked finds nothing.
     assert second.success or second.message == 'nothing is streaming', second.message
-    answers = [parse_answer(a.message) for a in (first, second) if a.success]
+    answers = [parse_stop_answer(a.message) for a in (first, second) if a.success]
     last = answers[-1]
     assert recorder.wait_for_count(last.count, last.rest_time + 10.0)
     rec = recorder.arrays()
-    check_stopped_stream(rec, response, last, before, config, RATE, t_stop=answers[0].t_stop)
+    check_stopped_stream(rec, response, last, before, config, RATE,
+                         first=answers[0] if second.success else None)
     assert last.t_stop >= answers[0].t_stop
     report(f'stop twice: first from t = {answers[0].t_stop:.3f} s to rest at '
            f'{answers[0].rest_time:.3f} s, second '
@@ -389,16 +410,17 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
     """A stop while a large plan-only request is planned: both answered, both right."""
     rng = np.random.default_rng(1003)
     positions = dense_path(rng)[1]
-    # A helix of 600 waypoints 5 mm apart (radius 0.3 m): seconds of planning and sampling.
-    angle = np.arange(600) * 0.005 / 0.3
-    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(600)])
+    # A helix of 300 waypoints 5 mm apart (radius 0.3 m): seconds of planning, sampling and
+    # answering at RATE.
+    angle = np.arange(300) * 0.005 / 0.3
+    big = np.column_stack([0.3 * np.cos(angle), 0.3 * np.sin(angle), 1e-4 * np.arange(300)])
     out = {}
 
     def plan_big():
         out['response'] = client.plan(make_request(big), timeout=300.0)
         out['answered'] = time.monotonic()
 
-    response = client.plan(request_of(positions, None, ()))
+    response = client.plan(request_of(positions, None, ()), timeout=PLAN_TIMEOUT)
     assert response.success, response.message
     worker = threading.Thread(target=plan_big)
     worker.start()
@@ -409,7 +431,7 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
         asked = time.monotonic()
         stopped = client.stop(timeout=30.0)
         assert stopped.success, stopped.message
-        answer = parse_answer(stopped.message)
+        answer = parse_stop_answer(stopped.message)
         assert recorder.wait_for_count(answer.count, answer.rest_time + 10.0)
         check_stopped_stream(recorder.arrays(), response, answer, before, config, RATE)
     finally:
@@ -422,4 +444,4 @@ def test_stop_while_a_plan_only_call_runs(client, recorder, config):
     assert int(messages.duration_from_msg(planned.trajectory.header.stamp)) == 0
     report(f'stop while a {len(big)}-waypoint plan-only call ran: stop answered, the plan '
            f'{out["answered"] - asked:.2f} s after the stop was asked (planning '
-           f'{planned.planning_time:.2f} s)')
+           f'{planned.planning_time:.2f} s); the stop: {stopped.message}')

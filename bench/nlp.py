@@ -170,7 +170,7 @@ class _Pieces:
         self.t0 = bounds[:-1][keep]
         self.dur = np.diff(bounds)[keep]
         # The plan's own coefficients (local time tau - t0, degree <= 6), normalised to u.
-        raw = np.asarray(traj._c[0], float)[keep]
+        raw = np.asarray(traj.coefficients(), float)[keep]
         _require(raw.shape[1] == DEGREE + 1, f'pieces of {raw.shape[1]} coefficients')
         powers = self.dur[:, None] ** np.arange(DEGREE + 1)[None, :]
         self.coeffs = raw * powers[:, :, None]

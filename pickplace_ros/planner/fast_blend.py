@@ -57,7 +57,7 @@ import numpy as np
 from .kernel import phase_cubics_many, ramp_duration, ramp_shape, ramp_shape_many
 from .tolerances import (BLEND_BACKOFF_SLACK, BLEND_SCALE_SLACK, BLEND_SPEED_MAX_STEPS,
                          BLEND_SPEED_PRECISION)
-from .trajectory import N_COEFFS
+from .trajectory import TrackPieces
 
 
 class Corner:
@@ -280,13 +280,14 @@ class Corners:
 
         v_in, v_out: (M - 2,) blend speeds (units/s).  d_in, d_out are the
         lengths each blend takes along e1 and e2 (Corner.exact_time's);
-        durations (Q,) s, coeffs (Q, 7, D) the pieces, owner (Q,) their
-        row.  Per blend the position is ``start + e1 v_in t + dv sigma(t)``,
+        durations (Q,) s, the pieces (Q) as
+        :class:`~pickplace_ros.planner.trajectory.TrackPieces`, owner (Q,)
+        their row.  Per blend the position is ``start + e1 v_in t + dv sigma(t)``,
         sigma the integral of the scalar shape s (a 1-D constant-jerk
         motion), from ``p - e1 d_in`` to ``p + e2 d_out``; a corner whose
         speeds need no blend has no pieces.
         """
-        count, dim = self.e1.shape
+        count = self.e1.shape[0]
         v_in = np.asarray(v_in, dtype=float)
         v_out = np.asarray(v_out, dtype=float)
         t_jerk, t_edge = ramp_shape_many(*self.ratios(np.arange(count), v_in, v_out))
@@ -304,12 +305,10 @@ class Corners:
                                         zeros)
         cruise, _ = phase_cubics_many(durations, np.zeros_like(durations), v0)
         x0 = self.points[rows] - e1 * (0.5 * v0 * (2.0 * t_jerk + t_const))[:, None]
-        coeffs = np.zeros((rows.size, 3, N_COEFFS, dim))
-        coeffs[:, :, :4] = cruise[:, :, :, None] * e1[:, None, None, :]
-        coeffs[:, :, :4] += shape[:, :, :, None] * dv[:, None, None, :]
-        coeffs[:, :, 0] += x0[:, None, :]
         owner = np.broadcast_to(rows[:, None], kept.shape)[kept]
-        return d_in, d_out, durations[kept], coeffs[kept], owner
+        ref = np.broadcast_to(np.arange(rows.size)[:, None], kept.shape)[kept]
+        pieces = TrackPieces(ref, cruise[kept], e1, x0, shape[kept], dv)
+        return d_in, d_out, durations[kept], pieces, owner
 
 
 class _CornerList:

@@ -50,7 +50,7 @@ from . import segment_batch
 from .kernel import phase_cubics_many, ramp_distance, ramp_distance_many
 from .profile import max_reachable_speed, segment_profile
 from .tolerances import FIT_SLACK
-from .trajectory import N_COEFFS, Trajectory
+from .trajectory import as_pieces, N_COEFFS, Pieces, TrackPieces, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
 STOP_SWITCH_PASSES = 4
@@ -346,7 +346,7 @@ class Blends:
         self.d_in = np.asarray(d_in, dtype=float).reshape(-1)
         self.d_out = np.asarray(d_out, dtype=float).reshape(-1)
         self.durations = np.asarray(durations, dtype=float).reshape(-1)
-        self.coeffs = np.asarray(coeffs, dtype=float)
+        self.coeffs = as_pieces(coeffs)
         self.owner = np.asarray(owner, dtype=int).reshape(-1)
 
     @classmethod
@@ -399,18 +399,13 @@ def assemble(path, mode, start, end, blends):
     slots = np.concatenate((2 * seg_index, 2 * blends.corners[blends.owner] - 1))
     order = np.argsort(slots, kind='stable')
     durations = np.concatenate((table[kept], blends.durations))[order]
-    # Each piece written once, at its place in the motion: the phases of non-zero length only.
-    place = np.empty(order.size, dtype=int)
-    place[order] = np.arange(order.size)
-    coeffs = np.zeros((order.size, N_COEFFS, dim))
-    head_points = path.points[:-1] + e * head[:, None]
-    seg = np.zeros((seg_index.size, N_COEFFS, dim))
-    seg[:, :4] = rows[kept][:, :, None] * e[seg_index][:, None, :]
-    seg[:, 0] += head_points[seg_index]
-    coeffs[place[:seg_index.size]] = seg
-    coeffs[place[seg_index.size:]] = blends.coeffs
+    # Each piece at its place in the motion, the phases of non-zero length only; the segments'
+    # coefficients are built only for the pieces sampled (TrackPieces).
     is_blend = order >= seg_index.size
-    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order].tolist()
-    kinds = ['blend' if b else 'segment' for b in is_blend.tolist()]
-    return Trajectory(durations, coeffs, kinds, indices, path.points, path.input_radii,
+    head_points = path.points[:-1] + e * head[:, None]
+    pieces = Pieces([TrackPieces(seg_index, rows[kept], e, head_points), blends.coeffs],
+                    is_blend, np.where(is_blend, order - seg_index.size, order), dim)
+    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order]
+    kinds = np.where(is_blend, 'blend', 'segment')
+    return Trajectory(durations, pieces, kinds, indices, path.points, path.input_radii,
                       path.limits, mode)

@@ -94,6 +94,122 @@ class PieceBuilder:
         return np.array(self._dur), coeffs, self._kinds, self._indices
 
 
+class TrackPieces:
+    """
+    Pieces along one or two straight tracks, kept as 1-D cubics until sampled.
+
+    Piece q is ``origin[r] + vec_a[r] s_a(tau) + vec_b[r] s_b(tau)`` with
+    r = ref[q] (Q,), s_a and s_b cubics in the piece's local time whose
+    coefficients (tau^0 .. tau^3) are rows_a[q], rows_b[q] (Q, 4), and
+    origin, vec_a, vec_b (R, D) in the axes' units (vec_b None: one track).
+    What a plan assembles this way is O(Q) numbers rather than the O(Q D)
+    of full coefficients; :meth:`coeffs` builds those of the pieces asked
+    for, by the operations an eager build would do, so the same bits.
+    """
+
+    __slots__ = ('ref', 'rows_a', 'vec_a', 'origin', 'rows_b', 'vec_b')
+
+    def __init__(self, ref, rows_a, vec_a, origin, rows_b=None, vec_b=None):
+        self.ref = np.asarray(ref, dtype=int).reshape(-1)
+        self.rows_a = np.asarray(rows_a, dtype=float)
+        self.vec_a = np.asarray(vec_a, dtype=float)
+        self.origin = np.asarray(origin, dtype=float)
+        self.rows_b = None if rows_b is None else np.asarray(rows_b, dtype=float)
+        self.vec_b = None if vec_b is None else np.asarray(vec_b, dtype=float)
+
+    def __len__(self):
+        """Return Q, the number of pieces."""
+        return self.ref.size
+
+    def coeffs(self, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) int."""
+        r = self.ref[which]
+        out = np.zeros((r.size, N_COEFFS, self.vec_a.shape[1]))
+        out[:, :4] = self.rows_a[which][:, :, None] * self.vec_a[r][:, None, :]
+        if self.rows_b is not None:
+            out[:, :4] += self.rows_b[which][:, :, None] * self.vec_b[r][:, None, :]
+        out[:, 0] += self.origin[r]
+        return out
+
+
+class _Block:
+    """Pieces with coefficients of their own, (Q, 7, D): the TrackPieces interface."""
+
+    __slots__ = ('array',)
+
+    def __init__(self, array):
+        self.array = np.asarray(array, dtype=float)
+
+    def __len__(self):
+        """Return Q, the number of pieces."""
+        return self.array.shape[0]
+
+    def coeffs(self, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) int."""
+        return self.array[which]
+
+
+def as_pieces(coeffs):
+    """Return coeffs as pieces: a TrackPieces as it is, an array (Q, K <= 7, D) as a block."""
+    if isinstance(coeffs, (TrackPieces, _Block)):
+        return coeffs
+    arr = np.asarray(coeffs, dtype=float)
+    if arr.shape[1] < N_COEFFS:
+        arr = np.concatenate([arr, np.zeros((arr.shape[0], N_COEFFS - arr.shape[1],
+                                             arr.shape[2]))], axis=1)
+    return _Block(arr)
+
+
+class Pieces:
+    """
+    The P pieces of a trajectory, gathered from parts (TrackPieces or coefficient blocks).
+
+    parts: a sequence of pieces; part (P,) which part piece p is in, local
+    (P,) its index there.  :meth:`take` returns full coefficients for any
+    pieces, so a plan never builds those of all its pieces at once.
+    """
+
+    __slots__ = ('parts', 'part', 'local', 'dim')
+
+    def __init__(self, parts, part, local, dim):
+        self.parts = [as_pieces(p) for p in parts]
+        self.part = np.asarray(part, dtype=np.intp).reshape(-1)
+        self.local = np.asarray(local, dtype=np.intp).reshape(-1)
+        self.dim = dim
+
+    @classmethod
+    def of(cls, coeffs):
+        """Return the Pieces of coeffs: a Pieces as it is, else one part (an array (P, 7, D))."""
+        if isinstance(coeffs, Pieces):
+            return coeffs
+        one = as_pieces(coeffs)
+        count = len(one)
+        dim = one.vec_a.shape[1] if isinstance(one, TrackPieces) else one.array.shape[2]
+        return cls([one], np.zeros(count, dtype=np.intp), np.arange(count), dim)
+
+    def __len__(self):
+        """Return P, the number of pieces."""
+        return self.part.size
+
+    def take(self, idx):
+        """Return the coefficients (K, 7, D) of pieces idx (K,) int."""
+        idx = np.asarray(idx, dtype=np.intp)
+        local = self.local[idx]
+        if len(self.parts) == 1:
+            return self.parts[0].coeffs(local)
+        out = np.empty((idx.size, N_COEFFS, self.dim))
+        part = self.part[idx]
+        for p, pieces in enumerate(self.parts):
+            sel = np.flatnonzero(part == p)
+            if sel.size:
+                out[sel] = pieces.coeffs(local[sel])
+        return out
+
+    def coefficients(self):
+        """Return the coefficients (P, 7, D) of every piece."""
+        return self.take(np.arange(len(self)))
+
+
 def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
     """
     Return the coefficients of the first derivative, same shape (P, 7, D).
@@ -139,21 +255,20 @@ class Trajectory(MotionTrajectory):
     """
 
     def __init__(self, durations: ArrayLike, coeffs: ArrayLike, kinds: Sequence[str],
-                 indices: Sequence[int], waypoints: ArrayLike, effective_blend_radii: ArrayLike,
+                 indices: ArrayLike, waypoints: ArrayLike, effective_blend_radii: ArrayLike,
                  limits: Limits, mode: str) -> None:
         self._dur = np.asarray(durations, dtype=float)
-        self._c = [np.asarray(coeffs, dtype=float)]
-        for k in range(3):
-            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
-            self._c.append(derivative_coeffs(self._c[-1], N_COEFFS - 1 - k))
+        # Coefficients are built for the pieces sampled, when sampled (see Pieces).
+        self._pieces = Pieces.of(coeffs)
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.effective_blend_radii = np.asarray(effective_blend_radii, dtype=float)
         self.limits = limits
         self.mode = mode
-        self._kinds = list(kinds)
-        self._indices = list(indices)
+        # Arrays (P,): 10,000-waypoint plans have some 70,000 pieces.
+        self._kinds = np.asarray(kinds, dtype=str)
+        self._indices = np.asarray(indices, dtype=int)
         self.intervals = self._group_intervals()
 
     @property
@@ -166,20 +281,23 @@ class Trajectory(MotionTrajectory):
         """Start times of all pieces plus the end time, shape (P + 1,), s."""
         return np.append(self._t0, self.duration)
 
+    def coefficients(self) -> np.ndarray:
+        """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
+        return self._pieces.coefficients()
+
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""
         count = self._dur.size
         if count == 0:
             return []
-        kinds = np.array(self._kinds)
-        indices = np.array(self._indices)
+        kinds, indices = self._kinds, self._indices
         new = np.flatnonzero(np.concatenate((
             [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
         last = np.append(new[1:] - 1, count - 1)
         # A run ends where its last piece does: that piece's start plus its duration.
         ends = (self._t0[last] + self._dur[last]).tolist()
-        return [(self._kinds[q], self._indices[q], t0, t1)
-                for q, t0, t1 in zip(new.tolist(), self._t0[new].tolist(), ends)]
+        return list(zip(kinds[new].tolist(), indices[new].tolist(), self._t0[new].tolist(),
+                        ends))
 
     def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """
@@ -200,7 +318,13 @@ class Trajectory(MotionTrajectory):
             tc = np.clip(t, 0.0, self.duration)
             idx = np.clip(np.searchsorted(self._t0, tc, side='right') - 1, 0, self._dur.size - 1)
             tau = np.clip(tc - self._t0[idx], 0.0, self._dur[idx])
-            out = tuple(_horner(c[idx], tau) for c in self._c)
+            c = self._pieces.take(idx)
+            out = [_horner(c, tau)]
+            for k in range(3):
+                # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
+                c = derivative_coeffs(c, N_COEFFS - 1 - k)
+                out.append(_horner(c, tau))
+            out = tuple(out)
             # Pick and place are exact: the polynomials reproduce them only up to rounding.
             start = t <= 0.0
             out[0][start] = self.waypoints[0]

@@ -28,6 +28,7 @@ import numpy as np
 
 from .errors import as_float_array, PlanningError
 from .limits import Limits, MAX_AXES
+from . import rowwise
 from .profile import track_limits_many
 from .tolerances import AXIS_COMPONENT_PRECISION, COLINEAR_PRECISION, DUPLICATE_PRECISION
 
@@ -63,7 +64,7 @@ class Path:
         self.points = np.asarray(points, dtype=float)
         self.limits = limits
         delta = np.diff(self.points, axis=0)
-        lengths = np.linalg.norm(delta, axis=1)
+        lengths = rowwise.norms(delta)
         self.lengths = lengths.tolist()
         self.directions = delta / lengths[:, None]
         track = track_limits_many(self.directions, limits.velocity, limits.acceleration,
@@ -135,14 +136,16 @@ class Path:
                                                         if special[m] is not None], dtype=int)
             v_max = np.array([special[m][0] for m in rows.tolist()])
         if rows.size:
+            lowered = []
             for caps, dirs in ((cap_in, self.directions[rows - 1]),
                                (cap_out, self.directions[rows])):
                 e = np.abs(dirs)
                 used = e > AXIS_COMPONENT_PRECISION
-                limit = np.where(used, v_max / np.where(used, e, 1.0), np.inf).min(axis=1)
-                low = np.minimum(np.array(caps)[rows], limit).tolist()
-                for m, value in zip(rows.tolist(), low):
-                    caps[m] = value
+                limit = rowwise.minima(np.where(used, v_max / np.where(used, e, 1.0), np.inf))
+                caps = np.array(caps)
+                caps[rows] = np.minimum(caps[rows], limit)
+                lowered.append(caps.tolist())
+            cap_in, cap_out = lowered
         return cap_in, cap_out
 
 
@@ -159,7 +162,7 @@ class CornerLimits:
         self.rows = np.asarray(rows, dtype=int)
         self.stack = np.asarray(stack, dtype=float)
         self._count = count
-        self._where = dict(zip(self.rows.tolist(), range(self.rows.size)))
+        self._where = None  # {waypoint: row}, built when first indexed
 
     def __len__(self):
         """Return M, the number of waypoints."""
@@ -169,6 +172,8 @@ class CornerLimits:
         """Return None or the (v_max, a_max, j_max) in force at waypoint m."""
         if not -self._count <= m < self._count:
             raise IndexError(m)
+        if self._where is None:
+            self._where = dict(zip(self.rows.tolist(), range(self.rows.size)))
         r = self._where.get(m % self._count)
         if r is None:
             return None
@@ -239,19 +244,17 @@ def reduce_waypoints(points, merge_colinear=True):
     """
     n = len(points)
     # Vectorised: this runs on every plan, 10,000 waypoints included.
-    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    step = rowwise.norms(np.diff(points, axis=0))
     starts = np.flatnonzero(np.concatenate(([True], step > DUPLICATE_PRECISION)))
     if len(starts) < 2:
         raise PlanningError(f'all {n} waypoints are the same point {points[0].tolist()}: '
                             'pick and place coincide, nothing to move', index=0)
-    reps = points[starts]
-    delta = np.diff(reps, axis=0)
-    unit = delta / np.linalg.norm(delta, axis=1)[:, None]
-    # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
-    turn = np.linalg.norm(unit[1:] - unit[:-1], axis=1)
     keep = np.ones(len(starts), dtype=bool)
     if merge_colinear:
-        keep[1:-1] = turn >= COLINEAR_PRECISION
+        delta = np.diff(points[starts], axis=0)
+        unit = delta / rowwise.norms(delta)[:, None]
+        # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
+        keep[1:-1] = rowwise.norms(unit[1:] - unit[:-1]) >= COLINEAR_PRECISION
     return Members(n, starts, keep)
 
 
@@ -355,6 +358,6 @@ def clean_path(waypoints, blend_radii, limits: Limits, merge_colinear=True) -> P
                             f'{pts.shape[1]}', value=limits.dimension)
     members = reduce_waypoints(pts, merge_colinear)
     points = pts[members.first]
-    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    lengths = rowwise.norms(np.diff(points, axis=0))
     r = clamp_radii(group_max(radii, members), lengths)
     return Path(points, limits, r, r, per_input(r, members, len(pts)))

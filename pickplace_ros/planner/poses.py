@@ -120,7 +120,7 @@ import math
 
 import numpy as np
 
-from . import rotation
+from . import rotation, rowwise
 from .blend_laws import law_for
 from .errors import PlanningError
 from .interface import MotionTrajectory
@@ -158,8 +158,10 @@ def chain_orientations(quaternions):
     # canonical sign is odd (sign(-r) = -sign(r), bit for bit; negation is exact), so
     # c_{k+1} = c_k sign(q[k+1] q[k]^-1): a running product, and log ignores the sign.
     raw = rotation.multiply(q[1:], rotation.conjugate(q[:-1]))
-    signs = np.concatenate(([1.0], np.cumprod(rotation.hemisphere_sign(raw))))
-    return q * signs[:, None], rotation.log(raw)
+    sign = rotation.hemisphere_sign(raw)
+    signs = np.concatenate(([1.0], np.cumprod(sign)))
+    # log(raw) is that of the canonical raw: the sign is found once.
+    return q * signs[:, None], rotation.log_canonical(raw * sign[:, None])
 
 
 def _ratio(budget, component):
@@ -181,11 +183,11 @@ def plane_normals(e1, e2):
     e1, e2: (C, 3) rotation directions (any length, possibly 0); the normal
     of a line is returned as 0.
     """
-    n1 = np.linalg.norm(e1, axis=-1, keepdims=True)
-    n2 = np.linalg.norm(e2, axis=-1, keepdims=True)
+    n1 = rowwise.norms(e1)[:, None]
+    n2 = rowwise.norms(e2)[:, None]
     with np.errstate(divide='ignore', invalid='ignore'):
         cross = np.cross(e1 / np.where(n1 > 0.0, n1, 1.0), e2 / np.where(n2 > 0.0, n2, 1.0))
-        size = np.linalg.norm(cross, axis=-1, keepdims=True)
+        size = rowwise.norms(cross)[:, None]
         planar = (n1[:, 0] > 0.0) & (n2[:, 0] > 0.0) & (size[:, 0] > PARALLEL_PRECISION)
         normal = np.where(planar[:, None], cross / np.where(size > 0.0, size, 1.0), 0.0)
     return normal, planar
@@ -210,7 +212,7 @@ def rate_scales(theta, normal, v_max, a_max, j_max, v0, w):
     na = np.abs(np.asarray(normal, dtype=float))
     pa = np.sqrt(np.maximum(0.0, 1.0 - na * na))
     s = theta * theta
-    coeff = rotation.jacobian_coefficients(s)
+    coeff = rotation.jacobian_coefficients(s, derivatives=False)
     c = coeff[0] * theta * na + coeff[3] * s * pa
     d = 2.0 * rotation.AS0 * s * na + (2.0 * rotation.BS0 * s * theta + rotation.B0 * theta) * pa
     e = ((rotation.A0 + 6.0 * rotation.AS0 * s) * na
@@ -218,22 +220,22 @@ def rate_scales(theta, normal, v_max, a_max, j_max, v0, w):
     f = ((4.0 * rotation.ASS0 * s * theta + 2.0 * rotation.AS0 * theta) * na
          + (4.0 * rotation.BSS0 * s * s + 6.0 * rotation.BS0 * s) * pa)
     # Velocity: either bound on V is valid, so the larger scale is.
-    lam_v = np.minimum(1.0, np.maximum(np.min((v - c * v0[:, None]) / v, axis=1),
-                                       np.min(v / (v + c * w[:, None]), axis=1)))
+    lam_v = np.minimum(1.0, np.maximum(rowwise.minima((v - c * v0[:, None]) / v),
+                                       rowwise.minima(v / (v + c * w[:, None]))))
     speed = np.minimum(v0, lam_v * w)
     with np.errstate(divide='ignore'):
-        cap = np.minimum(np.min(np.sqrt(0.25 * a / d), axis=1),
-                         np.min(np.cbrt(0.125 * j / f), axis=1))
+        cap = np.minimum(rowwise.minima(np.sqrt(0.25 * a / d)),
+                         rowwise.minima(np.cbrt(0.125 * j / f)))
     capped = speed > cap
     speed = np.where(capped, cap, speed)
     lam_v = np.where(capped, np.minimum(lam_v, cap / w), lam_v)
     a_norm, j_norm = float(np.linalg.norm(a)), float(np.linalg.norm(j))
     sp = speed[:, None]
-    lam_a = np.min((a - d * sp * sp) / (a + c * a_norm), axis=1)
+    lam_a = rowwise.minima((a - d * sp * sp) / (a + c * a_norm))
     with np.errstate(divide='ignore'):
-        lam_a = np.minimum(lam_a, np.min(0.25 * j / (e * sp * a_norm), axis=1))
+        lam_a = np.minimum(lam_a, rowwise.minima(0.25 * j / (e * sp * a_norm)))
     acc = lam_a[:, None] * a_norm
-    lam_j = np.min((j - e * sp * acc - f * sp ** 3) / (j + c * j_norm), axis=1)
+    lam_j = rowwise.minima((j - e * sp * acc - f * sp ** 3) / (j + c * j_norm))
     return lam_v, np.minimum(1.0, lam_a), np.minimum(1.0, lam_j)
 
 
@@ -273,38 +275,52 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
     kept = members.first
     points = virtual[kept]
     path = Path(points, limits)
-    delta = np.diff(points, axis=0)
-    dirs = path.directions
-    e_pos = np.linalg.norm(dirs[:, :3], axis=1)
-    e_rot = np.linalg.norm(dirs[:, 3:], axis=1)
-    eps_p = _clamp(group_max(radii, members), np.linalg.norm(delta[:, :3], axis=1))
-    eps_a = _clamp(np.minimum(group_max(angles, members), MAX_BLEND_ANGLE),
-                   np.linalg.norm(delta[:, 3:], axis=1))
-    m_count = len(points)
-    eps_in = np.zeros(m_count)
-    eps_out = np.zeros(m_count)
-    eps_in[1:-1] = np.minimum(_ratio(eps_p[1:-1], e_pos[:-1]), _ratio(eps_a[1:-1], e_rot[:-1]))
-    eps_out[1:-1] = np.minimum(_ratio(eps_p[1:-1], e_pos[1:]), _ratio(eps_a[1:-1], e_rot[1:]))
-    radius = np.zeros(m_count)
-    zone = np.zeros(m_count)
-    if law.blends:
-        radius[1:-1] = np.maximum(eps_in[1:-1] * e_pos[:-1], eps_out[1:-1] * e_pos[1:])
-        zone[1:-1] = np.maximum(eps_in[1:-1] * e_rot[:-1], eps_out[1:-1] * e_rot[1:])
+    eps_in, eps_out, radius, zone = _budgets(path, members, radii, angles, law.blends)
     path = path.with_budgets(eps_in, eps_out, per_input(radius, members, n))
-    corner_limits = _corner_limits(path, law)
-    path6 = path.with_budgets(eps_in, eps_out, path.input_radii, corner_limits)
+    # A new Path of its own: the corner limits, read off its budgets, go in place.
+    path.corner_limits = _corner_limits(path, law)
     if law.name == 'optimal':
-        plan6 = law.plan(path6, balls=_optimal_balls(radius, zone),
+        plan6 = law.plan(path, balls=_optimal_balls(radius, zone),
                          peaks=_true_rates(signed[kept], kept, radius, zone))
     else:
-        plan6 = law.plan(path6)
+        plan6 = law.plan(path)
     # Where the speed planning chose to stop rather than blend there is no deviation.
-    blended = np.zeros(m_count, dtype=bool)
-    blended[[iv[1] for iv in plan6.intervals if iv[0] == 'blend']] = True
+    blended = np.zeros(len(points), dtype=bool)
+    kinds, indices, _ = plan6.interval_arrays()
+    blended[indices[kinds == 'blend']] = True
     radius[~blended] = 0.0
     zone[~blended] = 0.0
     return PoseTrajectory(plan6, signed[kept], kept, per_input(radius, members, n),
                           per_input(zone, members, n))
+
+
+def _budgets(path, members, radii, angles, blends):
+    """
+    Return (eps_in, eps_out, radius, zone) (M,) each: the blend budgets of a pose path.
+
+    path: the Path of the M kept virtual waypoints; members: their inputs;
+    radii (N,) m and angles (N,) rad: the requested budgets.  eps_in and
+    eps_out bound the blends along the 6-D segments, radius (m) and zone
+    (rad) their deviations (see the module docstring); all 0 when the law
+    does not blend (blends False), which then never reads them.
+    """
+    m_count = len(path.points)
+    eps_in, eps_out = np.zeros(m_count), np.zeros(m_count)
+    radius, zone = np.zeros(m_count), np.zeros(m_count)
+    if not blends:
+        return eps_in, eps_out, radius, zone
+    delta = np.diff(path.points, axis=0)
+    dirs = path.directions
+    e_pos = rowwise.norms(dirs[:, :3])
+    e_rot = rowwise.norms(dirs[:, 3:])
+    eps_p = _clamp(group_max(radii, members), rowwise.norms(delta[:, :3]))
+    eps_a = _clamp(np.minimum(group_max(angles, members), MAX_BLEND_ANGLE),
+                   rowwise.norms(delta[:, 3:]))
+    eps_in[1:-1] = np.minimum(_ratio(eps_p[1:-1], e_pos[:-1]), _ratio(eps_a[1:-1], e_rot[:-1]))
+    eps_out[1:-1] = np.minimum(_ratio(eps_p[1:-1], e_pos[1:]), _ratio(eps_a[1:-1], e_rot[1:]))
+    radius[1:-1] = np.maximum(eps_in[1:-1] * e_pos[:-1], eps_out[1:-1] * e_pos[1:])
+    zone[1:-1] = np.maximum(eps_in[1:-1] * e_rot[:-1], eps_out[1:-1] * e_rot[1:])
+    return eps_in, eps_out, radius, zone
 
 
 def _optimal_balls(radius, zone):
@@ -379,8 +395,7 @@ class PoseTrajectory(MotionTrajectory):
         self.orientations, self.effective_blend_radii, self.effective_blend_angles = (
             np.asarray(x, dtype=float) for x in (orientations, radii, angles))
         self._rot = path.waypoints[:, 3:]
-        self._starts = np.array([iv[2] for iv in self.intervals])
-        self._refs = np.array([iv[1] for iv in self.intervals], dtype=int)
+        _, self._refs, self._starts = path.interval_arrays()
 
     @property
     def piece_boundaries(self) -> np.ndarray:

@@ -428,11 +428,18 @@ def track_limits_many(directions, v_max, a_max, j_max):
     Returns three ndarrays (S,): the track velocity, acceleration and jerk
     limits of each direction.
     """
-    e = np.abs(np.asarray(directions, dtype=float))
+    # Axis by axis (D, S): the minimum over the axes is one numpy call per axis.
+    e = np.abs(np.asarray(directions, dtype=float).T)
     used = e > AXIS_COMPONENT_PRECISION
     safe = np.where(used, e, 1.0)
+    unused = ~used
     out = []
     for lim in (v_max, a_max, j_max):
-        ratio = np.where(used, np.asarray(lim, dtype=float)[None, :] / safe, np.inf)
-        out.append(ratio.min(axis=1))
+        ratio = np.broadcast_to(np.asarray(lim, dtype=float), (e.shape[0],))[:, None] / safe
+        ratio[unused] = np.inf
+        # Positive or inf: their minimum is the same in any order.
+        best = ratio[0].copy()
+        for row in ratio[1:]:
+            np.minimum(best, row, out=best)
+        out.append(best)
     return tuple(out)

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from . import rowwise
 from .errors import as_float_array, PlanningError
 from .tolerances import HALF_TURN_PRECISION, MIN_QUATERNION_NORM
 #: Rotation angles (rad) up to which the Jacobian coefficients use their power series.
@@ -81,7 +82,7 @@ def normalize(quaternions, what='waypoint'):
         raise PlanningError(f'quaternions must have shape (N, 4) as x, y, z, w, got {q.shape}')
     finite = np.isfinite(q).all(axis=1)
     with np.errstate(invalid='ignore', over='ignore'):
-        norms = np.linalg.norm(q, axis=1)
+        norms = rowwise.norms(q)
     # Checked all at once (10,000 poses a plan), reported for the first bad one.
     bad = np.flatnonzero(~finite | ~(norms >= MIN_QUATERNION_NORM))
     if bad.size:
@@ -100,11 +101,16 @@ def multiply(q1, q2):
     """Return the Hamilton products q1 * q2, shapes (..., 4) broadcast."""
     q1 = np.asarray(q1, dtype=float)
     q2 = np.asarray(q2, dtype=float)
-    v1, w1 = q1[..., :3], q1[..., 3:]
-    v2, w2 = q2[..., :3], q2[..., 3:]
-    vec = w1 * v2 + w2 * v1 + np.cross(v1, v2)
-    w = w1 * w2 - np.sum(v1 * v2, axis=-1, keepdims=True)
-    return np.concatenate([vec, w], axis=-1)
+    x1, y1, z1, w1 = (q1[..., k] for k in range(4))
+    x2, y2, z2, w2 = (q2[..., k] for k in range(4))
+    out = np.empty(np.broadcast_shapes(q1.shape, q2.shape))
+    # w1 v2 + w2 v1 + v1 x v2 and w1 w2 - v1 . v2 by component, in the order (and so with
+    # the bits) of the vector form with np.cross and np.sum, without its per-row loops.
+    out[..., 0] = (w1 * x2 + w2 * x1) + (y1 * z2 - z1 * y2)
+    out[..., 1] = (w1 * y2 + w2 * y1) + (z1 * x2 - x1 * z2)
+    out[..., 2] = (w1 * z2 + w2 * z1) + (x1 * y2 - y1 * x2)
+    out[..., 3] = w1 * w2 - (((0.0 + x1 * x2) + y1 * y2) + z1 * z2)
+    return out
 
 
 def conjugate(q):
@@ -123,11 +129,11 @@ def hemisphere_sign(q):
     (see the module docstring).  Symmetric: the sign of -q is minus that of q.
     """
     q = np.asarray(q, dtype=float)
-    w = q[..., 3]
-    vec = q[..., :3]
-    clear = np.abs(vec) > HALF_TURN_PRECISION
-    first = np.argmax(clear, axis=-1)
-    lead = np.take_along_axis(vec, first[..., None], axis=-1)[..., 0]
+    x, y, z, w = (q[..., k] for k in range(4))
+    # The first component clear of the tolerance (x if none is).
+    lead = np.where(np.abs(x) > HALF_TURN_PRECISION, x,
+                    np.where(np.abs(y) > HALF_TURN_PRECISION, y,
+                             np.where(np.abs(z) > HALF_TURN_PRECISION, z, x)))
     sign = np.where(w > 0.0, 1.0, -1.0)
     half = np.abs(w) <= HALF_TURN_PRECISION
     return np.where(half, np.where(lead >= 0.0, 1.0, -1.0), sign)
@@ -142,7 +148,7 @@ def canonical(q):
 def exp(r):
     """Return the unit quaternions (..., 4) of rotation vectors r (..., 3) in rad."""
     r = np.asarray(r, dtype=float)
-    t = np.linalg.norm(r, axis=-1, keepdims=True)
+    t = rowwise.norms(r)[..., None]
     # sin(t / 2) / t without the 0 / 0 at t = 0: np.sinc(x) = sin(pi x) / (pi x).
     half_sinc = 0.5 * np.sinc(t / (2.0 * np.pi))
     return np.concatenate([half_sinc * r, np.cos(0.5 * t)], axis=-1)
@@ -155,9 +161,14 @@ def log(q):
     The shortest arc: angle in [0, pi], the sign of q chosen by
     :func:`canonical` (q and -q give the same result).
     """
-    q = canonical(q)
+    return log_canonical(canonical(q))
+
+
+def log_canonical(q):
+    """Return :func:`log` of quaternions q (..., 4) already of the canonical sign."""
+    q = np.asarray(q, dtype=float)
     vec = q[..., :3]
-    n = np.linalg.norm(vec, axis=-1, keepdims=True)
+    n = rowwise.norms(vec)[..., None]
     w = q[..., 3:]
     with np.errstate(invalid='ignore', divide='ignore'):
         # 2 atan2(n, w) / n is accurate for small n; its limit at n = 0 is 2 / w.
@@ -169,24 +180,28 @@ def log(q):
 def angle_between(q1, q2):
     """Return the rotation angles (...,) in [0, pi] rad between orientations q1 and q2."""
     d = multiply(q1, conjugate(q2))
-    return 2.0 * np.arctan2(np.linalg.norm(d[..., :3], axis=-1), np.abs(d[..., 3]))
+    return 2.0 * np.arctan2(rowwise.norms(d[..., :3]), np.abs(d[..., 3]))
 
 
-def jacobian_coefficients(s):
+def jacobian_coefficients(s, derivatives=True):
     """
     Return (A, dA/ds, d2A/ds2, B, dB/ds, d2B/ds2) at s = |rho|^2 (any shape).
 
     A = (1 - cos t) / t^2 and B = (t - sin t) / t^3 with t = sqrt(s); power
-    series for t <= :data:`SERIES_ANGLE`, closed forms beyond.
+    series for t <= :data:`SERIES_ANGLE`, closed forms beyond.  derivatives
+    False: the derivatives are not computed (None in their places).
     """
     s = np.asarray(s, dtype=float)
     small = s <= SERIES_ANGLE ** 2
-    out = [np.empty_like(s) for _ in range(6)]
+    wanted = (0, 1, 2, 3, 4, 5) if derivatives else (0, 3)
+    out = [np.empty_like(s) if i in wanted else None for i in range(6)]
     if small.any():
         x = s[small]
         powers = x[..., None] ** _K
         for base, series in ((0, _A_SERIES), (3, _B_SERIES)):
             out[base][small] = powers @ series
+            if not derivatives:
+                continue
             d1 = (_K[1:] * series[1:])
             out[base + 1][small] = powers[..., :-1] @ d1
             d2 = (_K[2:] * (_K[2:] - 1.0) * series[2:])
@@ -204,15 +219,16 @@ def jacobian_coefficients(s):
         g2 = sn / t ** 3 - 6.0 * (1.0 - c) / t ** 4 + 12.0 * (t - sn) / t ** 5
         for base, h, h1, h2 in ((0, f, f1, f2), (3, g, g1, g2)):
             out[base][big] = h
-            out[base + 1][big] = h1 / (2.0 * t)
-            out[base + 2][big] = (t * h2 - h1) / (4.0 * t ** 3)
+            if derivatives:
+                out[base + 1][big] = h1 / (2.0 * t)
+                out[base + 2][big] = (t * h2 - h1) / (4.0 * t ** 3)
     return tuple(out)
 
 
 def left_jacobian(r):
     """Return J_l(r) (..., 3, 3) for rotation vectors r (..., 3): omega = J_l(r) r'."""
     r = np.asarray(r, dtype=float)
-    a, _, _, b, _, _ = jacobian_coefficients(np.sum(r * r, axis=-1))
+    a, _, _, b, _, _ = jacobian_coefficients(rowwise.sums(r * r), derivatives=False)
     k = np.zeros(r.shape[:-1] + (3, 3))
     k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -r[..., 2], r[..., 1], -r[..., 0]
     k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = r[..., 2], -r[..., 1], r[..., 0]
@@ -230,9 +246,9 @@ def angular_rates(rho, rho_d, rho_dd, rho_ddd):
     ``omega = J_l(rho) rho_d`` (see the module docstring).
     """
     rho, r1, r2, r3 = (np.asarray(x, dtype=float) for x in (rho, rho_d, rho_dd, rho_ddd))
-    s = np.sum(rho * rho, axis=-1)
-    g = np.sum(rho * r1, axis=-1)                      # s' / 2
-    g1 = np.sum(r1 * r1, axis=-1) + np.sum(rho * r2, axis=-1)  # s'' / 2
+    s = rowwise.sums(rho * rho)
+    g = rowwise.sums(rho * r1)                         # s' / 2
+    g1 = rowwise.sums(r1 * r1) + rowwise.sums(rho * r2)  # s'' / 2
     a, a_s, a_ss, b, b_s, b_ss = jacobian_coefficients(s)
     da = 2.0 * g * a_s
     dda = 4.0 * g * g * a_ss + 2.0 * g1 * a_s

@@ -281,6 +281,11 @@ class Trajectory(MotionTrajectory):
         """Start times of all pieces plus the end time, shape (P + 1,), s."""
         return np.append(self._t0, self.duration)
 
+    def interval_arrays(self):
+        """Return the intervals' (kind (R,) str, index (R,) int, t_start (R,) s) as arrays."""
+        first = self._run_first
+        return self._kinds[first], self._indices[first], self._t0[first]
+
     def coefficients(self) -> np.ndarray:
         """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
         return self._pieces.coefficients()
@@ -288,11 +293,13 @@ class Trajectory(MotionTrajectory):
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""
         count = self._dur.size
+        self._run_first = np.zeros(0, dtype=int)
         if count == 0:
             return []
         kinds, indices = self._kinds, self._indices
         new = np.flatnonzero(np.concatenate((
             [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
+        self._run_first = new
         last = np.append(new[1:] - 1, count - 1)
         # A run ends where its last piece does: that piece's start plus its duration.
         ends = (self._t0[last] + self._dur[last]).tolist()

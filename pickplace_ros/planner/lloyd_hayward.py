@@ -97,6 +97,7 @@ import math
 
 import numpy as np
 
+from . import rowwise
 from .tolerances import ROOT_IMAG_PRECISION, UNIT_PRECISION
 
 # (c_halt, c_start) per variant, in units of the blend radius eps: how far
@@ -219,7 +220,8 @@ def peaks_many(e1, e2, variant='normal'):
     """
     rate, acc, jerk = _shape_peaks(variant)
     d = e2 - e1
-    vel = np.max(np.abs(e1[:, :, None] + d[:, :, None] * rate), axis=2)
+    # |.| >= +0, no NaN: the largest in any order (rowwise).
+    vel = rowwise.maxima(np.abs(e1[:, :, None] + d[:, :, None] * rate))
     size = np.abs(d)
     return vel, size * acc, size * jerk
 
@@ -346,4 +348,5 @@ def max_blend_speeds(e1, e2, eps, vmax, amax, jmax, variant='normal'):
     with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
         bounds = np.minimum(np.minimum(vmax / vel, np.sqrt(amax * radius / acc)),
                             np.cbrt(jmax * radius * radius / jerk))
-    return np.where(eps > 0.0, np.min(bounds, axis=1), 0.0)
+    # Positive or inf where eps > 0 (the rows kept): the least in any order (rowwise).
+    return np.where(eps > 0.0, rowwise.minima(bounds), 0.0)

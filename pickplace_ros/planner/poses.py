@@ -186,7 +186,7 @@ def plane_normals(e1, e2):
     n1 = rowwise.norms(e1)[:, None]
     n2 = rowwise.norms(e2)[:, None]
     with np.errstate(divide='ignore', invalid='ignore'):
-        cross = np.cross(e1 / np.where(n1 > 0.0, n1, 1.0), e2 / np.where(n2 > 0.0, n2, 1.0))
+        cross = rowwise.cross(e1 / np.where(n1 > 0.0, n1, 1.0), e2 / np.where(n2 > 0.0, n2, 1.0))
         size = rowwise.norms(cross)[:, None]
         planar = (n1[:, 0] > 0.0) & (n2[:, 0] > 0.0) & (size[:, 0] > PARALLEL_PRECISION)
         normal = np.where(planar[:, None], cross / np.where(size > 0.0, size, 1.0), 0.0)

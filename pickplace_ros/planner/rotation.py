@@ -254,12 +254,12 @@ def angular_rates(rho, rho_d, rho_dd, rho_ddd):
     dda = 4.0 * g * g * a_ss + 2.0 * g1 * a_s
     db = 2.0 * g * b_s
     ddb = 4.0 * g * g * b_ss + 2.0 * g1 * b_s
-    c1 = np.cross(rho, r1)
-    c1d = np.cross(rho, r2)
-    c1dd = np.cross(r1, r2) + np.cross(rho, r3)
-    c2 = np.cross(rho, c1)
-    c2d = np.cross(r1, c1) + np.cross(rho, c1d)
-    c2dd = np.cross(r2, c1) + 2.0 * np.cross(r1, c1d) + np.cross(rho, c1dd)
+    c1 = rowwise.cross(rho, r1)
+    c1d = rowwise.cross(rho, r2)
+    c1dd = rowwise.cross(r1, r2) + rowwise.cross(rho, r3)
+    c2 = rowwise.cross(rho, c1)
+    c2d = rowwise.cross(r1, c1) + rowwise.cross(rho, c1d)
+    c2dd = rowwise.cross(r2, c1) + 2.0 * rowwise.cross(r1, c1d) + rowwise.cross(rho, c1dd)
 
     def col(x):
         return x[..., None]

@@ -13,7 +13,9 @@
 # limitations under the License.
 
 """
-Sums, norms and minima along a short last axis, column by column, numpy's bits.
+Sums, norms, minima and maxima along a short last axis, and cross products.
+
+Column by column, with numpy's bits.
 
 numpy sums a row of fewer than 8 elements from left to right, starting
 from 0 (its pairwise summation pairs only from 8 on), but with a loop per
@@ -22,10 +24,12 @@ about 0.4 ms a call, the same operations column by column (one numpy call
 per column) a tenth of that.  :func:`sums` and :func:`norms` do those very
 operations in that order, so they return the bits of their numpy
 counterparts, signed zeros, infinities and NaN included; :func:`minima`
-returns the value of ``x.min(axis=-1)``, bit for bit on rows of up to 4
-(numpy's order there) and on any row without zeros of both signs or NaN
-(a minimum is then the same in any order).  ``test_planner_batches``
-checks all three; rows of 8 or more go to numpy itself.
+and :func:`maxima` return the values of ``x.min(axis=-1)`` and
+``x.max(axis=-1)``, bit for bit on rows of up to 4 (numpy's order there)
+and on any row without zeros of both signs or NaN (an extremum is then the
+same in any order); rows of 8 or more go to numpy itself.  :func:`cross`
+is ``np.cross`` of (..., 3) vectors, its operations without its set-up.
+``test_planner_batches`` checks them all.
 """
 
 import numpy as np
@@ -59,4 +63,28 @@ def minima(x):
     out = x[..., 0].copy()
     for k in range(1, x.shape[-1]):
         np.minimum(out, x[..., k], out=out)
+    return out
+
+
+def maxima(x):
+    """Return ``x.max(axis=-1)`` (...,) of x (..., D), D >= 1 (bits: see the module docstring)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape[-1] >= _SHORT:
+        return x.max(axis=-1)
+    out = x[..., 0].copy()
+    for k in range(1, x.shape[-1]):
+        np.maximum(out, x[..., k], out=out)
+    return out
+
+
+def cross(a, b):
+    """Return ``np.cross(a, b)`` (..., 3) of vectors a, b (..., 3) (broadcast), the same bits."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
     return out

@@ -150,7 +150,8 @@ def test_intervals_group_the_pieces(mode):
     pts, radii, limits = _tricky_path(3, 3)
     traj = plan(pts, radii, limits, mode)
     out = []
-    for kind, index, t0, d in zip(traj._kinds, traj._indices, traj._t0, traj._dur):
+    kinds = np.where(traj._blend, 'blend', 'segment')
+    for kind, index, t0, d in zip(kinds.tolist(), traj._indices, traj._t0, traj._dur):
         if out and out[-1][0] == kind and out[-1][1] == index:
             out[-1][3] = t0 + d
         else:

@@ -159,7 +159,7 @@ class LloydHaywardLaw(BlendLaw):
                 tail[m - 1], head[m] = c_halt * eps[m], c_start * eps[m]
         v = speeds_equal(path, caps, head, tail)
         rows = np.array([m for m in range(1, n) if v[m] > 0.0], dtype=int)
-        total, c = lloyd_hayward.coefficients_many(
+        total, c = lloyd_hayward.blend_pieces_many(
             path.points[rows], path.directions[rows - 1], path.directions[rows],
             np.array(v)[rows], np.array(eps)[rows], self.name)
         # One polynomial piece per blend.

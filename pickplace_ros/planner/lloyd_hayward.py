@@ -160,18 +160,45 @@ def _shape(variant):
     return width, lin, np.convolve(lin, alpha)
 
 
-def _normalized_many(e1, e2, variant):
+class BlendPieces:
     """
-    Return (width, q) of C blend shapes with v = 1, eps = 1; e1, e2 (C, D).
+    C Lloyd-Hayward blends as polynomial pieces, their coefficients built when asked for.
 
-    q is (C, 7, D): ``x - p = sum_k q[:, k] * sigma**k`` (see :func:`_shape`).
+    p, e1 (C, D) the corners and incoming directions, d = e2 - e1 (C, D),
+    eps (C,) the radii and time_unit (C,) eps / v (s); variant the blend's.
+    :meth:`coeffs` gives what :func:`coefficients_many` gives for those
+    blends, by the same operations (so the same bits): a plan builds the
+    (C, 7, D) coefficients only for the blends it samples.
     """
-    width, lin, shape = _shape(variant)
-    q = np.zeros((e1.shape[0], 7, e1.shape[1]))
-    q[:, :2] += lin[None, :, None] * e1[:, None, :]
-    # Written on (e2 - e1) so a straight line gives exactly zero acceleration.
-    q += shape[None, :, None] * (e2 - e1)[:, None, :]
-    return width, q
+
+    __slots__ = ('p', 'e1', 'd', 'eps', 'time_unit', 'variant')
+
+    def __init__(self, p, e1, d, eps, time_unit, variant):
+        self.p, self.e1, self.d = p, e1, d
+        self.eps, self.time_unit, self.variant = eps, time_unit, variant
+
+    def __len__(self):
+        """Return C, the number of blends (one piece each)."""
+        return self.eps.size
+
+    @property
+    def dim(self):
+        """Return the number of axes D."""
+        return self.p.shape[1]
+
+    def coeffs(self, which):
+        """Return the coefficients (K, 7, D) of blends which (K,) int (tau^0 .. tau^6, s)."""
+        _, lin, shape = _shape(self.variant)
+        e1 = self.e1[which]
+        q = np.zeros((e1.shape[0], 7, e1.shape[1]))
+        q[:, :2] += lin[None, :, None] * e1[:, None, :]
+        # Written on (e2 - e1) so a straight line gives exactly zero acceleration.
+        q += shape[None, :, None] * self.d[which][:, None, :]
+        time_unit = self.time_unit[which]
+        coeffs = (self.eps[which][:, None, None] * q
+                  / time_unit[:, None, None] ** np.arange(7)[None, :, None])
+        coeffs[:, 0] += self.p[which]
+        return coeffs
 
 
 def _critical_values(c, width):
@@ -276,11 +303,16 @@ def coefficients_many(p, e1, e2, v, eps, variant='normal'):
     p, e1, e2: (C, D); v, eps: (C,) > 0.  Returns (durations (C,) s, coeffs
     (C, 7, D)).
     """
-    width, q = _normalized_many(e1, e2, variant)
+    durations, pieces = blend_pieces_many(p, e1, e2, v, eps, variant)
+    return durations, pieces.coeffs(np.arange(len(pieces)))
+
+
+def blend_pieces_many(p, e1, e2, v, eps, variant='normal'):
+    """Return (durations (C,) s, :class:`BlendPieces`): coefficients_many's, built when asked."""
+    p, e1, e2, v, eps = (np.asarray(x, dtype=float) for x in (p, e1, e2, v, eps))
+    width = _shape(variant)[0]
     time_unit = eps / v
-    coeffs = eps[:, None, None] * q / time_unit[:, None, None] ** np.arange(7)[None, :, None]
-    coeffs[:, 0] += p
-    return width * time_unit, coeffs
+    return width * time_unit, BlendPieces(p, e1, e2 - e1, eps, time_unit, variant)
 
 
 def normalized_peaks(e1, e2, variant='normal'):

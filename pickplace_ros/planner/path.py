@@ -49,7 +49,9 @@ class Path:
       one (0 at the ends, at most half of each adjacent segment).
     - input_radii: (N,) the effective radius reported per input waypoint.
     - limits: the :class:`Limits` (D axes); v_track, a_track, j_track:
-      lists (M - 1) of each segment's limits along its direction.
+      lists (M - 1) of each segment's limits along its direction;
+      track_arrays: (lengths, v_track, a_track, j_track) as read-only
+      arrays (M - 1,).
     - corner_limits: None, or a list (M) of None or (v_max, a_max, j_max)
       arrays (D,) that replace the limits inside the blend at that
       waypoint (the orientation blends use it to keep the true angular
@@ -70,6 +72,9 @@ class Path:
         track = track_limits_many(self.directions, limits.velocity, limits.acceleration,
                                   limits.jerk)
         self.v_track, self.a_track, self.j_track = (x.tolist() for x in track)
+        self.track_arrays = (lengths,) + tuple(track)
+        for arr in self.track_arrays:
+            arr.flags.writeable = False  # shared by every with_budgets copy
         self._set_budgets(eps_in, eps_out, input_radii, corner_limits)
 
     def _set_budgets(self, eps_in, eps_out, input_radii, corner_limits):
@@ -125,9 +130,10 @@ class Path:
         pass: this runs on every plan of up to 10,000 waypoints.
         """
         count = len(self.points)
-        cap_in, cap_out = [0.0] * count, [0.0] * count
-        cap_in[1:-1] = self.v_track[:-1]
-        cap_out[1:-1] = self.v_track[1:]
+        v_track = self.track_arrays[1]
+        cap_in, cap_out = np.zeros(count), np.zeros(count)
+        cap_in[1:-1] = v_track[:-1]
+        cap_out[1:-1] = v_track[1:]
         special = self.corner_limits
         if isinstance(special, CornerLimits):
             rows, v_max = special.rows, special.stack[:, 0]
@@ -135,18 +141,13 @@ class Path:
             rows = np.array([] if special is None else [m for m in range(1, count - 1)
                                                         if special[m] is not None], dtype=int)
             v_max = np.array([special[m][0] for m in rows.tolist()])
-        if rows.size:
-            lowered = []
-            for caps, dirs in ((cap_in, self.directions[rows - 1]),
-                               (cap_out, self.directions[rows])):
+        for caps, dirs in ((cap_in, self.directions[rows - 1]), (cap_out, self.directions[rows])):
+            if rows.size:
                 e = np.abs(dirs)
                 used = e > AXIS_COMPONENT_PRECISION
                 limit = rowwise.minima(np.where(used, v_max / np.where(used, e, 1.0), np.inf))
-                caps = np.array(caps)
                 caps[rows] = np.minimum(caps[rows], limit)
-                lowered.append(caps.tolist())
-            cap_in, cap_out = lowered
-        return cap_in, cap_out
+        return cap_in.tolist(), cap_out.tolist()
 
 
 class CornerLimits:

@@ -286,8 +286,8 @@ def plan_poses(positions, quaternions, blend_radii, blend_angles, limits: Limits
         plan6 = law.plan(path)
     # Where the speed planning chose to stop rather than blend there is no deviation.
     blended = np.zeros(len(points), dtype=bool)
-    kinds, indices, _ = plan6.interval_arrays()
-    blended[indices[kinds == 'blend']] = True
+    is_blend, indices, _ = plan6.interval_arrays()
+    blended[indices[is_blend]] = True
     radius[~blended] = 0.0
     zone[~blended] = 0.0
     return PoseTrajectory(plan6, signed[kept], kept, per_input(radius, members, n),

@@ -82,8 +82,7 @@ def _fits_many(v0, v1, length, a_max, j_max):
 
 def _track_arrays(path):
     """Return (lengths, v_track, a_track, j_track) of path as arrays (M - 1,)."""
-    return tuple(np.asarray(x, dtype=float)
-                 for x in (path.lengths, path.v_track, path.a_track, path.j_track))
+    return path.track_arrays
 
 
 def stop_everywhere_time(path):
@@ -357,8 +356,7 @@ class Blends:
 
 def _segment_tables(path, start, end, length):
     """Return the phase durations (S, 7) of every segment; RuntimeError names a bad one."""
-    v_track, a_track, j_track = (np.asarray(x, dtype=float)
-                                 for x in (path.v_track, path.a_track, path.j_track))
+    _, v_track, a_track, j_track = path.track_arrays
     try:
         return segment_batch.phase_durations(length, start, end, v_track, a_track, j_track)[3]
     except ValueError:
@@ -389,9 +387,9 @@ def assemble(path, mode, start, end, blends):
     tail = np.zeros(n)
     tail[blends.corners - 1] = blends.d_in
     head[blends.corners] = blends.d_out
-    length = np.maximum(0.0, np.asarray(path.lengths) - head - tail)
+    length = np.maximum(0.0, path.track_arrays[0] - head - tail)
     table = _segment_tables(path, start, end, length)
-    jerks = np.asarray(path.j_track)[:, None] * _SEGMENT_JERK_SIGNS
+    jerks = path.track_arrays[3][:, None] * _SEGMENT_JERK_SIGNS
     rows, kept = phase_cubics_many(table, jerks, start)
     e = path.directions
     seg_index = np.broadcast_to(np.arange(n)[:, None], kept.shape)[kept]
@@ -406,6 +404,5 @@ def assemble(path, mode, start, end, blends):
     pieces = Pieces([TrackPieces(seg_index, rows[kept], e, head_points), blends.coeffs],
                     is_blend, np.where(is_blend, order - seg_index.size, order), dim)
     indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order]
-    kinds = np.where(is_blend, 'blend', 'segment')
-    return Trajectory(durations, pieces, kinds, indices, path.points, path.input_radii,
+    return Trajectory(durations, pieces, is_blend, indices, path.points, path.input_radii,
                       path.limits, mode)

@@ -121,6 +121,11 @@ class TrackPieces:
         """Return Q, the number of pieces."""
         return self.ref.size
 
+    @property
+    def dim(self):
+        """Return the number of axes D."""
+        return self.vec_a.shape[1]
+
     def coeffs(self, which):
         """Return the coefficients (K, 7, D) of pieces which (K,) int."""
         r = self.ref[which]
@@ -144,14 +149,25 @@ class _Block:
         """Return Q, the number of pieces."""
         return self.array.shape[0]
 
+    @property
+    def dim(self):
+        """Return the number of axes D."""
+        return self.array.shape[2]
+
     def coeffs(self, which):
         """Return the coefficients (K, 7, D) of pieces which (K,) int."""
         return self.array[which]
 
 
 def as_pieces(coeffs):
-    """Return coeffs as pieces: a TrackPieces as it is, an array (Q, K <= 7, D) as a block."""
-    if isinstance(coeffs, (TrackPieces, _Block)):
+    """
+    Return coeffs as pieces: an array (Q, K <= 7, D) as a block, pieces as they are.
+
+    Pieces are anything with ``len``, ``dim`` and ``coeffs(which)`` (the
+    coefficients (K, 7, D) of pieces which (K,)): TrackPieces,
+    :class:`~pickplace_ros.planner.lloyd_hayward.BlendPieces`.
+    """
+    if hasattr(coeffs, 'coeffs'):
         return coeffs
     arr = np.asarray(coeffs, dtype=float)
     if arr.shape[1] < N_COEFFS:
@@ -166,16 +182,20 @@ class Pieces:
 
     parts: a sequence of pieces; part (P,) which part piece p is in, local
     (P,) its index there.  :meth:`take` returns full coefficients for any
-    pieces, so a plan never builds those of all its pieces at once.
+    pieces, so a plan never builds those of all its pieces at once; a part
+    sampled more often than it has pieces (dense checks) has all of them
+    built once and kept.
     """
 
-    __slots__ = ('parts', 'part', 'local', 'dim')
+    __slots__ = ('parts', 'part', 'local', 'dim', '_full')
 
     def __init__(self, parts, part, local, dim):
         self.parts = [as_pieces(p) for p in parts]
         self.part = np.asarray(part, dtype=np.intp).reshape(-1)
         self.local = np.asarray(local, dtype=np.intp).reshape(-1)
         self.dim = dim
+        # Every piece's coefficients per part, where built (a block's are its array).
+        self._full = [getattr(p, 'array', None) for p in self.parts]
 
     @classmethod
     def of(cls, coeffs):
@@ -184,8 +204,7 @@ class Pieces:
             return coeffs
         one = as_pieces(coeffs)
         count = len(one)
-        dim = one.vec_a.shape[1] if isinstance(one, TrackPieces) else one.array.shape[2]
-        return cls([one], np.zeros(count, dtype=np.intp), np.arange(count), dim)
+        return cls([one], np.zeros(count, dtype=np.intp), np.arange(count), one.dim)
 
     def __len__(self):
         """Return P, the number of pieces."""
@@ -196,14 +215,21 @@ class Pieces:
         idx = np.asarray(idx, dtype=np.intp)
         local = self.local[idx]
         if len(self.parts) == 1:
-            return self.parts[0].coeffs(local)
+            return self._coeffs(0, local)
         out = np.empty((idx.size, N_COEFFS, self.dim))
         part = self.part[idx]
-        for p, pieces in enumerate(self.parts):
+        for p in range(len(self.parts)):
             sel = np.flatnonzero(part == p)
             if sel.size:
-                out[sel] = pieces.coeffs(local[sel])
+                out[sel] = self._coeffs(p, local[sel])
         return out
+
+    def _coeffs(self, p, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) of part p."""
+        pieces, full = self.parts[p], self._full[p]
+        if full is None and which.size > len(pieces):
+            full = self._full[p] = pieces.coeffs(np.arange(len(pieces)))
+        return pieces.coeffs(which) if full is None else full[which]
 
     def coefficients(self):
         """Return the coefficients (P, 7, D) of every piece."""
@@ -237,6 +263,29 @@ def _horner(coeffs, tau):
     return out
 
 
+#: The kinds of piece, by their blend flag: False 'segment', True 'blend'.
+KINDS = ('segment', 'blend')
+
+
+def blend_flags(kinds):
+    """
+    Return (P,) bool, True where a piece is a blend, of kinds (P,).
+
+    kinds: 'segment' and 'blend' strings, or those flags already (a bool
+    array, what the assembly passes).  Raises ValueError on another kind.
+    """
+    arr = np.asarray(kinds)
+    if arr.dtype == bool:
+        return arr.reshape(-1)
+    arr = arr.astype(str).reshape(-1)
+    blend = arr == KINDS[1]
+    odd = ~blend & (arr != KINDS[0])
+    if odd.any():
+        raise ValueError(f'piece {int(np.flatnonzero(odd)[0])}: kind '
+                         f'{str(arr[odd][0])!r} is neither {KINDS[0]!r} nor {KINDS[1]!r}')
+    return blend
+
+
 class Trajectory(MotionTrajectory):
     """
     A planned motion through waypoints, sampled on demand.
@@ -267,7 +316,7 @@ class Trajectory(MotionTrajectory):
         self.limits = limits
         self.mode = mode
         # Arrays (P,): 10,000-waypoint plans have some 70,000 pieces.
-        self._kinds = np.asarray(kinds, dtype=str)
+        self._blend = blend_flags(kinds)
         self._indices = np.asarray(indices, dtype=int)
         self.intervals = self._group_intervals()
 
@@ -282,9 +331,9 @@ class Trajectory(MotionTrajectory):
         return np.append(self._t0, self.duration)
 
     def interval_arrays(self):
-        """Return the intervals' (kind (R,) str, index (R,) int, t_start (R,) s) as arrays."""
+        """Return the intervals' (is a blend (R,) bool, index (R,) int, t_start (R,) s)."""
         first = self._run_first
-        return self._kinds[first], self._indices[first], self._t0[first]
+        return self._blend[first], self._indices[first], self._t0[first]
 
     def coefficients(self) -> np.ndarray:
         """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
@@ -296,15 +345,15 @@ class Trajectory(MotionTrajectory):
         self._run_first = np.zeros(0, dtype=int)
         if count == 0:
             return []
-        kinds, indices = self._kinds, self._indices
+        blend, indices = self._blend, self._indices
         new = np.flatnonzero(np.concatenate((
-            [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
+            [True], (blend[1:] != blend[:-1]) | (indices[1:] != indices[:-1]))))
         self._run_first = new
         last = np.append(new[1:] - 1, count - 1)
         # A run ends where its last piece does: that piece's start plus its duration.
         ends = (self._t0[last] + self._dur[last]).tolist()
-        return list(zip(kinds[new].tolist(), indices[new].tolist(), self._t0[new].tolist(),
-                        ends))
+        kinds = [KINDS[b] for b in blend[new].tolist()]
+        return list(zip(kinds, indices[new].tolist(), self._t0[new].tolist(), ends))
 
     def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """

@@ -23,30 +23,140 @@ what the one-at-a-time computation gives, on paths made to hit its edges
 points, per-axis limits far apart).
 """
 
+import hashlib
 import math
+import os
+import sys
 
 import numpy as np
-from pickplace_ros.planner import Limits, plan, plan_poses
+import pickplace_ros.planner as planner
+from pickplace_ros.planner import Limits, plan, plan_poses, rowwise
 from pickplace_ros.planner.fast_blend import Corners
 from pickplace_ros.planner.path import clean_path, reduce_waypoints
 from pickplace_ros.planner.segment_batch import exact_row_sums
 from pickplace_ros.planner.sequencing import speeds_fast
+from pickplace_ros.planner.trajectory import blend_flags, Pieces, TrackPieces
 import pytest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'bench'))
+import compare_planning  # noqa: E402, I100
+
+#: The seeded plans of the digest test (compare_planning.digest_cases): tricky paths of 1 to
+#: 6 axes, tricky pose paths and the 1,000-waypoint walks of bench/planning.py --modes; the
+#: optimal mode (an LP per plan) on two of them.
+DIGEST_CASES = compare_planning.digest_cases(range(6), range(4), (1000,))
+DIGEST_OPTIMAL = ('path 0', 'poses 1')
+#: Per mode, the SHA-256 of the cases' plan_digest, as the main branch planned them (commit
+#: 1d0584d, numpy 2.4.6, before the 6-D speed work of issue 13).  A change of any bit of any
+#: plan changes these; `bench/compare_planning.py REV --digests` compares more plans with
+#: any revision.
+MAIN_DIGESTS = {
+    'fast': '3874ec8ec7d32427d22389eeb1e33da0e8ac7af862cf400fc6755bf8efdcbe91',
+    'normal': 'e5e11fe51647d3307e8a0f53f5b2a97d8d71b87236cecf9674e9deaa341f15fa',
+    'special': 'f4104f1bac107f1146fd0da5be3d6d19a059d97b52939cbf769f9cd12d603229',
+    'stop': 'f82ddf157752eeee3fa718a744af92ede2f7fbb35646574ba9ee7ad4dc37b798',
+    'optimal': 'de6e24dd160c72f2134363b2f51a01042a9a6692a5a75ca1d06776e1a5cf5ef1',
+}
+
+
+@pytest.mark.parametrize('mode', sorted(MAIN_DIGESTS))
+def test_plans_are_bit_for_bit_those_of_main(mode):
+    digest = hashlib.sha256()
+    for name, kind, args in DIGEST_CASES:
+        if mode != 'optimal' or name in DIGEST_OPTIMAL:
+            digest.update(compare_planning.plan_digest(planner, kind, args, mode).encode())
+    assert digest.hexdigest() == MAIN_DIGESTS[mode], f'{mode}: the plans differ from main'
+
+
+def test_plan_digest_sees_one_bit():
+    # The digest covers the samples: one ulp on one coefficient of one piece changes it.
+    name, kind, args = DIGEST_CASES[0]
+    before = compare_planning.plan_digest(planner, kind, args, 'stop')
+    real = TrackPieces.coeffs
+
+    def nudged(self, which):
+        out = real(self, which)
+        out[which == 0, 1, 0] = np.nextafter(out[which == 0, 1, 0], np.inf)
+        return out
+    TrackPieces.coeffs = nudged
+    try:
+        after = compare_planning.plan_digest(planner, kind, args, 'stop')
+    finally:
+        TrackPieces.coeffs = real
+    assert after != before
+
+
+def _special_values(rng, shape, zeros=True, nan=True):
+    """Return floats of shape over 600 decades, with zeros of both signs, infinities, NaN."""
+    x = rng.normal(size=shape) * 10.0 ** rng.integers(-300, 300, size=shape)
+    u = rng.uniform(size=shape)
+    if zeros:
+        x[u < 0.1] = 0.0
+        x[(u >= 0.1) & (u < 0.2)] = -0.0
+    x[(u >= 0.2) & (u < 0.23)] = np.inf
+    x[(u >= 0.23) & (u < 0.26)] = -np.inf
+    if nan:
+        x[(u >= 0.26) & (u < 0.28)] = np.nan
+    return x
+
+
+@pytest.mark.parametrize('width', range(1, 10))
+def test_rowwise_has_the_bits_of_numpy(width):
+    rng = np.random.default_rng(width)
+    with np.errstate(all='ignore'):
+        for lead in ((300,), (7, 40)):
+            x = _special_values(rng, lead + (width + 2,))
+            for rows in (x[..., :width], x[..., 1:width + 1], np.ascontiguousarray(x[..., :width])):
+                assert rowwise.sums(rows).tobytes() == rows.sum(axis=-1).tobytes()
+                assert rowwise.norms(rows).tobytes() == np.linalg.norm(rows, axis=-1).tobytes()
+                # Extrema: any row up to 4, longer ones without signed zeros or NaN.
+                free = rows if width <= 4 else np.abs(np.nan_to_num(rows, nan=1.0)) + 0.0
+                assert rowwise.minima(free).tobytes() == free.min(axis=-1).tobytes()
+                assert rowwise.maxima(free).tobytes() == free.max(axis=-1).tobytes()
+            a, b = _special_values(rng, lead + (3,)), _special_values(rng, lead + (3,))
+            assert rowwise.cross(a, b).tobytes() == np.cross(a, b).tobytes()
+            assert rowwise.cross(a[..., :1, :], b).tobytes() == np.cross(a[..., :1, :], b).tobytes()
+
+
+def test_pieces_taken_are_the_pieces_built():
+    # Coefficients built for the pieces asked for, in any order, with repeats, from several
+    # parts; a part asked for more rows than it has is built once and then gathered.
+    rng = np.random.default_rng(3)
+    dim, count = 4, 9
+    track = TrackPieces(rng.integers(0, 3, count), rng.normal(size=(count, 4)),
+                        rng.normal(size=(3, dim)), rng.normal(size=(3, dim)),
+                        rng.normal(size=(count, 4)), rng.normal(size=(3, dim)))
+    block = rng.normal(size=(5, 7, dim))
+    part = rng.permutation(np.repeat([0, 1], [count, 5]))
+    local = np.empty(part.size, dtype=int)
+    local[part == 0], local[part == 1] = rng.permutation(count), rng.permutation(5)
+    pieces = Pieces([track, block], part, local, dim)
+    full = np.array([track.coeffs(np.array([q]))[0] if p == 0 else block[q]
+                     for p, q in zip(part, local)])
+    assert pieces.coefficients().tobytes() == full.tobytes()
+    for size in (3, 40):
+        idx = rng.integers(0, part.size, size)
+        assert pieces.take(idx).tobytes() == full[idx].tobytes()
+    assert pieces.take(idx).tobytes() == full[idx].tobytes()  # from the kept arrays
+    manual = np.zeros((count, 7, dim))
+    r = track.ref
+    manual[:, :4] = track.rows_a[:, :, None] * track.vec_a[r][:, None, :]
+    manual[:, :4] += track.rows_b[:, :, None] * track.vec_b[r][:, None, :]
+    manual[:, 0] += track.origin[r]
+    assert track.coeffs(np.arange(count)).tobytes() == manual.tobytes()
+
+
+def test_piece_kinds():
+    assert blend_flags(['segment', 'blend', 'segment']).tolist() == [False, True, False]
+    assert blend_flags(np.array([True, False])).tolist() == [True, False]
+    with pytest.raises(ValueError, match="piece 1: kind 'bend'"):
+        blend_flags(['segment', 'bend'])
 
 
 def _tricky_path(seed, dim):
     """Return (waypoints (N, dim), radii (N,), Limits): a seeded walk with awkward corners."""
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(3, 60))
-    steps = rng.normal(size=(n, dim))
-    steps /= np.linalg.norm(steps, axis=1)[:, None]
-    steps *= rng.choice([1e-6, 1e-3, 0.02, 0.3, 2.0], size=n)[:, None]
-    flip = rng.uniform(size=n) < 0.15
-    steps[1:][flip[1:]] = -steps[:-1][flip[1:]]  # reversals
-    pts = np.cumsum(steps, axis=0)
-    radii = rng.choice([0.0, 0.001, 0.05, 0.3, 5.0], size=n)
-    scale = 10.0 ** rng.uniform(-1.0, 1.0, size=(3, dim))
-    return pts, radii, Limits(scale[0], 5.0 * scale[1], 50.0 * scale[2])
+    pts, radii, limits = compare_planning.tricky_path(seed, dim)
+    return pts, radii, Limits(*limits)
 
 
 @pytest.mark.parametrize('seed', range(60))

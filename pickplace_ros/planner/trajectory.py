@@ -309,6 +309,7 @@ class Trajectory(MotionTrajectory):
         self._dur = np.asarray(durations, dtype=float)
         # Coefficients are built for the pieces sampled, when sampled (see Pieces).
         self._pieces = Pieces.of(coeffs)
+        self._derived = None  # every piece's coefficients and derivatives, once needed
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
@@ -338,6 +339,28 @@ class Trajectory(MotionTrajectory):
     def coefficients(self) -> np.ndarray:
         """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
         return self._pieces.coefficients()
+
+    def _coefficient_rows(self, idx):
+        """
+        Yield the coefficients (K, 7, D) of pieces idx (K,), then of their 3 derivatives.
+
+        Built for those rows only, or, when there are more rows than pieces,
+        for every piece once and kept (the same numbers either way).
+        """
+        if idx.size > self._dur.size:
+            if self._derived is None:
+                self._derived = [self._pieces.coefficients()]
+                for k in range(3):
+                    self._derived.append(derivative_coeffs(self._derived[-1], N_COEFFS - 1 - k))
+            for c in self._derived:
+                yield c[idx]
+            return
+        c = self._pieces.take(idx)
+        yield c
+        for k in range(3):
+            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
+            c = derivative_coeffs(c, N_COEFFS - 1 - k)
+            yield c
 
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""
@@ -374,13 +397,7 @@ class Trajectory(MotionTrajectory):
             tc = np.clip(t, 0.0, self.duration)
             idx = np.clip(np.searchsorted(self._t0, tc, side='right') - 1, 0, self._dur.size - 1)
             tau = np.clip(tc - self._t0[idx], 0.0, self._dur[idx])
-            c = self._pieces.take(idx)
-            out = [_horner(c, tau)]
-            for k in range(3):
-                # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
-                c = derivative_coeffs(c, N_COEFFS - 1 - k)
-                out.append(_horner(c, tau))
-            out = tuple(out)
+            out = tuple(_horner(c, tau) for c in self._coefficient_rows(idx))
             # Pick and place are exact: the polynomials reproduce them only up to rounding.
             start = t <= 0.0
             out[0][start] = self.waypoints[0]

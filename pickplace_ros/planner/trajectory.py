@@ -254,13 +254,20 @@ def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
     return out.reshape(count, size, dim)
 
 
-def _horner(coeffs, tau):
-    """Evaluate polynomials coeffs (K, 7, D) at local times tau (K,), giving (K, D)."""
-    out = coeffs[:, -1].copy()
+def _horner(columns, idx, tau):
+    """
+    Evaluate pieces idx (K,) of columns (7, D, P) at their local times tau (K,): (K, D).
+
+    The coefficients are stored power-major and piece-minor (see
+    Trajectory.__init__) so that every step of the Horner scheme runs over K
+    samples, not over D <= 6 axes: several times faster for D < 6, the same
+    operations in the same order per element, so the same bits.
+    """
+    out = columns[-1][:, idx]
     for k in range(N_COEFFS - 2, -1, -1):
-        out *= tau[:, None]
-        out += coeffs[:, k]
-    return out
+        out *= tau
+        out += columns[k][:, idx]
+    return np.ascontiguousarray(out.T)
 
 
 #: The kinds of piece, by their blend flag: False 'segment', True 'blend'.
@@ -309,7 +316,7 @@ class Trajectory(MotionTrajectory):
         self._dur = np.asarray(durations, dtype=float)
         # Coefficients are built for the pieces sampled, when sampled (see Pieces).
         self._pieces = Pieces.of(coeffs)
-        self._derived = None  # every piece's coefficients and derivatives, once needed
+        self._columns = None  # every piece's coefficients and derivatives, once needed
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
@@ -340,27 +347,30 @@ class Trajectory(MotionTrajectory):
         """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
         return self._pieces.coefficients()
 
-    def _coefficient_rows(self, idx):
+    def _coefficient_columns(self, idx):
         """
-        Yield the coefficients (K, 7, D) of pieces idx (K,), then of their 3 derivatives.
+        Yield (columns (7, D, Q), rows (K,)): pieces idx (K,) and their 3 derivatives.
 
-        Built for those rows only, or, when there are more rows than pieces,
-        for every piece once and kept (the same numbers either way).
+        The columns (see :func:`_horner`) of the pieces sampled only, or,
+        when there are more samples than pieces, of every piece, built once
+        and kept (the same numbers either way).
         """
         if idx.size > self._dur.size:
-            if self._derived is None:
-                self._derived = [self._pieces.coefficients()]
+            if self._columns is None:
+                c = [self._pieces.coefficients()]
                 for k in range(3):
-                    self._derived.append(derivative_coeffs(self._derived[-1], N_COEFFS - 1 - k))
-            for c in self._derived:
-                yield c[idx]
+                    # The k-th derivative has degree at most 6 - k: its top k coefficients are 0.
+                    c.append(derivative_coeffs(c[-1], N_COEFFS - 1 - k))
+                self._columns = [np.ascontiguousarray(x.transpose(1, 2, 0)) for x in c]
+            for columns in self._columns:
+                yield columns, idx
             return
         c = self._pieces.take(idx)
-        yield c
+        rows = np.arange(idx.size)
+        yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
         for k in range(3):
-            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
             c = derivative_coeffs(c, N_COEFFS - 1 - k)
-            yield c
+            yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
 
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""
@@ -397,7 +407,7 @@ class Trajectory(MotionTrajectory):
             tc = np.clip(t, 0.0, self.duration)
             idx = np.clip(np.searchsorted(self._t0, tc, side='right') - 1, 0, self._dur.size - 1)
             tau = np.clip(tc - self._t0[idx], 0.0, self._dur[idx])
-            out = tuple(_horner(c, tau) for c in self._coefficient_rows(idx))
+            out = tuple(_horner(c, rows, tau) for c, rows in self._coefficient_columns(idx))
             # Pick and place are exact: the polynomials reproduce them only up to rounding.
             start = t <= 0.0
             out[0][start] = self.waypoints[0]

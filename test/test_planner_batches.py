@@ -106,7 +106,8 @@ def test_rowwise_has_the_bits_of_numpy(width):
     with np.errstate(all='ignore'):
         for lead in ((300,), (7, 40)):
             x = _special_values(rng, lead + (width + 2,))
-            for rows in (x[..., :width], x[..., 1:width + 1], np.ascontiguousarray(x[..., :width])):
+            for rows in (x[..., :width], x[..., 1:width + 1],
+                         np.ascontiguousarray(x[..., :width])):
                 assert rowwise.sums(rows).tobytes() == rows.sum(axis=-1).tobytes()
                 assert rowwise.norms(rows).tobytes() == np.linalg.norm(rows, axis=-1).tobytes()
                 # Extrema: any row up to 4, longer ones without signed zeros or NaN.
@@ -115,7 +116,8 @@ def test_rowwise_has_the_bits_of_numpy(width):
                 assert rowwise.maxima(free).tobytes() == free.max(axis=-1).tobytes()
             a, b = _special_values(rng, lead + (3,)), _special_values(rng, lead + (3,))
             assert rowwise.cross(a, b).tobytes() == np.cross(a, b).tobytes()
-            assert rowwise.cross(a[..., :1, :], b).tobytes() == np.cross(a[..., :1, :], b).tobytes()
+            one = a[..., :1, :]
+            assert rowwise.cross(one, b).tobytes() == np.cross(one, b).tobytes()
 
 
 def test_pieces_taken_are_the_pieces_built():

@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
+from . import rowwise
 from .errors import as_float_array, PlanningError
 from .limits import Limits, MAX_AXES
-from . import rowwise
 from .profile import track_limits_many
 from .tolerances import AXIS_COMPONENT_PRECISION, COLINEAR_PRECISION, DUPLICATE_PRECISION
 

@@ -57,28 +57,27 @@ def norms(x):
 
 def minima(x):
     """Return ``x.min(axis=-1)`` (...,) of x (..., D), D >= 1 (bits: see the module docstring)."""
-    x = np.asarray(x, dtype=float)
-    if x.shape[-1] >= _SHORT:
-        return x.min(axis=-1)
-    out = x[..., 0].copy()
-    for k in range(1, x.shape[-1]):
-        np.minimum(out, x[..., k], out=out)
-    return out
+    return _extrema(x, np.minimum)
 
 
 def maxima(x):
     """Return ``x.max(axis=-1)`` (...,) of x (..., D), D >= 1 (bits: see the module docstring)."""
+    return _extrema(x, np.maximum)
+
+
+def _extrema(x, pick):
+    """Reduce x (..., D) along its last axis by pick (np.minimum or np.maximum)."""
     x = np.asarray(x, dtype=float)
     if x.shape[-1] >= _SHORT:
-        return x.max(axis=-1)
+        return pick.reduce(x, axis=-1)
     out = x[..., 0].copy()
     for k in range(1, x.shape[-1]):
-        np.maximum(out, x[..., k], out=out)
+        pick(out, x[..., k], out=out)
     return out
 
 
 def cross(a, b):
-    """Return ``np.cross(a, b)`` (..., 3) of vectors a, b (..., 3) (broadcast), the same bits."""
+    """Return the cross products (..., 3) of vectors a, b (..., 3), broadcast: numpy's bits."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]

@@ -232,7 +232,7 @@ class Pieces:
         return pieces.coeffs(which) if full is None else full[which]
 
     def coefficients(self):
-        """Return the coefficients (P, 7, D) of every piece."""
+        """Return every piece's polynomial coefficients, (P, 7, D)."""
         return self.take(np.arange(len(self)))
 
 

@@ -42,19 +42,19 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import compare_planning  # noqa: E402, I100
 
 #: The seeded plans of the digest test (compare_planning.digest_cases): tricky paths of 1 to
-#: 6 axes, tricky pose paths and the 1,000-waypoint walks of bench/planning.py --modes; the
-#: optimal mode (an LP per plan) on two of them.
-DIGEST_CASES = compare_planning.digest_cases(range(6), range(4), (1000,))
+#: 6 axes and tricky pose paths; the optimal mode (an LP per plan) on two of them.  The
+#: benchmark's walks (1,000 and 10,000 waypoints) are compared by compare_planning --digests.
+DIGEST_CASES = compare_planning.digest_cases(range(6), range(4), ())
 DIGEST_OPTIMAL = ('path 0', 'poses 1')
 #: Per mode, the SHA-256 of the cases' plan_digest, as the main branch planned them (commit
-#: 1d0584d, numpy 2.4.6, before the 6-D speed work of issue 13).  A change of any bit of any
+#: d53085f, numpy 2.4.6, before the 6-D speed work of issue 13).  A change of any bit of any
 #: plan changes these; `bench/compare_planning.py REV --digests` compares more plans with
 #: any revision.
 MAIN_DIGESTS = {
-    'fast': '3874ec8ec7d32427d22389eeb1e33da0e8ac7af862cf400fc6755bf8efdcbe91',
-    'normal': 'e5e11fe51647d3307e8a0f53f5b2a97d8d71b87236cecf9674e9deaa341f15fa',
-    'special': 'f4104f1bac107f1146fd0da5be3d6d19a059d97b52939cbf769f9cd12d603229',
-    'stop': 'f82ddf157752eeee3fa718a744af92ede2f7fbb35646574ba9ee7ad4dc37b798',
+    'fast': 'aed6d1de9830b4fe27e66779bd901f2ecd0b2e76b9f5b1643f2b5a3dc7588fd3',
+    'normal': '171a96d718fc3161591d42cbe54d659a125afc8d2b6552cee54df7679ebf860a',
+    'special': 'df677e0be756bbf4457ffab3c1926c73db088a93e699edb460d01a0f66cb804f',
+    'stop': '7d43331b55629ca6ce9330573f6009397d440715a8ed002b97a6c5ebc81d8e55',
     'optimal': 'de6e24dd160c72f2134363b2f51a01042a9a6692a5a75ca1d06776e1a5cf5ef1',
 }
 

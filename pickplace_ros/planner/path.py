@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from . import rowwise
 from .errors import as_float_array, PlanningError
 from .limits import Limits, MAX_AXES
 from .profile import track_limits_many
@@ -48,7 +49,9 @@ class Path:
       one (0 at the ends, at most half of each adjacent segment).
     - input_radii: (N,) the effective radius reported per input waypoint.
     - limits: the :class:`Limits` (D axes); v_track, a_track, j_track:
-      lists (M - 1) of each segment's limits along its direction.
+      lists (M - 1) of each segment's limits along its direction;
+      track_arrays: (lengths, v_track, a_track, j_track) as read-only
+      arrays (M - 1,).
     - corner_limits: None, or a list (M) of None or (v_max, a_max, j_max)
       arrays (D,) that replace the limits inside the blend at that
       waypoint (the orientation blends use it to keep the true angular
@@ -63,12 +66,15 @@ class Path:
         self.points = np.asarray(points, dtype=float)
         self.limits = limits
         delta = np.diff(self.points, axis=0)
-        lengths = np.linalg.norm(delta, axis=1)
+        lengths = rowwise.norms(delta)
         self.lengths = lengths.tolist()
         self.directions = delta / lengths[:, None]
         track = track_limits_many(self.directions, limits.velocity, limits.acceleration,
                                   limits.jerk)
         self.v_track, self.a_track, self.j_track = (x.tolist() for x in track)
+        self.track_arrays = (lengths,) + tuple(track)
+        for arr in self.track_arrays:
+            arr.flags.writeable = False  # shared by every with_budgets copy
         self._set_budgets(eps_in, eps_out, input_radii, corner_limits)
 
     def _set_budgets(self, eps_in, eps_out, input_radii, corner_limits):
@@ -124,9 +130,10 @@ class Path:
         pass: this runs on every plan of up to 10,000 waypoints.
         """
         count = len(self.points)
-        cap_in, cap_out = [0.0] * count, [0.0] * count
-        cap_in[1:-1] = self.v_track[:-1]
-        cap_out[1:-1] = self.v_track[1:]
+        v_track = self.track_arrays[1]
+        cap_in, cap_out = np.zeros(count), np.zeros(count)
+        cap_in[1:-1] = v_track[:-1]
+        cap_out[1:-1] = v_track[1:]
         special = self.corner_limits
         if isinstance(special, CornerLimits):
             rows, v_max = special.rows, special.stack[:, 0]
@@ -134,16 +141,13 @@ class Path:
             rows = np.array([] if special is None else [m for m in range(1, count - 1)
                                                         if special[m] is not None], dtype=int)
             v_max = np.array([special[m][0] for m in rows.tolist()])
-        if rows.size:
-            for caps, dirs in ((cap_in, self.directions[rows - 1]),
-                               (cap_out, self.directions[rows])):
+        for caps, dirs in ((cap_in, self.directions[rows - 1]), (cap_out, self.directions[rows])):
+            if rows.size:
                 e = np.abs(dirs)
                 used = e > AXIS_COMPONENT_PRECISION
-                limit = np.where(used, v_max / np.where(used, e, 1.0), np.inf).min(axis=1)
-                low = np.minimum(np.array(caps)[rows], limit).tolist()
-                for m, value in zip(rows.tolist(), low):
-                    caps[m] = value
-        return cap_in, cap_out
+                limit = rowwise.minima(np.where(used, v_max / np.where(used, e, 1.0), np.inf))
+                caps[rows] = np.minimum(caps[rows], limit)
+        return cap_in.tolist(), cap_out.tolist()
 
 
 class CornerLimits:
@@ -159,7 +163,7 @@ class CornerLimits:
         self.rows = np.asarray(rows, dtype=int)
         self.stack = np.asarray(stack, dtype=float)
         self._count = count
-        self._where = dict(zip(self.rows.tolist(), range(self.rows.size)))
+        self._where = None  # {waypoint: row}, built when first indexed
 
     def __len__(self):
         """Return M, the number of waypoints."""
@@ -169,6 +173,8 @@ class CornerLimits:
         """Return None or the (v_max, a_max, j_max) in force at waypoint m."""
         if not -self._count <= m < self._count:
             raise IndexError(m)
+        if self._where is None:
+            self._where = dict(zip(self.rows.tolist(), range(self.rows.size)))
         r = self._where.get(m % self._count)
         if r is None:
             return None
@@ -239,19 +245,17 @@ def reduce_waypoints(points, merge_colinear=True):
     """
     n = len(points)
     # Vectorised: this runs on every plan, 10,000 waypoints included.
-    step = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    step = rowwise.norms(np.diff(points, axis=0))
     starts = np.flatnonzero(np.concatenate(([True], step > DUPLICATE_PRECISION)))
     if len(starts) < 2:
         raise PlanningError(f'all {n} waypoints are the same point {points[0].tolist()}: '
                             'pick and place coincide, nothing to move', index=0)
-    reps = points[starts]
-    delta = np.diff(reps, axis=0)
-    unit = delta / np.linalg.norm(delta, axis=1)[:, None]
-    # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
-    turn = np.linalg.norm(unit[1:] - unit[:-1], axis=1)
     keep = np.ones(len(starts), dtype=bool)
     if merge_colinear:
-        keep[1:-1] = turn >= COLINEAR_PRECISION
+        delta = np.diff(points[starts], axis=0)
+        unit = delta / rowwise.norms(delta)[:, None]
+        # |u_out - u_in| = 2 sin(angle / 2): no cancellation, unlike 1 - cos.
+        keep[1:-1] = rowwise.norms(unit[1:] - unit[:-1]) >= COLINEAR_PRECISION
     return Members(n, starts, keep)
 
 
@@ -355,6 +359,6 @@ def clean_path(waypoints, blend_radii, limits: Limits, merge_colinear=True) -> P
                             f'{pts.shape[1]}', value=limits.dimension)
     members = reduce_waypoints(pts, merge_colinear)
     points = pts[members.first]
-    lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    lengths = rowwise.norms(np.diff(points, axis=0))
     r = clamp_radii(group_max(radii, members), lengths)
     return Path(points, limits, r, r, per_input(r, members, len(pts)))

@@ -50,7 +50,7 @@ from . import segment_batch
 from .kernel import phase_cubics_many, ramp_distance, ramp_distance_many
 from .profile import max_reachable_speed, segment_profile
 from .tolerances import FIT_SLACK
-from .trajectory import N_COEFFS, Trajectory
+from .trajectory import as_pieces, N_COEFFS, Pieces, TrackPieces, Trajectory
 
 #: Passes of the fast mode's stop-or-blend comparison (a switch changes its neighbours').
 STOP_SWITCH_PASSES = 4
@@ -82,8 +82,7 @@ def _fits_many(v0, v1, length, a_max, j_max):
 
 def _track_arrays(path):
     """Return (lengths, v_track, a_track, j_track) of path as arrays (M - 1,)."""
-    return tuple(np.asarray(x, dtype=float)
-                 for x in (path.lengths, path.v_track, path.a_track, path.j_track))
+    return path.track_arrays
 
 
 def stop_everywhere_time(path):
@@ -346,7 +345,7 @@ class Blends:
         self.d_in = np.asarray(d_in, dtype=float).reshape(-1)
         self.d_out = np.asarray(d_out, dtype=float).reshape(-1)
         self.durations = np.asarray(durations, dtype=float).reshape(-1)
-        self.coeffs = np.asarray(coeffs, dtype=float)
+        self.coeffs = as_pieces(coeffs)
         self.owner = np.asarray(owner, dtype=int).reshape(-1)
 
     @classmethod
@@ -357,8 +356,7 @@ class Blends:
 
 def _segment_tables(path, start, end, length):
     """Return the phase durations (S, 7) of every segment; RuntimeError names a bad one."""
-    v_track, a_track, j_track = (np.asarray(x, dtype=float)
-                                 for x in (path.v_track, path.a_track, path.j_track))
+    _, v_track, a_track, j_track = path.track_arrays
     try:
         return segment_batch.phase_durations(length, start, end, v_track, a_track, j_track)[3]
     except ValueError:
@@ -389,9 +387,9 @@ def assemble(path, mode, start, end, blends):
     tail = np.zeros(n)
     tail[blends.corners - 1] = blends.d_in
     head[blends.corners] = blends.d_out
-    length = np.maximum(0.0, np.asarray(path.lengths) - head - tail)
+    length = np.maximum(0.0, path.track_arrays[0] - head - tail)
     table = _segment_tables(path, start, end, length)
-    jerks = np.asarray(path.j_track)[:, None] * _SEGMENT_JERK_SIGNS
+    jerks = path.track_arrays[3][:, None] * _SEGMENT_JERK_SIGNS
     rows, kept = phase_cubics_many(table, jerks, start)
     e = path.directions
     seg_index = np.broadcast_to(np.arange(n)[:, None], kept.shape)[kept]
@@ -399,18 +397,12 @@ def assemble(path, mode, start, end, blends):
     slots = np.concatenate((2 * seg_index, 2 * blends.corners[blends.owner] - 1))
     order = np.argsort(slots, kind='stable')
     durations = np.concatenate((table[kept], blends.durations))[order]
-    # Each piece written once, at its place in the motion: the phases of non-zero length only.
-    place = np.empty(order.size, dtype=int)
-    place[order] = np.arange(order.size)
-    coeffs = np.zeros((order.size, N_COEFFS, dim))
-    head_points = path.points[:-1] + e * head[:, None]
-    seg = np.zeros((seg_index.size, N_COEFFS, dim))
-    seg[:, :4] = rows[kept][:, :, None] * e[seg_index][:, None, :]
-    seg[:, 0] += head_points[seg_index]
-    coeffs[place[:seg_index.size]] = seg
-    coeffs[place[seg_index.size:]] = blends.coeffs
+    # Each piece at its place in the motion, the phases of non-zero length only; the segments'
+    # coefficients are built only for the pieces sampled (TrackPieces).
     is_blend = order >= seg_index.size
-    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order].tolist()
-    kinds = ['blend' if b else 'segment' for b in is_blend.tolist()]
-    return Trajectory(durations, coeffs, kinds, indices, path.points, path.input_radii,
+    head_points = path.points[:-1] + e * head[:, None]
+    pieces = Pieces([TrackPieces(seg_index, rows[kept], e, head_points), blends.coeffs],
+                    is_blend, np.where(is_blend, order - seg_index.size, order), dim)
+    indices = np.concatenate((seg_index, blends.corners[blends.owner]))[order]
+    return Trajectory(durations, pieces, is_blend, indices, path.points, path.input_radii,
                       path.limits, mode)

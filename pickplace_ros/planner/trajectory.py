@@ -94,6 +94,148 @@ class PieceBuilder:
         return np.array(self._dur), coeffs, self._kinds, self._indices
 
 
+class TrackPieces:
+    """
+    Pieces along one or two straight tracks, kept as 1-D cubics until sampled.
+
+    Piece q is ``origin[r] + vec_a[r] s_a(tau) + vec_b[r] s_b(tau)`` with
+    r = ref[q] (Q,), s_a and s_b cubics in the piece's local time whose
+    coefficients (tau^0 .. tau^3) are rows_a[q], rows_b[q] (Q, 4), and
+    origin, vec_a, vec_b (R, D) in the axes' units (vec_b None: one track).
+    What a plan assembles this way is O(Q) numbers rather than the O(Q D)
+    of full coefficients; :meth:`coeffs` builds those of the pieces asked
+    for, by the operations an eager build would do, so the same bits.
+    """
+
+    __slots__ = ('ref', 'rows_a', 'vec_a', 'origin', 'rows_b', 'vec_b')
+
+    def __init__(self, ref, rows_a, vec_a, origin, rows_b=None, vec_b=None):
+        self.ref = np.asarray(ref, dtype=int).reshape(-1)
+        self.rows_a = np.asarray(rows_a, dtype=float)
+        self.vec_a = np.asarray(vec_a, dtype=float)
+        self.origin = np.asarray(origin, dtype=float)
+        self.rows_b = None if rows_b is None else np.asarray(rows_b, dtype=float)
+        self.vec_b = None if vec_b is None else np.asarray(vec_b, dtype=float)
+
+    def __len__(self):
+        """Return Q, the number of pieces."""
+        return self.ref.size
+
+    @property
+    def dim(self):
+        """Return the number of axes D."""
+        return self.vec_a.shape[1]
+
+    def coeffs(self, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) int."""
+        r = self.ref[which]
+        out = np.zeros((r.size, N_COEFFS, self.vec_a.shape[1]))
+        out[:, :4] = self.rows_a[which][:, :, None] * self.vec_a[r][:, None, :]
+        if self.rows_b is not None:
+            out[:, :4] += self.rows_b[which][:, :, None] * self.vec_b[r][:, None, :]
+        out[:, 0] += self.origin[r]
+        return out
+
+
+class _Block:
+    """Pieces with coefficients of their own, (Q, 7, D): the TrackPieces interface."""
+
+    __slots__ = ('array',)
+
+    def __init__(self, array):
+        self.array = np.asarray(array, dtype=float)
+
+    def __len__(self):
+        """Return Q, the number of pieces."""
+        return self.array.shape[0]
+
+    @property
+    def dim(self):
+        """Return the number of axes D."""
+        return self.array.shape[2]
+
+    def coeffs(self, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) int."""
+        return self.array[which]
+
+
+def as_pieces(coeffs):
+    """
+    Return coeffs as pieces: an array (Q, K <= 7, D) as a block, pieces as they are.
+
+    Pieces are anything with ``len``, ``dim`` and ``coeffs(which)`` (the
+    coefficients (K, 7, D) of pieces which (K,)): TrackPieces,
+    :class:`~pickplace_ros.planner.lloyd_hayward.BlendPieces`.
+    """
+    if hasattr(coeffs, 'coeffs'):
+        return coeffs
+    arr = np.asarray(coeffs, dtype=float)
+    if arr.shape[1] < N_COEFFS:
+        arr = np.concatenate([arr, np.zeros((arr.shape[0], N_COEFFS - arr.shape[1],
+                                             arr.shape[2]))], axis=1)
+    return _Block(arr)
+
+
+class Pieces:
+    """
+    The P pieces of a trajectory, gathered from parts (TrackPieces or coefficient blocks).
+
+    parts: a sequence of pieces; part (P,) which part piece p is in, local
+    (P,) its index there.  :meth:`take` returns full coefficients for any
+    pieces, so a plan never builds those of all its pieces at once; a part
+    sampled more often than it has pieces (dense checks) has all of them
+    built once and kept.
+    """
+
+    __slots__ = ('parts', 'part', 'local', 'dim', '_full')
+
+    def __init__(self, parts, part, local, dim):
+        self.parts = [as_pieces(p) for p in parts]
+        self.part = np.asarray(part, dtype=np.intp).reshape(-1)
+        self.local = np.asarray(local, dtype=np.intp).reshape(-1)
+        self.dim = dim
+        # Every piece's coefficients per part, where built (a block's are its array).
+        self._full = [getattr(p, 'array', None) for p in self.parts]
+
+    @classmethod
+    def of(cls, coeffs):
+        """Return the Pieces of coeffs: a Pieces as it is, else one part (an array (P, 7, D))."""
+        if isinstance(coeffs, Pieces):
+            return coeffs
+        one = as_pieces(coeffs)
+        count = len(one)
+        return cls([one], np.zeros(count, dtype=np.intp), np.arange(count), one.dim)
+
+    def __len__(self):
+        """Return P, the number of pieces."""
+        return self.part.size
+
+    def take(self, idx):
+        """Return the coefficients (K, 7, D) of pieces idx (K,) int."""
+        idx = np.asarray(idx, dtype=np.intp)
+        local = self.local[idx]
+        if len(self.parts) == 1:
+            return self._coeffs(0, local)
+        out = np.empty((idx.size, N_COEFFS, self.dim))
+        part = self.part[idx]
+        for p in range(len(self.parts)):
+            sel = np.flatnonzero(part == p)
+            if sel.size:
+                out[sel] = self._coeffs(p, local[sel])
+        return out
+
+    def _coeffs(self, p, which):
+        """Return the coefficients (K, 7, D) of pieces which (K,) of part p."""
+        pieces, full = self.parts[p], self._full[p]
+        if full is None and which.size > len(pieces):
+            full = self._full[p] = pieces.coeffs(np.arange(len(pieces)))
+        return pieces.coeffs(which) if full is None else full[which]
+
+    def coefficients(self):
+        """Return every piece's polynomial coefficients, (P, 7, D)."""
+        return self.take(np.arange(len(self)))
+
+
 def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
     """
     Return the coefficients of the first derivative, same shape (P, 7, D).
@@ -128,6 +270,29 @@ def _horner(columns, idx, tau):
     return np.ascontiguousarray(out.T)
 
 
+#: The kinds of piece, by their blend flag: False 'segment', True 'blend'.
+KINDS = ('segment', 'blend')
+
+
+def blend_flags(kinds):
+    """
+    Return (P,) bool, True where a piece is a blend, of kinds (P,).
+
+    kinds: 'segment' and 'blend' strings, or those flags already (a bool
+    array, what the assembly passes).  Raises ValueError on another kind.
+    """
+    arr = np.asarray(kinds)
+    if arr.dtype == bool:
+        return arr.reshape(-1)
+    arr = arr.astype(str).reshape(-1)
+    blend = arr == KINDS[1]
+    odd = ~blend & (arr != KINDS[0])
+    if odd.any():
+        raise ValueError(f'piece {int(np.flatnonzero(odd)[0])}: kind '
+                         f'{str(arr[odd][0])!r} is neither {KINDS[0]!r} nor {KINDS[1]!r}')
+    return blend
+
+
 class Trajectory(MotionTrajectory):
     """
     A planned motion through waypoints, sampled on demand.
@@ -146,22 +311,21 @@ class Trajectory(MotionTrajectory):
     """
 
     def __init__(self, durations: ArrayLike, coeffs: ArrayLike, kinds: Sequence[str],
-                 indices: Sequence[int], waypoints: ArrayLike, effective_blend_radii: ArrayLike,
+                 indices: ArrayLike, waypoints: ArrayLike, effective_blend_radii: ArrayLike,
                  limits: Limits, mode: str) -> None:
         self._dur = np.asarray(durations, dtype=float)
-        self._c = [np.asarray(coeffs, dtype=float)]
-        for k in range(3):
-            # The k-th derivative has degree at most 6 - k: its top k coefficients are zero.
-            self._c.append(derivative_coeffs(self._c[-1], N_COEFFS - 1 - k))
-        self._columns = [np.ascontiguousarray(c.transpose(1, 2, 0)) for c in self._c]
+        # Coefficients are built for the pieces sampled, when sampled (see Pieces).
+        self._pieces = Pieces.of(coeffs)
+        self._columns = None  # every piece's coefficients and derivatives, once needed
         self._t0 = np.concatenate(([0.0], np.cumsum(self._dur)[:-1]))[:self._dur.size]
         self.duration = float(self._dur.sum())
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.effective_blend_radii = np.asarray(effective_blend_radii, dtype=float)
         self.limits = limits
         self.mode = mode
-        self._kinds = list(kinds)
-        self._indices = list(indices)
+        # Arrays (P,): 10,000-waypoint plans have some 70,000 pieces.
+        self._blend = blend_flags(kinds)
+        self._indices = np.asarray(indices, dtype=int)
         self.intervals = self._group_intervals()
 
     @property
@@ -174,20 +338,55 @@ class Trajectory(MotionTrajectory):
         """Start times of all pieces plus the end time, shape (P + 1,), s."""
         return np.append(self._t0, self.duration)
 
+    def interval_arrays(self):
+        """Return the intervals' (is a blend (R,) bool, index (R,) int, t_start (R,) s)."""
+        first = self._run_first
+        return self._blend[first], self._indices[first], self._t0[first]
+
+    def coefficients(self) -> np.ndarray:
+        """Return every piece's polynomial (P, 7, D): coefficients of tau^0 .. tau^6 per axis."""
+        return self._pieces.coefficients()
+
+    def _coefficient_columns(self, idx):
+        """
+        Yield (columns (7, D, Q), rows (K,)): pieces idx (K,) and their 3 derivatives.
+
+        The columns (see :func:`_horner`) of the pieces sampled only, or,
+        when there are more samples than pieces, of every piece, built once
+        and kept (the same numbers either way).
+        """
+        if idx.size > self._dur.size:
+            if self._columns is None:
+                c = [self._pieces.coefficients()]
+                for k in range(3):
+                    # The k-th derivative has degree at most 6 - k: its top k coefficients are 0.
+                    c.append(derivative_coeffs(c[-1], N_COEFFS - 1 - k))
+                self._columns = [np.ascontiguousarray(x.transpose(1, 2, 0)) for x in c]
+            for columns in self._columns:
+                yield columns, idx
+            return
+        c = self._pieces.take(idx)
+        rows = np.arange(idx.size)
+        yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
+        for k in range(3):
+            c = derivative_coeffs(c, N_COEFFS - 1 - k)
+            yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
+
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""
         count = self._dur.size
+        self._run_first = np.zeros(0, dtype=int)
         if count == 0:
             return []
-        kinds = np.array(self._kinds)
-        indices = np.array(self._indices)
+        blend, indices = self._blend, self._indices
         new = np.flatnonzero(np.concatenate((
-            [True], (kinds[1:] != kinds[:-1]) | (indices[1:] != indices[:-1]))))
+            [True], (blend[1:] != blend[:-1]) | (indices[1:] != indices[:-1]))))
+        self._run_first = new
         last = np.append(new[1:] - 1, count - 1)
         # A run ends where its last piece does: that piece's start plus its duration.
         ends = (self._t0[last] + self._dur[last]).tolist()
-        return [(self._kinds[q], self._indices[q], t0, t1)
-                for q, t0, t1 in zip(new.tolist(), self._t0[new].tolist(), ends)]
+        kinds = [KINDS[b] for b in blend[new].tolist()]
+        return list(zip(kinds, indices[new].tolist(), self._t0[new].tolist(), ends))
 
     def sample(self, t: ArrayLike) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """
@@ -208,7 +407,7 @@ class Trajectory(MotionTrajectory):
             tc = np.clip(t, 0.0, self.duration)
             idx = np.clip(np.searchsorted(self._t0, tc, side='right') - 1, 0, self._dur.size - 1)
             tau = np.clip(tc - self._t0[idx], 0.0, self._dur[idx])
-            out = tuple(_horner(c, idx, tau) for c in self._columns)
+            out = tuple(_horner(c, rows, tau) for c, rows in self._coefficient_columns(idx))
             # Pick and place are exact: the polynomials reproduce them only up to rounding.
             start = t <= 0.0
             out[0][start] = self.waypoints[0]

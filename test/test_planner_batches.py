@@ -26,6 +26,7 @@ points, per-axis limits far apart).
 import hashlib
 import math
 import os
+import platform
 import sys
 
 import numpy as np
@@ -59,6 +60,27 @@ MAIN_DIGESTS = {
 }
 
 
+def _numeric_platform():
+    """Return what decides numpy's bits here: its version, the machine, the SIMD it may use."""
+    flags = set()
+    try:
+        with open('/proc/cpuinfo', encoding='ascii', errors='replace') as info:
+            flags = set(next((line for line in info if line.startswith('flags')), '').split())
+    except OSError:
+        pass
+    simd = tuple(f for f in ('avx512f', 'avx2', 'fma', 'sse4_2') if f in flags)
+    return (np.__version__, platform.machine(), simd)
+
+
+#: Where MAIN_DIGESTS were recorded.  numpy picks its kernels (pow, exp, dot products) by
+#: version and by the CPU's instruction set, so other bits elsewhere are no regression: there
+#: the test is skipped and `bench/compare_planning.py REV --digests` compares two revisions on
+#: the same machine.
+DIGESTS_PLATFORM = ('2.4.6', 'x86_64', ('avx2', 'fma', 'sse4_2'))
+
+
+@pytest.mark.skipif(_numeric_platform() != DIGESTS_PLATFORM,
+                    reason=f'digests recorded on {DIGESTS_PLATFORM}, not {_numeric_platform()}')
 @pytest.mark.parametrize('mode', sorted(MAIN_DIGESTS))
 def test_plans_are_bit_for_bit_those_of_main(mode):
     digest = hashlib.sha256()

@@ -159,10 +159,11 @@ def test_blends_use_their_sphere():
 
 
 def test_fallback_returns_fast_and_says_why(monkeypatch):
-    """If no seed durations are feasible the fast plan comes back, labelled."""
+    """If no durations are feasible (no seed, no converged step) the fast plan comes back."""
     pts, radii = _zigzag(), np.full(7, 0.05)
     fast = plan(pts, radii, LIMITS_2D, mode='fast')
     monkeypatch.setattr(optimal, 'SEED_SCALES', ())
+    monkeypatch.setattr(optimal, 'CONVERGE_BACK_OFF', ())
     best = plan(pts, radii, LIMITS_2D, mode='optimal')
     assert best.duration == fast.duration
     assert best.mode == 'optimal'
@@ -323,21 +324,47 @@ def test_basis_carries_over_to_more_rows():
     assert x2 is not None and x2.sum() == pytest.approx(1.0) and x2[0] >= 0.2 - 1e-9
     # Row 0 is binding (nonbasic): without it the basis has one basic variable too many.
     assert basis.on(np.array([2]), 2) is None
-    assert basis.on(np.array([0, 2]), 3) is None
+    assert basis.on(np.array([0, 2]), 1) is None
+
+
+def test_basis_carries_over_to_appended_columns():
+    """
+    A basis starts an LP with a column and two rows more (the smooth solve's |u| bound).
+
+    min x0 + x1 + 0.1 t with x0 + x1 >= 1, x0 >= 0.2 and t >= |x0 - x1|: the
+    new column starts nonbasic at its bound, the new rows basic, and the
+    warm start finds the cold answer (x0 = x1 = 0.5, t = 0).
+    """
+    A = sparse.csr_array([[1.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, -1.0, -1.0],
+                          [-1.0, 1.0, -1.0]])
+    lo, hi = np.array([1.0, 0.2, -np.inf, -np.inf]), np.array([np.inf, np.inf, 0.0, 0.0])
+    lb, ub = np.zeros(3), np.full(3, 10.0)
+    x, basis = lp_solver.solve(np.array([1.0, 1.0]), A[[0, 1]][:, [0, 1]], lo[:2], hi[:2],
+                               lb[:2], ub[:2], 100, [0, 1])
+    start = basis.on(np.arange(4), 3, lb)
+    assert start.col_status[2] == lp_solver._core.HighsBasisStatus.kLower
+    assert start.row_status[2] == start.row_status[3] == lp_solver._core.HighsBasisStatus.kBasic
+    cost = np.array([1.0, 1.0, 0.1])
+    warm, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100, np.arange(4), basis)
+    cold, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100)
+    assert np.allclose(warm, [0.5, 0.5, 0.0]) and np.allclose(cold, warm)
 
 
 def test_zigzag_plan_takes_few_lps():
     """
-    The zig-zag's plan takes 14 LPs and about 1,900 simplex iterations (counts, not times).
+    The zig-zag's plan takes 12 LPs and about 800 simplex iterations (counts, not times).
 
     Checked one by one from the fast plan's durations it took 33 LPs; the
-    leap (unchecked first steps) and warm starts cut both.  Bounds with room.
+    leap (unchecked first steps, checked at 1/3/10 % slow-downs) and warm
+    starts 14 LPs and 1,900 iterations; unchecked steps to convergence from
+    the fast plan's states, only their result checked by a warm smooth
+    solve, cut both.  Bounds with room.
     """
     before = dict(lp_solver.COUNTS)
     _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)
     lps = lp_solver.COUNTS['lps'] - before['lps']
     iterations = lp_solver.COUNTS['iterations'] - before['iterations']
-    assert 0 < lps <= 20 and iterations <= 3000, (lps, iterations)
+    assert 0 < lps <= 14 and iterations <= 1300, (lps, iterations)
 
 
 def test_milp_fallback_plans_the_same(monkeypatch):
@@ -371,3 +398,19 @@ def test_repair_with_two_live_steps_is_exact():
     fixed = phase_motion.repair(start, target, fine_steps, fine_jerk)
     end = phase_motion.integrate(start, fine_steps, fixed)[-1]
     assert np.allclose(end, target, rtol=0.0, atol=1e-14)
+
+
+def test_integrate_is_the_step_recursion_bit_for_bit():
+    """The running sums of integrate are the step-by-step recursion's arithmetic, exactly."""
+    rng = np.random.default_rng(11)
+    for n, c in ((0, 1), (1, 2), (17, 1), (40, 2)):
+        steps = rng.uniform(0.0, 0.1, n) * (rng.random(n) > 0.2)
+        jerk = rng.normal(0.0, 50.0, (n, c))
+        start = rng.normal(size=(3, c))
+        state, knots = start, [start]
+        for h, u in zip(steps, jerk):
+            p, v, a = state
+            state = np.stack([p + h * (v + h * (0.5 * a + h * u / 6.0)),
+                              v + h * (a + 0.5 * h * u), a + h * u])
+            knots.append(state)
+        assert np.array_equal(phase_motion.integrate(start, steps, jerk), np.stack(knots))

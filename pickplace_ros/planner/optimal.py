@@ -45,16 +45,19 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    again, so the answer is exact: see :class:`.phase_lp.ChainLP`).
 2. The seed durations, scaled by the least factor of SEED_SCALES found
    feasible, are shortened by sequential linear programming: the dynamics
-   are linearised in the durations around the current feasible solution,
-   the total time minimised inside a trust region, and the new durations
-   accepted only if the exact LP is feasible for them (else the trust region
-   shrinks).  The first few steps (the large ones) go unchecked, each
-   linearised around the last, and only their result is checked, slowed
-   down by 1, 3 or 10 % (:func:`_leap`); the small last steps are checked
-   one by one (:func:`_polish`).  Every accepted iterate is a feasible
-   trajectory, so stopping early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
+   are linearised in the durations (exact in the states), the total time
+   minimised inside a trust region.  The steps go unchecked, each
+   linearised around the last: the trust region widens for the first
+   CONVERGE_FREE (the large gains), then narrows by CONVERGE_DECAY per step
+   until the iterate's second-order error is small, and only the end point
+   is checked, by the final smooth solve itself, slowed down by 0.02, 0.1
+   or 0.5 % (:func:`_converge`).  Where that check fails, checked steps
+   follow from the last feasible point (:func:`_leap`, :func:`_polish`).
+   Every accepted iterate is a feasible trajectory, so stopping early is
+   safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
-   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
+   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`);
+   a later pass keeps a window whose first step gains little.
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
@@ -73,15 +76,17 @@ polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
 durations are free, the number of steps is not); sequential LP finds a
-local optimum.  Planning takes about twenty LPs per window, each started
+local optimum.  Planning takes about ten LPs per window, each started
 from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
 a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
-(``bench/optimal_speed.py`` measures it; about half of it is HiGHS's
-simplex, a quarter the Python around each LP).
+(``bench/optimal_speed.py`` measures it; on 10 and 100 waypoints 45 and
+40 % of it is HiGHS's simplex, 20-25 % handing each LP and its starting
+basis to HiGHS, 10-15 % building and checking the rows).
 """
 
 import copy
+import itertools
 import math
 
 import numpy as np
@@ -111,6 +116,7 @@ CONVERGED = 1e-3
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 PASSES = 3
+SMOOTH = True
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
 CRUISE_TOL = 1e-9
@@ -122,6 +128,14 @@ BACK_OFF = (0.3, 0.7)
 LEAP_STEPS = 4
 LEAP_BACK_OFF = (0.01, 0.03, 0.1)
 POLISH_TRUST = 0.05
+#: The converging SLP (:func:`_converge`): unchecked steps at most, of which the first
+#: CONVERGE_FREE widen the trust region and the rest narrow it by CONVERGE_DECAY; the relative
+#: slow-downs tried on its result; the least gain of a later pass's first step worth going on.
+CONVERGE_STEPS = 7
+CONVERGE_FREE = 3
+CONVERGE_DECAY = 0.5
+CONVERGE_BACK_OFF = (2e-4, 1e-3, 5e-3)
+CONVERGE_FIRST = 2e-3
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -207,14 +221,20 @@ class _Chain:
         self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
-def _optimise(lp, seed):
+def _optimise(lp, seed, guess=None, gain_floor=None):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
-    At most MAX_LPS linear programs are solved; every accepted iterate is
-    feasible, so running out of them only stops the improvement.  From the
-    first feasible seed, :func:`_leap` takes the large first steps without
-    checking each, then :func:`_polish` the small last ones, each checked.
+    At most MAX_LPS linear programs are solved.  :func:`_converge` takes
+    unchecked SLP steps to convergence and checks only their result (its
+    smooth solve is the check): from guess (n_var,) if given (a later
+    pass: seed is the last pass's durations, feasible, and guess its
+    solution; gain_floor: see there), else from the first feasible seed
+    durations.  If that check fails, the checked route follows from the
+    feasible point: :func:`_leap` takes the large first steps without
+    checking each (not from a guess: it is near its optimum already), then
+    :func:`_polish` the small last ones, each checked.  Every returned
+    iterate is feasible.
     """
     budget = [MAX_LPS]
 
@@ -222,6 +242,13 @@ def _optimise(lp, seed):
         budget[0] -= 1
         return lp.solve_fixed(h)
 
+    if guess is not None:
+        found = _converge(lp, seed, guess, budget, gain_floor)
+        if found is not None:
+            return found
+        # The converged point failed its check: polish from the feasible guess instead.
+        h, x = _polish(lp, seed, guess, budget, fixed)
+        return (h, x) if x is guess else _smooth(lp, h, x)
     x = None
     for scale in SEED_SCALES:
         h = seed * scale
@@ -230,10 +257,85 @@ def _optimise(lp, seed):
             break
     if x is None:
         return None
+    found = _converge(lp, h, x, budget)
+    if found is not None:
+        return found
     h, x = _leap(lp, h, x, budget, fixed)
     h, x = _polish(lp, h, x, budget, fixed)
     # The durations are final: take the smoothest feasible motion for them.
-    smooth = lp.solve_fixed(h, smooth=True)
+    return _smooth(lp, h, x)
+
+
+def _converge(lp, h, x, budget, gain_floor=None):
+    """
+    Return the smooth feasible (h, x) after unchecked SLP steps to convergence, or None.
+
+    Each step is linearised around the last (unchecked) one: the step is
+    exact in the state variables and linear in the durations, so the
+    iterate's residual is of the order of the last step squared.  The first
+    CONVERGE_FREE steps widen the trust region (the large gains), the next
+    ones narrow it by CONVERGE_DECAY each, so the iterate settles on a
+    point whose linearisation is nearly exact; only that point is checked,
+    by the smooth solve itself, at the slow-downs CONVERGE_BACK_OFF.
+    (Measured on the bench suite and bench/optimal_speed.py's paths of
+    10-100 waypoints: 203 of 205 windows pass at 2e-4, one at 1e-3, where
+    checking every step took 2-3 LPs per step.)  gain_floor: None, or
+    return (h, x) itself at once if the first step gains less than that
+    fraction (a later pass's window near its optimum, kept as it is).
+    """
+    total = float(lp.group_steps @ h)
+    cur_h, cur_x = h, x
+    steps = _unchecked(lp, h, x, budget, 1 + len(CONVERGE_BACK_OFF), CONVERGE_FREE)
+    for number, (new_h, new_x, gain) in enumerate(itertools.islice(steps, CONVERGE_STEPS)):
+        if number == 0 and gain < (1e-9 if gain_floor is None else gain_floor):
+            # Nothing to gain here (a later pass's window near its optimum: keep it).
+            if gain_floor is not None:
+                return h, x
+            smooth = lp.solve_fixed(h, smooth=SMOOTH)
+            return None if smooth is None else (h, smooth)
+        cur_h, cur_x = new_h, new_x
+    if cur_x is x:
+        return None
+    for back in CONVERGE_BACK_OFF:
+        scaled = cur_h * (1.0 + back)
+        if float(lp.group_steps @ scaled) >= total or budget[0] <= 0:
+            break
+        budget[0] -= 1
+        smooth = lp.solve_fixed(scaled, smooth=SMOOTH)
+        if smooth is not None:
+            return scaled, smooth
+    return None
+
+
+def _unchecked(lp, h, x, budget, reserve, widen):
+    """
+    Yield (h, x, relative gain) of unchecked SLP steps from (h, x), each around the last.
+
+    The trust region starts at TRUST_START, widens by half (to TRUST_MAX)
+    for the first `widen` steps and then narrows by CONVERGE_DECAY per
+    step.  Each step takes an LP of the budget; it ends when `reserve` are
+    left or a step has no solution (the linearisation around an unchecked
+    iterate need not have one inside the trust region, and a narrower one
+    would not help).
+    """
+    rho = TRUST_START
+    for number in itertools.count():
+        if budget[0] <= reserve:
+            return
+        budget[0] -= 1
+        step = lp.solve_step(h, x, rho)
+        if step is None:
+            return
+        new_h = np.maximum(step[lp.n_state:], 0.0)
+        gain = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ h)
+        h, x = new_h, np.concatenate([step[:lp.n_state], new_h])
+        yield h, x, gain
+        rho = min(TRUST_MAX, rho * 1.5) if number + 1 < widen else rho * CONVERGE_DECAY
+
+
+def _smooth(lp, h, x):
+    """Return (h, the smoothest feasible x for h), or (h, x) if that solve fails."""
+    smooth = lp.solve_fixed(h, smooth=SMOOTH)
     return h, x if smooth is None else smooth
 
 
@@ -249,20 +351,11 @@ def _leap(lp, h, x, budget, fixed):
     feasible point, where checking every step spent three LPs per step.)
     """
     total = float(lp.group_steps @ h)
-    cur_h, cur_x, rho = h, x, TRUST_START
-    for _ in range(LEAP_STEPS):
-        if budget[0] <= 2 + len(LEAP_BACK_OFF):
-            break
-        budget[0] -= 1
-        step = lp.solve_step(cur_h, cur_x, rho)
-        if step is None:
-            break
-        new_h = np.maximum(step[lp.n_state:], 0.0)
-        gain = 1.0 - float(lp.group_steps @ new_h) / float(lp.group_steps @ cur_h)
-        cur_h, cur_x = new_h, np.concatenate([step[:lp.n_state], new_h])
+    cur_h, cur_x = h, x
+    steps = _unchecked(lp, h, x, budget, 2 + len(LEAP_BACK_OFF), LEAP_STEPS)
+    for cur_h, cur_x, gain in itertools.islice(steps, LEAP_STEPS):
         if gain < CONVERGED:
             break
-        rho = min(TRUST_MAX, rho * 1.5)
     for back in LEAP_BACK_OFF:
         scaled = cur_h * (1.0 + back)
         if float(lp.group_steps @ scaled) >= total or budget[0] <= 1:
@@ -316,15 +409,15 @@ def _cut_knot(groups):
     return int(bounds[np.argmin(np.abs(bounds - 0.5 * len(groups)))])
 
 
-def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
+def _window_phases(chain, window):
     """
-    Optimise phases p0..p1 (segments) with fixed states at their cuts, in place.
+    Return (phases, ranges) of a window (p0, start, p1, end): copies cut to it.
 
-    cut_start, cut_end: None or (knot, (s, v, a)): the window starts (ends)
-    at that knot of phase p0 (p1) in that state.  h (n_groups,) and states
-    (per phase [pos, vel, acc, jerk]) are updated.  Returns False if the
-    window's LP had no feasible seed.
+    start, end: None or (knot, (s, v, a)): the window starts (ends) at that
+    knot of segment phase p0 (p1) in that state.  ranges: per phase (p,
+    first step, last step) of the chain's phase p it holds.
     """
+    p0, cut_start, p1, cut_end = window
     phases, ranges = [], []
     for p in range(p0, p1 + 1):
         ph = copy.copy(chain.phases[p])
@@ -337,6 +430,20 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
             ph.end_state, ph.end_rest = np.asarray(cut_end[1], dtype=float), False
         phases.append(ph)
         ranges.append((p, first, last))
+    return phases, ranges
+
+
+def _solve_window(chain, window, h, states, gain_floor=None):
+    """
+    Optimise a window (p0, start, p1, end) of the chain, in place.
+
+    h (n_groups,) and states (per phase [pos, vel, acc, jerk]) are
+    updated.  gain_floor: None (the first pass: from the first feasible
+    seed durations, with every rescue of :func:`_optimise`) or a later
+    pass's (from the states, feasible: see :func:`_converge`).  Returns
+    False, with h and states unchanged, if nothing was found.
+    """
+    phases, ranges = _window_phases(chain, window)
     glob = np.unique(np.concatenate([ph.groups for ph in phases]))
     for ph in phases:
         ph.groups = np.searchsorted(glob, ph.groups)
@@ -348,7 +455,7 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
         guess[idx[3]] = states[p][3][first:last]
     guess[lp.n_state:] = h[glob]
     lp.guess_working_set(h[glob], guess)
-    found = _optimise(lp, h[glob])
+    found = _optimise(lp, h[glob], None if gain_floor is None else guess, gain_floor)
     if found is None:
         return False
     h[glob] = found[0]
@@ -365,56 +472,57 @@ def _optimise_windows(chain, fast):
 
     The chain is first cut where the fast plan cruises (:func:`_cruise_cuts`)
     into sections that are optimised independently.  A section of up to
-    WHOLE_BLENDS blends is one LP.  A longer one is optimised in windows of
-    WINDOW_BLENDS blends, cut inside segments (at a boundary between two
-    step groups) with the state there fixed: first at the fast plan's state,
-    then, with the cuts moved by half a window, at the previous pass's;
-    PASSES passes in all.  The cost grows linearly with the path.  Every
-    window's result is feasible and joins its neighbours at the shared cut
-    states, so the chain stays feasible throughout.
+    WHOLE_BLENDS blends is one window.  A longer one is optimised in
+    windows of WINDOW_BLENDS blends, cut inside segments (at a boundary
+    between two step groups) with the state there fixed: first at the fast
+    plan's state, then, with the cuts moved by half a window, at the
+    previous pass's; PASSES passes in all (:func:`_section_windows`).  The
+    cost grows linearly with the path.  Every window's result is feasible
+    and joins its neighbours at the shared cut states, so the chain stays
+    feasible throughout.
     """
     h = chain.seed.copy()
     states = _fast_states(chain, fast, h)
     h, cruise = _cruise_cuts(chain, states, h)
     bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
         (len(chain.phases) - 1, None)]
-    for first, last in zip(bounds[:-1], bounds[1:]):
-        if not _optimise_section(chain, first, last, h, states):
-            return None
+    for number in range(PASSES):
+        for first, last in zip(bounds[:-1], bounds[1:]):
+            for window in _section_windows(chain, first, last, number, states):
+                found = _solve_window(chain, window, h, states,
+                                      None if number == 0 else CONVERGE_FIRST)
+                if not found and number == 0:
+                    return None
     return [st[3] for st in states], h
 
 
-def _optimise_section(chain, first, last, h, states):
+def _section_windows(chain, first, last, number, states):
     """
-    Optimise the phases between two cuts ((phase, None or (knot, state))) in place.
+    Return the windows (p0, start, p1, end) of pass `number` of a section between two cuts.
 
-    Returns False if a window of the first pass had no feasible LP.
+    first, last: (phase, None or (knot, state)) the section's ends.  A
+    section of up to WHOLE_BLENDS blends is one window in the first pass and
+    none after it.
     """
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[last[0]] - blends_before[first[0]])
-    windowed = n_blends > WHOLE_BLENDS
-    offsets = [0] if not windowed else [
-        (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
-    for number, offset in enumerate(offsets):
-        cuts = []
-        if windowed:
-            # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-            target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
-            for p in range(first[0] + 1, last[0]):
-                knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
-                if knot is None or blends_before[p] < target:
-                    continue
-                if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
-                    continue        # no fast state to cut at: fast crosses it in its blends
-                cuts.append((p, (knot, _knot_state(states, p, knot))))
-                target = blends_before[p] + WINDOW_BLENDS
-        ends = [first] + cuts + [last]
-        for (p0, start), (p1, end) in zip(ends[:-1], ends[1:]):
-            ok = _solve_window(chain, p0, p1, start, end, h, states)
-            if not ok and number == 0:
-                return False
-    return True
+    if n_blends <= WHOLE_BLENDS:
+        return [(first[0], first[1], last[0], last[1])] if number == 0 else []
+    offset = (WINDOW_BLENDS // 2) * (number % 2)
+    cuts = []
+    # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
+    target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+    for p in range(first[0] + 1, last[0]):
+        knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
+        if knot is None or blends_before[p] < target:
+            continue
+        if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
+            continue        # no fast state to cut at: fast crosses it in its blends
+        cuts.append((p, (knot, _knot_state(states, p, knot))))
+        target = blends_before[p] + WINDOW_BLENDS
+    ends = [first] + cuts + [last]
+    return [(p0, start, p1, end) for (p0, start), (p1, end) in zip(ends[:-1], ends[1:])]
 
 
 def _cruise_cuts(chain, states, h):

@@ -19,6 +19,8 @@ The node is started by `ros2 run`; an rclpy client in this process starts the st
 records them, so what the CLI shows is compared with what the node sent.
 """
 
+import time
+
 from cli_tools import Background
 from cli_tools import needs_ros2
 from cli_tools import PLANNER
@@ -76,14 +78,26 @@ def test_echo_and_hz_show_the_stream(planner):
         last = response.trajectory.points[-1].time_from_start
         assert echo.wait_for(rf'sec: {last.sec}\n\s+nanosec: {last.nanosec}\n---',
                              response.motion_time + 60.0), echo.output()[-2000:]
-        assert hz.wait_for(r'average rate: [0-9.]+\n.*window: [0-9]+', 30.0), hz.output()
+        echoed = echo.output()
+        rate = r'average rate: [0-9.]+\n.*window: [0-9]+'
+        # `topic hz` may have found the topic only after that stream (its warning "does not
+        # appear to be published yet", once in a clean-clone CI run): it gets more streams.
+        for _ in range(3):
+            if hz.wait_for(rate, 5.0):
+                break
+            again = client.plan(make_request(LONG_MOVE, [0.0, 0.1, 0.0], execute=True))
+            if again.success:
+                time.sleep(again.motion_time + 1.0)
+            else:
+                time.sleep(1.0)     # busy: the last stream's final setpoints still to go
+        assert hz.wait_for(rate, 30.0), hz.output()
     finally:
         echo.interrupt()
         hz.interrupt()
     sent = {(p.time_from_start.sec, p.time_from_start.nanosec): p
             for p in response.trajectory.points}
-    # Up to the last complete message (the interrupt may cut one short).
-    text = echo.output().rpartition('\n---\n')[0]
+    # The first stream's messages, up to the last complete one.
+    text = echoed.rpartition('\n---\n')[0]
     shown = [d for d in yaml.safe_load_all(text) if isinstance(d, dict) and 'points' in d]
     assert shown, echo.output()[-2000:]
     times = [_nanoseconds(d['points'][0]['time_from_start']) for d in shown]

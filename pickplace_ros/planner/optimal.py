@@ -122,6 +122,8 @@ BACK_OFF = (0.3, 0.7)
 LEAP_STEPS = 4
 LEAP_BACK_OFF = (0.01, 0.03, 0.1)
 POLISH_TRUST = 0.05
+#: Relative gap of a segment's outside part under which its two spheres touch (a point junction).
+TOUCH_TOL = 1e-10
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -153,6 +155,37 @@ def _fast_groups(fast):
     return out
 
 
+def _point_junctions(points, lengths, dirs, blend, balls, bases):
+    """
+    Return {k: touching point (D,)} of the segments left with no straight part.
+
+    Segment k (between the blends of its two waypoints) is a point junction
+    when the two spheres' radii cover it (to a relative TOUCH_TOL), the two
+    blends move in the same plane (always in 2-D) and the point lies in
+    every ball of both corners: the path must pass through that point and
+    nowhere else on the segment, so its velocity there is free, not pinned
+    to the segment's direction.  (Blends in different planes could only
+    meet on their common line, the segment: those keep the segment phase.)
+    """
+    out = {}
+    for k in range(1, len(lengths) - 1):
+        if not (blend[k] and blend[k + 1]):
+            continue
+        r0 = min(r for _, r in balls[k])
+        r1 = min(r for _, r in balls[k + 1])
+        if r0 + r1 < lengths[k] * (1.0 - TOUCH_TOL):
+            continue
+        b0, b1 = bases[k], bases[k + 1]
+        if b0.shape != b1.shape or np.abs(b1 - b0 @ (b0.T @ b1)).max() > 1e-9:
+            continue
+        point = points[k] + dirs[k] * (lengths[k] * r0 / (r0 + r1))
+        inside = all(np.linalg.norm((point - points[m])[axes]) <= radius * (1.0 + 1e-12)
+                     for m in (k, k + 1) for axes, radius in balls[m])
+        if inside:
+            out[k] = point
+    return out
+
+
 class _Chain:
     """The phases of a path and the seed durations of their groups."""
 
@@ -166,6 +199,9 @@ class _Chain:
         n_seg = len(self.lengths)
         blend = [0 < m < n_seg and eps_in[m] > 0.0 and eps_out[m] > 0.0 and bool(balls[m])
                  for m in range(n_seg + 1)]
+        bases = {m: _blend_basis(self.dirs[m - 1], self.dirs[m]) for m in range(n_seg + 1)
+                 if blend[m]}
+        self.points_at = _point_junctions(points, self.lengths, self.dirs, blend, balls, bases)
         pieces = _fast_groups(fast)
         seed, phases = [], []
 
@@ -178,18 +214,22 @@ class _Chain:
 
         for k in range(n_seg):
             m = k + 1
-            durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
-            if len(durs) == 1:
-                # Two groups at least: a window may cut the segment between them.
-                durs = [0.5 * durs[0], 0.5 * durs[0]]
-            phases.append(SegmentPhase(
-                k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
-                eps_out[k] if blend[k] else 0.0, not blend[m],
-                self.lengths[k] - eps_in[m] if blend[m] else 0.0,
-                groups(durs, STEPS_SEGMENT)))
+            if k in self.points_at:
+                # No segment phase: the blend before ends where the one after starts.
+                phases[-1].end_point = bases[k].T @ (self.points_at[k] - points[k])
+            else:
+                durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
+                if len(durs) == 1:
+                    # Two groups at least: a window may cut the segment between them.
+                    durs = [0.5 * durs[0], 0.5 * durs[0]]
+                phases.append(SegmentPhase(
+                    k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
+                    eps_out[k] if blend[k] else 0.0, not blend[m],
+                    self.lengths[k] - eps_in[m] if blend[m] else 0.0,
+                    groups(durs, STEPS_SEGMENT)))
             if m < n_seg and blend[m]:
                 vmax, amax, jmax = corner_limits(m)
-                basis = _blend_basis(self.dirs[k], self.dirs[m])
+                basis = bases[m]
                 ball_rows = [(basis[axes], radius, float(np.linalg.norm(amax[axes])))
                              for axes, radius in balls[m]]
                 durs = pieces.get(('blend', m))
@@ -202,6 +242,8 @@ class _Chain:
                 phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
                                          basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
                                          ids))
+                if k in self.points_at:
+                    phases[-1].start_point = basis.T @ (self.points_at[k] - points[m])
         self.phases = phases
         self.seed = np.array(seed)
         self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}

@@ -51,6 +51,12 @@ Constraints, per phase kind:
   y''_0 = g_in s''_N with g_in = B^T e_k (position on the line inside the
   sphere, velocity and acceleration along the segment, the acceleration
   free); blend -> segment likewise with g_out and the segment's start.
+- point junction blend m -> blend m + 1 (touching spheres, the segment
+  between them has no straight part): both at the touching point, velocity
+  and acceleration equal in the axes (z' = B_{m+1}^T B_m y', the two blends
+  move in one plane), free in direction except that the velocity must
+  point out of the sphere left and into the one entered (the polygon
+  facets at the point, ``F v >= 0``), so the path crosses there.
 """
 
 import numpy as np
@@ -93,6 +99,9 @@ class BlendPhase:
     it; vmax, amax, jmax: (D,) the limits in force; balls: list of (W (r, q),
     radius, amax_norm): the knot z = W y must stay in the disc of that radius
     (W maps y to the ball's own coordinates); groups: (n,) as for segments.
+    start_point / end_point: None (the blend starts / ends on its segment),
+    or the point (q,) in its coordinates where it meets the previous / next
+    blend directly (touching spheres: no segment between them).
     """
 
     kind = 'blend'
@@ -106,6 +115,7 @@ class BlendPhase:
         self.vmax, self.amax, self.jmax = (np.asarray(x, dtype=float) for x in (vmax, amax, jmax))
         self.balls = balls
         self.groups = np.asarray(groups, dtype=int)
+        self.start_point = self.end_point = None
 
 
 def polygon_rows(w, directions, sides):

@@ -110,6 +110,11 @@ def _target(phases, p, end):
             target[0, 0] = min(max(end[0, 0], ph.end_min), ph.length)
             return target
         return None
+    if phases[p + 1].kind == 'blend':
+        # A point junction: exactly at the touching point, the velocity free.
+        target = end.copy()
+        target[0] = ph.end_point
+        return target
     along = end @ ph.g_out
     along[0] = min(along[0], phases[p + 1].start_max)
     return np.outer(along, ph.g_out)
@@ -146,7 +151,10 @@ def exact_motion(phases, h, jerks):
         end = knots[-1]
         if p + 1 < len(phases):
             nxt = phases[p + 1]
-            if nxt.kind == 'blend':
+            if nxt.kind == 'blend' and ph.kind == 'blend':
+                start = end @ (nxt.basis.T @ ph.basis).T
+                start[0] = nxt.start_point
+            elif nxt.kind == 'blend':
                 start = np.outer([end[0, 0] - ph.length, end[1, 0], end[2, 0]], nxt.g_in)
             elif ph.kind == 'blend':
                 start = (end @ ph.g_out)[:, None]

@@ -148,19 +148,16 @@ class StaticRows:
             if ph.kind != 'blend':
                 continue
             pos, vel, acc, jerk = layout.index[p]
-            spos, svel, sacc, _ = layout.index[p - 1]
-            npos, nvel, nacc, _ = layout.index[p + 1]
-            length = phases[p - 1].length
-            # In: y_0 = g_in (s_N - L), y'_0 = g_in s'_N, ...; out: y_N = g_out s_0, ...
-            for mine, theirs, g, shift in ((pos[0], spos[-1, 0], ph.g_in, -length),
-                                           (vel[0], svel[-1, 0], ph.g_in, 0.0),
-                                           (acc[0], sacc[-1, 0], ph.g_in, 0.0),
-                                           (pos[-1], npos[0, 0], ph.g_out, 0.0),
-                                           (vel[-1], nvel[0, 0], ph.g_out, 0.0),
-                                           (acc[-1], nacc[0, 0], ph.g_out, 0.0)):
-                cols = np.stack([mine, np.full(ph.dim, theirs)], axis=1)
-                blocks.add(cols, np.stack([np.ones(ph.dim), -g], axis=1), g * shift, g * shift)
-                lazy.append(np.zeros(ph.dim, dtype=bool))
+            if phases[p - 1].kind == 'segment':
+                _segment_junction(blocks, lazy, ph.g_in, (pos[0], vel[0], acc[0]),
+                                  [i[-1, 0] for i in layout.index[p - 1][:3]],
+                                  -phases[p - 1].length)
+            if phases[p + 1].kind == 'segment':
+                _segment_junction(blocks, lazy, ph.g_out, (pos[-1], vel[-1], acc[-1]),
+                                  [i[0, 0] for i in layout.index[p + 1][:3]], 0.0)
+            else:
+                _point_junction(blocks, lazy, ph, phases[p + 1], layout.index[p],
+                                layout.index[p + 1], polygon)
             for d in np.flatnonzero(np.any(ph.basis != 0.0, axis=1)):
                 for idx, lim in ((vel, ph.vmax[d]), (acc, ph.amax[d]), (jerk, ph.jmax[d])):
                     blocks.add(idx, ph.basis[d], -lim, lim)
@@ -189,6 +186,49 @@ class StaticRows:
         for first, n, radius, anorm, p in self._balls:
             hi[first:first + n] = max(0.5 * radius, radius - anorm * h_max[p] ** 2 / 8.0)
         return hi
+
+
+def _segment_junction(blocks, lazy, g, mine, theirs, shift):
+    """
+    Add the rows joining a blend's end knot to a segment's: y = g (s + shift), y' = g s', ...
+
+    g: (q,) the segment's direction in the blend's coordinates; mine: the
+    blend knot's (pos, vel, acc) index arrays (q,); theirs: the segment
+    knot's three indices; shift: -L at the segment's end, 0 at its start.
+    """
+    for idx, other, off in zip(mine, theirs, (shift, 0.0, 0.0)):
+        cols = np.stack([idx, np.full(len(idx), other)], axis=1)
+        blocks.add(cols, np.stack([np.ones(len(idx)), -g], axis=1), g * off, g * off)
+        lazy.append(np.zeros(len(idx), dtype=bool))
+
+
+def _point_junction(blocks, lazy, ph, nxt, index, next_index, polygon):
+    """
+    Add the rows of a point junction: blend ph ends, blend nxt starts at their touching point.
+
+    Positions fixed at the point (ph.end_point, nxt.start_point), velocity
+    and acceleration equal in the axes (z = B_next^T B y: the blends share
+    their plane), and the velocity through the facets of every polygon that
+    has the point as a vertex (F v >= 0 leaving ph, <= 0 entering nxt): a
+    path touching the point tangentially would leave the spheres.
+    """
+    turn = nxt.basis.T @ ph.basis
+    end, start = [i[-1] for i in index[:3]], [i[0] for i in next_index[:3]]
+    for idx, point in ((end[0], ph.end_point), (start[0], nxt.start_point)):
+        blocks.add(idx[:, None], 1.0, point, point)
+        lazy.append(np.zeros(len(idx), dtype=bool))
+    for mine, theirs in zip(end[1:], start[1:]):
+        cols = np.hstack([theirs[:, None], np.tile(mine, (len(theirs), 1))])
+        blocks.add(cols, np.hstack([np.ones((len(theirs), 1)), -turn]), 0.0, 0.0)
+        lazy.append(np.zeros(len(theirs), dtype=bool))
+    for phase, vel, point, sign in ((ph, end[1], ph.end_point, 1.0),
+                                    (nxt, start[1], nxt.start_point, -1.0)):
+        for w, radius, _ in phase.balls:
+            facets = polygon(w, [-phase.g_in, phase.g_out])
+            at = facets[facets @ point >= radius * (1.0 - 1e-9)]
+            if len(at):
+                blocks.add(np.tile(vel, (len(at), 1)), sign * at, 0.0, np.inf)
+                lazy.append(np.ones(len(at), dtype=bool))
 
 
 class DynamicRows:

@@ -22,8 +22,12 @@ Every solve must converge and every solution must pass its checks
 (bench/nlp.py raises otherwise, and so does the bench); grid convergence
 to CONVERGED is reported, not required. justblend runs on every case
 (motion.run_case); its tables are here too.
+
+Command line (the motion suite and the NLP cases in one run, no report
+written): ``python bench/references.py [--cases a,b,...]``.
 """
 
+import argparse
 import multiprocessing
 import time
 
@@ -182,3 +186,27 @@ def justblend_table(rows):
             + f' | {chk["off_path"]:.0e} | ' + ', '.join(f'{x:.0e}' for x in chk['fd_dev'])
             + ' |')
     return lines
+
+
+def main(argv=None):
+    """Run the motion suite and the NLP cases; print the tables against the optima."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--seeds', type=int, default=5, help='random paths per random family')
+    parser.add_argument('--cases', default=','.join(NLP_CASES),
+                        help='comma-separated suite cases to solve the NLP references for')
+    parser.add_argument('--workers', type=int, default=2, help='NLP cases solved at a time')
+    args = parser.parse_args(argv)
+    rows = motion.run(args.seeds)
+    refs = run(args.seeds, names=tuple(name for name in args.cases.split(',') if name),
+               workers=args.workers)
+    print('\n'.join(nlp_table(rows, refs)))
+    for key, (mean, low, high) in ratios(rows, refs).items():
+        print(f'{key}: geometric mean {mean:.4f} [{low:.4f}-{high:.4f}]')
+    print('planning [ms]: ' + ', '.join(
+        f'{r["name"]} ' + '/'.join(f'{r["plan_ms"][m]:.0f}' for m in FIXED_MODES)
+        for r in rows) + ' (' + '/'.join(FIXED_MODES) + ', wall clock)')
+    return 0
+
+
+if __name__ == '__main__':
+    main()

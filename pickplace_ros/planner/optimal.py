@@ -104,12 +104,15 @@ TRUST_MIN = 2e-3
 TRUST_MAX = 0.5
 MAX_LPS = 24
 CONVERGED = 1e-3
-#: Blends of the longest chain solved as one LP; blends per LP window on longer paths,
-#: and passes over the windows (cuts alternating).
+#: Blends of the longest chain solved as one LP; blends per LP window on longer paths;
+#: both for sections with point junctions (windows of 8 blends cost as much as one LP of
+#: about 35, measured); passes over the windows (cuts alternating).
 #: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
 #: a chain that fits in one LP is better solved whole than in passes.)
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
+WHOLE_TOUCHING = 24
+WINDOW_TOUCHING = 8
 PASSES = 3
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
@@ -358,6 +361,34 @@ def _cut_knot(groups):
     return int(bounds[np.argmin(np.abs(bounds - 0.5 * len(groups)))])
 
 
+def _cut_at(ph):
+    """
+    Return the knot a window may be cut at in phase ph, or None.
+
+    In a segment, between two step groups (:func:`_cut_knot`); in a blend
+    that starts at a point junction, its first knot (the touching point: a
+    run of touching spheres has no segment to cut in).
+    """
+    if ph.kind == 'segment':
+        return _cut_knot(ph.groups)
+    return 0 if ph.start_point is not None else None
+
+
+def _cut_state(ph, state):
+    """
+    Return the fixed state of a window's end in phase ph: (s, v, a), or (3, q) in a blend.
+
+    A blend is cut at its touching point, which its junction rows also fix:
+    the position is taken exact, not the LP's (equal to its tolerance).
+    """
+    state = np.asarray(state, dtype=float)
+    if ph.kind == 'segment':
+        return state[:, 0]
+    state = state.copy()
+    state[0] = ph.start_point
+    return state
+
+
 def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
     """
     Optimise phases p0..p1 (segments) with fixed states at their cuts, in place.
@@ -374,9 +405,9 @@ def _solve_window(chain, p0, p1, cut_start, cut_end, h, states):
         last = cut_end[0] if p == p1 and cut_end is not None else len(ph.groups)
         ph.groups = ph.groups[first:last]
         if p == p0 and cut_start is not None:
-            ph.start_state, ph.start_rest = np.asarray(cut_start[1], dtype=float), False
+            ph.start_state, ph.start_rest = _cut_state(ph, cut_start[1]), False
         if p == p1 and cut_end is not None:
-            ph.end_state, ph.end_rest = np.asarray(cut_end[1], dtype=float), False
+            ph.end_state, ph.end_rest = _cut_state(ph, cut_end[1]), False
         phases.append(ph)
         ranges.append((p, first, last))
     glob = np.unique(np.concatenate([ph.groups for ph in phases]))
@@ -435,22 +466,28 @@ def _optimise_section(chain, first, last, h, states):
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[last[0]] - blends_before[first[0]])
-    windowed = n_blends > WHOLE_BLENDS
-    offsets = [0] if not windowed else [
-        (WINDOW_BLENDS // 2) * (i % 2) for i in range(PASSES)]
+    # Touching spheres (cuts at point junctions) need longer windows (measured: windows of
+    # 4 blends end 1.8 times slower on the bench's zig-zags, of 8 as fast as one LP).
+    touching = any(ph.kind == 'blend' and ph.start_point is not None
+                   for ph in phases[first[0]:last[0]])
+    whole, size = ((WHOLE_TOUCHING, WINDOW_TOUCHING) if touching
+                   else (WHOLE_BLENDS, WINDOW_BLENDS))
+    windowed = n_blends > whole
+    offsets = [0] if not windowed else [(size // 2) * (i % 2) for i in range(PASSES)]
     for number, offset in enumerate(offsets):
         cuts = []
         if windowed:
-            # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-            target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+            # A cut every `size` blends, in the first segment there with two groups (or the
+            # first point junction).
+            target = blends_before[first[0]] + (offset if offset > 0 else size)
             for p in range(first[0] + 1, last[0]):
-                knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
+                knot = _cut_at(phases[p])
                 if knot is None or blends_before[p] < target:
                     continue
-                if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
+                if number == 0 and (phases[p].kind, phases[p].index) not in chain.fast_start:
                     continue        # no fast state to cut at: fast crosses it in its blends
                 cuts.append((p, (knot, _knot_state(states, p, knot))))
-                target = blends_before[p] + WINDOW_BLENDS
+                target = blends_before[p] + size
         ends = [first] + cuts + [last]
         for (p0, start), (p1, end) in zip(ends[:-1], ends[1:]):
             ok = _solve_window(chain, p0, p1, start, end, h, states)
@@ -495,8 +532,8 @@ def _cruise_cuts(chain, states, h):
 
 
 def _knot_state(states, p, knot):
-    """Return the (s, v, a) of segment phase p at a knot."""
-    return [float(states[p][k][knot, 0]) for k in range(3)]
+    """Return the state (3, c) of phase p at a knot: (s, v, a) in a segment, c = 1."""
+    return np.array([states[p][k][knot] for k in range(3)])
 
 
 def _fast_states(chain, fast, h):

@@ -102,6 +102,8 @@ class BlendPhase:
     start_point / end_point: None (the blend starts / ends on its segment),
     or the point (q,) in its coordinates where it meets the previous / next
     blend directly (touching spheres: no segment between them).
+    start_state / end_state: None, or a fixed state (3, q) there (a window
+    of a longer chain cut at a point junction).
     """
 
     kind = 'blend'
@@ -116,6 +118,7 @@ class BlendPhase:
         self.balls = balls
         self.groups = np.asarray(groups, dtype=int)
         self.start_point = self.end_point = None
+        self.start_state = self.end_state = None
 
 
 def polygon_rows(w, directions, sides):

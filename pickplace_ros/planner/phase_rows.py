@@ -99,6 +99,11 @@ class ChainLayout:
             jlo, jhi = np.full((n, c), -np.inf), np.full((n, c), np.inf)
             if ph.kind == 'segment':
                 _segment_bounds(ph, lo, hi, jlo, jhi)
+            else:
+                # A window cut at a point junction: the state there is fixed.
+                for knot, state in ((0, ph.start_state), (-1, ph.end_state)):
+                    if state is not None:
+                        lo[knot] = hi[knot] = state
             lb += [lo.ravel(), jlo.ravel()]
             ub += [hi.ravel(), jhi.ravel()]
         self.n_state = offset
@@ -148,16 +153,19 @@ class StaticRows:
             if ph.kind != 'blend':
                 continue
             pos, vel, acc, jerk = layout.index[p]
-            if phases[p - 1].kind == 'segment':
+            if p > 0 and phases[p - 1].kind == 'segment':
                 _segment_junction(blocks, lazy, ph.g_in, (pos[0], vel[0], acc[0]),
                                   [i[-1, 0] for i in layout.index[p - 1][:3]],
                                   -phases[p - 1].length)
-            if phases[p + 1].kind == 'segment':
+            # (A window's first or last phase may be a blend cut at a point junction, its
+            # state there fixed by the bounds.)
+            nxt = phases[p + 1] if p + 1 < len(phases) else None
+            if nxt is not None and nxt.kind == 'segment':
                 _segment_junction(blocks, lazy, ph.g_out, (pos[-1], vel[-1], acc[-1]),
                                   [i[0, 0] for i in layout.index[p + 1][:3]], 0.0)
-            else:
-                _point_junction(blocks, lazy, ph, phases[p + 1], layout.index[p],
-                                layout.index[p + 1], polygon)
+            elif nxt is not None:
+                _point_junction(blocks, lazy, ph, nxt, layout.index[p], layout.index[p + 1],
+                                polygon)
             for d in np.flatnonzero(np.any(ph.basis != 0.0, axis=1)):
                 for idx, lim in ((vel, ph.vmax[d]), (acc, ph.amax[d]), (jerk, ph.jmax[d])):
                     blocks.add(idx, ph.basis[d], -lim, lim)

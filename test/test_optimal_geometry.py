@@ -27,7 +27,7 @@ the segment, 45 degrees off the zig-zag's centre line) optimal took
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, plan
+from pickplace_ros.planner import Limits, optimal, plan
 import trajcheck
 
 #: The bench's zig-zag limits (bench/motion.py).
@@ -99,6 +99,35 @@ def test_touching_zigzag_runs_along_its_centre_line():
     v = _check_point_junctions(best, pts, radii, range(1, 19))
     angle = np.degrees(np.arctan2(np.abs(v[:, 1]), v[:, 0]))
     assert angle.max() < 20.0 and np.linalg.norm(v, axis=1).min() > 0.6, (angle, v)
+
+
+def test_long_touching_run_is_cut_at_its_point_junctions(monkeypatch):
+    """
+    A run of touching spheres too long for one LP is optimised in windows cut at touching points.
+
+    It has no segment to cut in.  The 11-waypoint zig-zag (9 blends) is
+    forced into windows: the plan is checked, passes every touching point,
+    and is within 0.1 % of the plan of one LP (measured 0.90796 s windowed,
+    0.90776 s whole; windows of 4 blends gave 1.3563 s).
+    """
+    pts = _zigzag(11, 0.05)
+    radii = np.full(11, 0.5 * 0.05 * np.sqrt(2.0))
+    whole = plan(pts, radii, ZIG_LIMITS, mode='optimal')
+    windows = []
+    solve_window = optimal._solve_window
+
+    def recording(chain, p0, p1, cut_start, cut_end, h, states):
+        windows.append((chain.phases[p0].kind, cut_start is None))
+        return solve_window(chain, p0, p1, cut_start, cut_end, h, states)
+
+    monkeypatch.setattr(optimal, '_solve_window', recording)
+    monkeypatch.setattr(optimal, 'WHOLE_TOUCHING', 2)
+    cut = plan(pts, radii, ZIG_LIMITS, mode='optimal')
+    assert ('blend', False) in windows, windows
+    trajcheck.check_all(cut, pts, radii, ZIG_LIMITS)
+    assert cut.fallback is None
+    _check_point_junctions(cut, pts, radii, range(1, 9))
+    assert cut.duration <= 1.001 * whole.duration
 
 
 def test_short_straight_part_keeps_its_segment():

@@ -38,7 +38,13 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    constant jerk.  The steps are seeded from the fast plan: each of its
    constant-jerk pieces becomes a group of STEPS_SEGMENT (segment) or
    STEPS_BLEND (blend) equal steps sharing one duration; a corner where fast
-   stops gets a blend group of its own.  With the durations fixed,
+   stops gets a blend group of its own.  Where two spheres touch (their
+   radii cover the segment between them: it has no straight part) there is
+   no segment phase: the two blends meet at the touching point, the
+   velocity there free in their plane (a point junction, see
+   :mod:`.phase_lp`), where a segment phase would pin it to the segment's
+   direction (on the bench's zig-zags of touching spheres that took up to
+   2.2 times the optimum).  With the durations fixed,
    feasibility is a sparse LP (HiGHS), solved over a working set of its
    inequality rows (those near binding at the previous solution, seeded
    from the fast plan's states; violated rows are added and the LP solved
@@ -54,7 +60,9 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    one by one (:func:`_polish`).  Every accepted iterate is a feasible
    trajectory, so stopping early is safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
-   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`).
+   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`); a
+   section with point junctions is one LP up to WHOLE_TOUCHING blends, else
+   in windows of WINDOW_TOUCHING, which may be cut at a touching point.
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
@@ -68,7 +76,9 @@ fast plan is returned with ``traj.fallback`` set to the reason (None when the
 optimiser's result is returned).
 
 Limits of the method: a blend moves in the plane of its two segments (the
-optimum might leave it where per-axis limits favour a tilted motion); the
+optimum might leave it where per-axis limits favour a tilted motion; two
+touching spheres whose blends lie in different planes, in 3-D and more, can
+only meet on their common line, so they keep the segment phase); the
 polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the

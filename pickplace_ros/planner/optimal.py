@@ -137,6 +137,8 @@ LEAP_BACK_OFF = (0.01, 0.03, 0.1)
 POLISH_TRUST = 0.05
 #: Relative gap of a segment's outside part under which its two spheres touch (a point junction).
 TOUCH_TOL = 1e-10
+#: The least part of fast's piece at a touching point split off into a step group of its own.
+SPLIT_LEAST = 0.25
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -199,10 +201,41 @@ def _point_junctions(points, lengths, dirs, blend, balls, bases):
     return out
 
 
-class _Chain:
-    """The phases of a path and the seed durations of their groups."""
+def _split_at(fast, durations, k, offset):
+    """
+    Return (before, after, t) of fast's pieces on segment k split where it passes a point.
 
-    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast):
+    durations: fast's piece durations on the segment (s), or None (fast has
+    no segment phase there); offset: the point's offset (D,) from the
+    segment's start.  before / after: the durations up to / from the time
+    t (s) fast passes it (None: no pieces), the piece there split in two
+    unless a part would be shorter than SPLIT_LEAST of it.
+    """
+    if not durations:
+        return [], [], None
+    (t0, t1), = [(a, b) for kind, index, a, b in fast.intervals
+                 if kind == 'segment' and index == k]
+    e = offset / np.linalg.norm(offset)
+    times = np.linspace(t0, t1, 65)
+    s = (fast.sample(times)[0] - fast.waypoints[k]) @ e
+    t = float(np.interp(float(offset @ e), s, times))       # s grows along the segment
+    bounds = t0 + np.concatenate([[0.0], np.cumsum(durations)])
+    piece = int(np.clip(np.searchsorted(bounds, t) - 1, 0, len(durations) - 1))
+    part = (t - bounds[piece]) / durations[piece]
+    if SPLIT_LEAST <= part <= 1.0 - SPLIT_LEAST:
+        return (list(durations[:piece]) + [t - bounds[piece]],
+                [bounds[piece + 1] - t] + list(durations[piece + 1:]), t)
+    # A short part would be a short step at the touching point, where the knot after it
+    # must be the polygon's bulge margin inside: cut at the nearer piece boundary instead.
+    cut = piece + int(part > 0.5)
+    return list(durations[:cut]), list(durations[cut:]), float(bounds[cut])
+
+
+class _Chain:
+    """The phases of a path and the seed durations of their groups (touching: point junctions)."""
+
+    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast,
+                 touching=True):
         self.points = points
         delta = np.diff(points, axis=0)
         self.lengths = np.linalg.norm(delta, axis=1)
@@ -214,7 +247,8 @@ class _Chain:
                  for m in range(n_seg + 1)]
         bases = {m: _blend_basis(self.dirs[m - 1], self.dirs[m]) for m in range(n_seg + 1)
                  if blend[m]}
-        self.points_at = _point_junctions(points, self.lengths, self.dirs, blend, balls, bases)
+        self.points_at = (_point_junctions(points, self.lengths, self.dirs, blend, balls, bases)
+                          if touching else {})
         pieces = _fast_groups(fast)
         seed, phases = [], []
 
@@ -225,11 +259,21 @@ class _Chain:
                 seed.append(d / steps)
             return ids
 
+        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
+        after = []
         for k in range(n_seg):
             m = k + 1
             if k in self.points_at:
-                # No segment phase: the blend before ends where the one after starts.
+                # No segment phase: the blend before ends where the one after starts.  Fast's
+                # pieces on the segment (it blends inside smaller spheres) go to the blends,
+                # split where fast passes the touching point.
                 phases[-1].end_point = bases[k].T @ (self.points_at[k] - points[k])
+                before, after, t_touch = _split_at(fast, pieces.get(('segment', k)), k,
+                                                   self.points_at[k] - points[k])
+                phases[-1].groups = np.concatenate([phases[-1].groups,
+                                                    groups(before, STEPS_SEGMENT)]).astype(int)
+                if t_touch is not None:
+                    self.fast_start[('blend', m)] = t_touch
             else:
                 durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
                 if len(durs) == 1:
@@ -246,12 +290,14 @@ class _Chain:
                 ball_rows = [(basis[axes], radius, float(np.linalg.norm(amax[axes])))
                              for axes, radius in balls[m]]
                 durs = pieces.get(('blend', m))
+                ids = groups(after, STEPS_SEGMENT) if k in self.points_at else []
                 if durs:
-                    ids = groups(durs, STEPS_BLEND)
+                    ids += groups(durs, STEPS_BLEND)
                 else:
                     # Fast stops here: about the time to cross the sphere from rest.
                     radius = min(eps_in[m], eps_out[m])
-                    ids = groups([4.0 * math.sqrt(radius / min(at[k], at[m]))], STEPS_NEW_BLEND)
+                    ids += groups([4.0 * math.sqrt(radius / min(at[k], at[m]))],
+                                  STEPS_NEW_BLEND)
                 phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
                                          basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
                                          ids))
@@ -259,7 +305,6 @@ class _Chain:
                     phases[-1].start_point = basis.T @ (self.points_at[k] - points[m])
         self.phases = phases
         self.seed = np.array(seed)
-        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
 def _optimise(lp, seed):
@@ -686,23 +731,37 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
     if not any(ph.kind == 'blend' for ph in chain.phases):
         # Rest to rest on every segment: fast's jerk-limited profiles are the optimum.
         return fallback(None)
+    found = _attempt(chain, fast, limits, geometry.input_radii, balls, peaks)
+    if isinstance(found, str) and chain.points_at:
+        # The point junctions' chain has other seed steps: where they fail, the chain with
+        # a segment phase at every touching point (a restriction of the problem) may not.
+        chain = _Chain(points, geometry.eps_in, geometry.eps_out, balls, corner_limits, limits,
+                       fast, touching=False)
+        found = _attempt(chain, fast, limits, geometry.input_radii, balls, peaks)
+    if isinstance(found, str):
+        return fallback(found)
+    found.fallback = None
+    return found
+
+
+def _attempt(chain, fast, limits, input_radii, balls, peaks):
+    """Return the optimised Trajectory of a chain, or why it failed (str; see plan_optimal)."""
     try:
         found = _optimise_windows(chain, fast)
         if found is None:
-            return fallback("no feasible LP from the fast plan's durations")
+            return "no feasible LP from the fast plan's durations"
         motion = exact_motion(chain.phases, found[1], found[0])
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         # The solver or the repair failed numerically: never worse than fast.
-        return fallback(f'the optimiser failed: {exc}')
+        return f'the optimiser failed: {exc}'
     lam = time_scale(motion_peaks(chain, motion, limits))
-    traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
+    traj = _build(chain, motion, 1.0, limits, input_radii)
     if peaks is not None:
         lam = max(lam, time_scale(peaks(traj)))
     if lam > 1.0:
-        traj = _build(chain, motion, lam, limits, geometry.input_radii)
+        traj = _build(chain, motion, lam, limits, input_radii)
     if not _geometry_ok(chain, traj, balls):
-        return fallback('the optimised blend left its sphere in the dense check')
+        return 'the optimised blend left its sphere in the dense check'
     if traj.duration >= fast.duration:
-        return fallback('the optimiser found nothing faster than fast')
-    traj.fallback = None
+        return 'the optimiser found nothing faster than fast'
     return traj

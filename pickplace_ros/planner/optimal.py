@@ -38,7 +38,13 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    constant jerk.  The steps are seeded from the fast plan: each of its
    constant-jerk pieces becomes a group of STEPS_SEGMENT (segment) or
    STEPS_BLEND (blend) equal steps sharing one duration; a corner where fast
-   stops gets a blend group of its own.  With the durations fixed,
+   stops gets a blend group of its own.  Where two spheres touch (their
+   radii cover the segment between them: it has no straight part) there is
+   no segment phase: the two blends meet at the touching point, the
+   velocity there free in their plane (a point junction, see
+   :mod:`.phase_lp`), where a segment phase would pin it to the segment's
+   direction (on the bench's zig-zags of touching spheres that took up to
+   2.2 times the optimum).  With the durations fixed,
    feasibility is a sparse LP (HiGHS), solved over a working set of its
    inequality rows (those near binding at the previous solution, seeded
    from the fast plan's states; violated rows are added and the LP solved
@@ -57,7 +63,9 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
    in PASSES passes whose cuts alternate (see :func:`_optimise_windows`);
-   a later pass keeps a window whose first step gains little.
+   a later pass keeps a window whose first step gains little.  A section
+   with point junctions is one LP up to WHOLE_TOUCHING blends, else in
+   windows of WINDOW_TOUCHING, which may be cut at a touching point.
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
@@ -71,7 +79,9 @@ fast plan is returned with ``traj.fallback`` set to the reason (None when the
 optimiser's result is returned).
 
 Limits of the method: a blend moves in the plane of its two segments (the
-optimum might leave it where per-axis limits favour a tilted motion); the
+optimum might leave it where per-axis limits favour a tilted motion; two
+touching spheres whose blends lie in different planes, in 3-D and more, can
+only meet on their common line, so they keep the segment phase); the
 polygon keeps cos(pi / SIDES) of the radius in its worst direction (0.5 %)
 and the junctions a relative 1e-5; the step structure follows the fast
 plan's pieces, so the optimum found is the best of that structure (the
@@ -109,12 +119,15 @@ TRUST_MIN = 2e-3
 TRUST_MAX = 0.5
 MAX_LPS = 24
 CONVERGED = 1e-3
-#: Blends of the longest chain solved as one LP; blends per LP window on longer paths,
-#: and passes over the windows (cuts alternating).
+#: Blends of the longest chain solved as one LP; blends per LP window on longer paths;
+#: both for sections with point junctions (windows of 8 blends cost as much as one LP of
+#: about 35, measured); passes over the windows (cuts alternating).
 #: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
 #: a chain that fits in one LP is better solved whole than in passes.)
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
+WHOLE_TOUCHING = 24
+WINDOW_TOUCHING = 8
 PASSES = 3
 SMOOTH = True
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
@@ -136,6 +149,10 @@ CONVERGE_FREE = 3
 CONVERGE_DECAY = 0.5
 CONVERGE_BACK_OFF = (2e-4, 1e-3, 5e-3)
 CONVERGE_FIRST = 2e-3
+#: Relative gap of a segment's outside part under which its two spheres touch (a point junction).
+TOUCH_TOL = 1e-10
+#: The least part of fast's piece at a touching point split off into a step group of its own.
+SPLIT_LEAST = 0.25
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
 
@@ -167,10 +184,98 @@ def _fast_groups(fast):
     return out
 
 
-class _Chain:
-    """The phases of a path and the seed durations of their groups."""
+def _point_junctions(points, lengths, dirs, blend, balls, bases):
+    """
+    Return {k: touching point (D,)} of the segments left with no straight part.
 
-    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast):
+    Segment k (between the blends of its two waypoints) is a point junction
+    when the two spheres' radii cover it (to a relative TOUCH_TOL), the two
+    blends move in the same plane (always in 2-D) and the point lies in
+    every ball of both corners: the path must pass through that point and
+    nowhere else on the segment, so its velocity there is free, not pinned
+    to the segment's direction.  (Blends in different planes could only
+    meet on their common line, the segment: those keep the segment phase.)
+    """
+    out = {}
+    for k in range(1, len(lengths) - 1):
+        if not (blend[k] and blend[k + 1]):
+            continue
+        r0 = min(r for _, r in balls[k])
+        r1 = min(r for _, r in balls[k + 1])
+        if r0 + r1 < lengths[k] * (1.0 - TOUCH_TOL):
+            continue
+        b0, b1 = bases[k], bases[k + 1]
+        if b0.shape != b1.shape or np.abs(b1 - b0 @ (b0.T @ b1)).max() > 1e-9:
+            continue
+        point = points[k] + dirs[k] * (lengths[k] * r0 / (r0 + r1))
+        inside = all(np.linalg.norm((point - points[m])[axes]) <= radius * (1.0 + 1e-12)
+                     for m in (k, k + 1) for axes, radius in balls[m])
+        if inside:
+            out[k] = point
+    return out
+
+
+def _split_at(fast, durations, k, offset):
+    """
+    Return (before, after, t) of fast's pieces on segment k split where it passes a point.
+
+    durations: fast's piece durations on the segment (s), or None (fast has
+    no segment phase there); offset: the point's offset (D,) from the
+    segment's start.  before / after: the durations up to / from the time
+    t (s) fast passes it (None: no pieces), the piece there split in two
+    unless a part would be shorter than SPLIT_LEAST of it.
+    """
+    if not durations:
+        return [], [], None
+    (t0, t1), = [(a, b) for kind, index, a, b in fast.intervals
+                 if kind == 'segment' and index == k]
+    e = offset / np.linalg.norm(offset)
+    times = np.linspace(t0, t1, 65)
+    s = (fast.sample(times)[0] - fast.waypoints[k]) @ e
+    t = float(np.interp(float(offset @ e), s, times))       # s grows along the segment
+    bounds = t0 + np.concatenate([[0.0], np.cumsum(durations)])
+    piece = int(np.clip(np.searchsorted(bounds, t) - 1, 0, len(durations) - 1))
+    part = (t - bounds[piece]) / durations[piece]
+    if SPLIT_LEAST <= part <= 1.0 - SPLIT_LEAST:
+        return (list(durations[:piece]) + [t - bounds[piece]],
+                [bounds[piece + 1] - t] + list(durations[piece + 1:]), t)
+    # A short part would be a short step at the touching point, where the knot after it
+    # must be the polygon's bulge margin inside: cut at the nearer piece boundary instead.
+    cut = piece + int(part > 0.5)
+    return list(durations[:cut]), list(durations[cut:]), float(bounds[cut])
+
+
+def _touching_side(pieces, outer):
+    """
+    Return (pieces, dropped s): fast's pieces before a touching point, the short ones merged.
+
+    pieces: durations (s) ordered from the blend's own pieces towards the
+    point; outer: the blend's own piece next to them (s).  The piece next
+    to the point, while shorter than SPLIT_LEAST of the longest of them and
+    outer, is merged into its outer neighbour, or dropped (its time
+    returned, for the blend's piece) if that is the blend's: the knot
+    between a short and a long step would be an interior
+    knot practically at the touching point, which must keep the bulge
+    margin of the longer step inside the sphere, for any durations.  (Fast
+    blends nearly fill touching spheres: on zigzag-21x0.05 its segments
+    between them last 2e-5 s against 0.08 s for its blend pieces, and the
+    chain with those steps had no feasible seed at any of SEED_SCALES.)
+    """
+    out = list(pieces)
+    while out and out[-1] < SPLIT_LEAST * max(out[:-1] + [outer]):
+        if len(out) > 1:
+            short = out.pop()
+            out[-1] += short
+        else:
+            return [], out.pop()
+    return out, 0.0
+
+
+class _Chain:
+    """The phases of a path and the seed durations of their groups (touching: point junctions)."""
+
+    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast,
+                 touching=True):
         self.points = points
         delta = np.diff(points, axis=0)
         self.lengths = np.linalg.norm(delta, axis=1)
@@ -180,6 +285,10 @@ class _Chain:
         n_seg = len(self.lengths)
         blend = [0 < m < n_seg and eps_in[m] > 0.0 and eps_out[m] > 0.0 and bool(balls[m])
                  for m in range(n_seg + 1)]
+        bases = {m: _blend_basis(self.dirs[m - 1], self.dirs[m]) for m in range(n_seg + 1)
+                 if blend[m]}
+        self.points_at = (_point_junctions(points, self.lengths, self.dirs, blend, balls, bases)
+                          if touching else {})
         pieces = _fast_groups(fast)
         seed, phases = [], []
 
@@ -190,35 +299,62 @@ class _Chain:
                 seed.append(d / steps)
             return ids
 
+        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
+        after = []
         for k in range(n_seg):
             m = k + 1
-            durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
-            if len(durs) == 1:
-                # Two groups at least: a window may cut the segment between them.
-                durs = [0.5 * durs[0], 0.5 * durs[0]]
-            phases.append(SegmentPhase(
-                k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
-                eps_out[k] if blend[k] else 0.0, not blend[m],
-                self.lengths[k] - eps_in[m] if blend[m] else 0.0,
-                groups(durs, STEPS_SEGMENT)))
+            if k in self.points_at:
+                # No segment phase: the blend before ends where the one after starts.  Fast's
+                # pieces on the segment (it blends inside smaller spheres) go to the blends,
+                # split where fast passes the touching point.
+                phases[-1].end_point = bases[k].T @ (self.points_at[k] - points[k])
+                before, after, t_touch = _split_at(fast, pieces.get(('segment', k)), k,
+                                                   self.points_at[k] - points[k])
+                last = phases[-1].groups == phases[-1].groups[-1]
+                before, dropped = _touching_side(before, seed[phases[-1].groups[-1]]
+                                                 * np.count_nonzero(last))
+                seed[phases[-1].groups[-1]] += dropped / np.count_nonzero(last)
+                phases[-1].groups = np.concatenate([phases[-1].groups,
+                                                    groups(before, STEPS_SEGMENT)]).astype(int)
+                if t_touch is not None:
+                    self.fast_start[('blend', m)] = t_touch
+            else:
+                durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
+                if len(durs) == 1:
+                    # Two groups at least: a window may cut the segment between them.
+                    durs = [0.5 * durs[0], 0.5 * durs[0]]
+                phases.append(SegmentPhase(
+                    k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
+                    eps_out[k] if blend[k] else 0.0, not blend[m],
+                    self.lengths[k] - eps_in[m] if blend[m] else 0.0,
+                    groups(durs, STEPS_SEGMENT)))
             if m < n_seg and blend[m]:
                 vmax, amax, jmax = corner_limits(m)
-                basis = _blend_basis(self.dirs[k], self.dirs[m])
+                basis = bases[m]
                 ball_rows = [(basis[axes], radius, float(np.linalg.norm(amax[axes])))
                              for axes, radius in balls[m]]
-                durs = pieces.get(('blend', m))
+                durs = list(pieces.get(('blend', m), []))
+                ids = []
+                if k in self.points_at and durs:
+                    after, dropped = _touching_side(after[::-1], durs[0])
+                    durs[0] += dropped
+                    ids = groups(after[::-1], STEPS_SEGMENT)
+                elif k in self.points_at:
+                    ids = groups(after, STEPS_SEGMENT)
                 if durs:
-                    ids = groups(durs, STEPS_BLEND)
+                    ids += groups(durs, STEPS_BLEND)
                 else:
                     # Fast stops here: about the time to cross the sphere from rest.
                     radius = min(eps_in[m], eps_out[m])
-                    ids = groups([4.0 * math.sqrt(radius / min(at[k], at[m]))], STEPS_NEW_BLEND)
+                    ids += groups([4.0 * math.sqrt(radius / min(at[k], at[m]))],
+                                  STEPS_NEW_BLEND)
                 phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
                                          basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
                                          ids))
+                if k in self.points_at:
+                    phases[-1].start_point = basis.T @ (self.points_at[k] - points[m])
         self.phases = phases
         self.seed = np.array(seed)
-        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
 
 
 def _optimise(lp, seed, guess=None, gain_floor=None):
@@ -409,6 +545,34 @@ def _cut_knot(groups):
     return int(bounds[np.argmin(np.abs(bounds - 0.5 * len(groups)))])
 
 
+def _cut_at(ph):
+    """
+    Return the knot a window may be cut at in phase ph, or None.
+
+    In a segment, between two step groups (:func:`_cut_knot`); in a blend
+    that starts at a point junction, its first knot (the touching point: a
+    run of touching spheres has no segment to cut in).
+    """
+    if ph.kind == 'segment':
+        return _cut_knot(ph.groups)
+    return 0 if ph.start_point is not None else None
+
+
+def _cut_state(ph, state):
+    """
+    Return the fixed state of a window's end in phase ph: (s, v, a), or (3, q) in a blend.
+
+    A blend is cut at its touching point, which its junction rows also fix:
+    the position is taken exact, not the LP's (equal to its tolerance).
+    """
+    state = np.asarray(state, dtype=float)
+    if ph.kind == 'segment':
+        return state[:, 0]
+    state = state.copy()
+    state[0] = ph.start_point
+    return state
+
+
 def _window_phases(chain, window):
     """
     Return (phases, ranges) of a window (p0, start, p1, end): copies cut to it.
@@ -425,9 +589,9 @@ def _window_phases(chain, window):
         last = cut_end[0] if p == p1 and cut_end is not None else len(ph.groups)
         ph.groups = ph.groups[first:last]
         if p == p0 and cut_start is not None:
-            ph.start_state, ph.start_rest = np.asarray(cut_start[1], dtype=float), False
+            ph.start_state, ph.start_rest = _cut_state(ph, cut_start[1]), False
         if p == p1 and cut_end is not None:
-            ph.end_state, ph.end_rest = np.asarray(cut_end[1], dtype=float), False
+            ph.end_state, ph.end_rest = _cut_state(ph, cut_end[1]), False
         phases.append(ph)
         ranges.append((p, first, last))
     return phases, ranges
@@ -507,20 +671,27 @@ def _section_windows(chain, first, last, number, states):
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
     n_blends = int(blends_before[last[0]] - blends_before[first[0]])
-    if n_blends <= WHOLE_BLENDS:
+    # Touching spheres (cuts at point junctions) need longer windows (measured: windows of
+    # 4 blends end 1.8 times slower on the bench's zig-zags, of 8 as fast as one LP).
+    touching = any(ph.kind == 'blend' and ph.start_point is not None
+                   for ph in phases[first[0]:last[0]])
+    whole, size = ((WHOLE_TOUCHING, WINDOW_TOUCHING) if touching
+                   else (WHOLE_BLENDS, WINDOW_BLENDS))
+    if n_blends <= whole:
         return [(first[0], first[1], last[0], last[1])] if number == 0 else []
-    offset = (WINDOW_BLENDS // 2) * (number % 2)
+    offset = (size // 2) * (number % 2)
     cuts = []
-    # A cut every WINDOW_BLENDS blends, in the first segment there with two groups.
-    target = blends_before[first[0]] + (offset if offset > 0 else WINDOW_BLENDS)
+    # A cut every `size` blends, in the first segment there with two groups (or the first
+    # point junction).
+    target = blends_before[first[0]] + (offset if offset > 0 else size)
     for p in range(first[0] + 1, last[0]):
-        knot = _cut_knot(phases[p].groups) if phases[p].kind == 'segment' else None
+        knot = _cut_at(phases[p])
         if knot is None or blends_before[p] < target:
             continue
-        if number == 0 and ('segment', phases[p].index) not in chain.fast_start:
+        if number == 0 and (phases[p].kind, phases[p].index) not in chain.fast_start:
             continue        # no fast state to cut at: fast crosses it in its blends
         cuts.append((p, (knot, _knot_state(states, p, knot))))
-        target = blends_before[p] + WINDOW_BLENDS
+        target = blends_before[p] + size
     ends = [first] + cuts + [last]
     return [(p0, start, p1, end) for (p0, start), (p1, end) in zip(ends[:-1], ends[1:])]
 
@@ -561,8 +732,8 @@ def _cruise_cuts(chain, states, h):
 
 
 def _knot_state(states, p, knot):
-    """Return the (s, v, a) of segment phase p at a knot."""
-    return [float(states[p][k][knot, 0]) for k in range(3)]
+    """Return the state (3, c) of phase p at a knot: (s, v, a) in a segment, c = 1."""
+    return np.array([states[p][k][knot] for k in range(3)])
 
 
 def _fast_states(chain, fast, h):
@@ -705,23 +876,37 @@ def plan_optimal(geometry, limits, fast, balls=None, peaks=None):
     if not any(ph.kind == 'blend' for ph in chain.phases):
         # Rest to rest on every segment: fast's jerk-limited profiles are the optimum.
         return fallback(None)
+    found = _attempt(chain, fast, limits, geometry.input_radii, balls, peaks)
+    if isinstance(found, str) and chain.points_at:
+        # The point junctions' chain has other seed steps: where they fail, the chain with
+        # a segment phase at every touching point (a restriction of the problem) may not.
+        chain = _Chain(points, geometry.eps_in, geometry.eps_out, balls, corner_limits, limits,
+                       fast, touching=False)
+        found = _attempt(chain, fast, limits, geometry.input_radii, balls, peaks)
+    if isinstance(found, str):
+        return fallback(found)
+    found.fallback = None
+    return found
+
+
+def _attempt(chain, fast, limits, input_radii, balls, peaks):
+    """Return the optimised Trajectory of a chain, or why it failed (str; see plan_optimal)."""
     try:
         found = _optimise_windows(chain, fast)
         if found is None:
-            return fallback("no feasible LP from the fast plan's durations")
+            return "no feasible LP from the fast plan's durations"
         motion = exact_motion(chain.phases, found[1], found[0])
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
         # The solver or the repair failed numerically: never worse than fast.
-        return fallback(f'the optimiser failed: {exc}')
+        return f'the optimiser failed: {exc}'
     lam = time_scale(motion_peaks(chain, motion, limits))
-    traj = _build(chain, motion, 1.0, limits, geometry.input_radii)
+    traj = _build(chain, motion, 1.0, limits, input_radii)
     if peaks is not None:
         lam = max(lam, time_scale(peaks(traj)))
     if lam > 1.0:
-        traj = _build(chain, motion, lam, limits, geometry.input_radii)
+        traj = _build(chain, motion, lam, limits, input_radii)
     if not _geometry_ok(chain, traj, balls):
-        return fallback('the optimised blend left its sphere in the dense check')
+        return 'the optimised blend left its sphere in the dense check'
     if traj.duration >= fast.duration:
-        return fallback('the optimiser found nothing faster than fast')
-    traj.fallback = None
+        return 'the optimiser found nothing faster than fast'
     return traj

@@ -45,12 +45,19 @@ Constraints, per phase kind:
   step within that axis's limits (the corner's, which the pose planner may
   reduce); each interior knot inside every ball of the corner by a polygon
   inscribed in it (rows ``F y <= R``), R the radius less a bulge margin
-  ``|a_max| h_max^2 / 8``: between two knots the cubic leaves their chord by
-  at most that, and the chord lies in the polygon, which lies in the ball.
+  ``|a_max| h^2 / 8``, h the longer of the knot's two steps: between two
+  knots the cubic leaves their chord by at most that, and the chord lies in
+  the polygon, which lies in the ball.
 - junction segment k -> blend m: y_0 = g_in (s_N - L_k), y'_0 = g_in s'_N,
   y''_0 = g_in s''_N with g_in = B^T e_k (position on the line inside the
   sphere, velocity and acceleration along the segment, the acceleration
   free); blend -> segment likewise with g_out and the segment's start.
+- point junction blend m -> blend m + 1 (touching spheres, the segment
+  between them has no straight part): both at the touching point, velocity
+  and acceleration equal in the axes (z' = B_{m+1}^T B_m y', the two blends
+  move in one plane), free in direction except that the velocity must
+  point out of the sphere left and into the one entered (the polygon
+  facets at the point, ``F v >= 0``), so the path crosses there.
 """
 
 import numpy as np
@@ -93,6 +100,11 @@ class BlendPhase:
     it; vmax, amax, jmax: (D,) the limits in force; balls: list of (W (r, q),
     radius, amax_norm): the knot z = W y must stay in the disc of that radius
     (W maps y to the ball's own coordinates); groups: (n,) as for segments.
+    start_point / end_point: None (the blend starts / ends on its segment),
+    or the point (q,) in its coordinates where it meets the previous / next
+    blend directly (touching spheres: no segment between them).
+    start_state / end_state: None, or a fixed state (3, q) there (a window
+    of a longer chain cut at a point junction).
     """
 
     kind = 'blend'
@@ -106,6 +118,8 @@ class BlendPhase:
         self.vmax, self.amax, self.jmax = (np.asarray(x, dtype=float) for x in (vmax, amax, jmax))
         self.balls = balls
         self.groups = np.asarray(groups, dtype=int)
+        self.start_point = self.end_point = None
+        self.start_state = self.end_state = None
 
 
 def polygon_rows(w, directions, sides):
@@ -179,13 +193,13 @@ class ChainLP:
         coo, dlo, dhi = self._dynamic.at(h, x_bar)
         static = self._static.coo
         h_poly = h if h_poly is None else h_poly
-        h_max = np.array([float(np.max(h_poly[ph.groups], initial=0.0)) for ph in self.phases])
+        steps = [h_poly[ph.groups] for ph in self.phases]
         shape = (self._static.count + self._dynamic.count, self.n_var)
         A = sparse.csr_array((np.concatenate([static[2], coo[2]]),
                               (np.concatenate([static[0], coo[0]]),
                                np.concatenate([static[1], coo[1]]))), shape=shape)
         return (A, np.concatenate([self._static.lo, dlo]),
-                np.concatenate([self._static.hi_for(h_max), dhi]))
+                np.concatenate([self._static.hi_for(steps), dhi]))
 
     def guess_working_set(self, h, x):
         """

@@ -99,6 +99,11 @@ class ChainLayout:
             jlo, jhi = np.full((n, c), -np.inf), np.full((n, c), np.inf)
             if ph.kind == 'segment':
                 _segment_bounds(ph, lo, hi, jlo, jhi)
+            else:
+                # A window cut at a point junction: the state there is fixed.
+                for knot, state in ((0, ph.start_state), (-1, ph.end_state)):
+                    if state is not None:
+                        lo[knot] = hi[knot] = state
             lb += [lo.ravel(), jlo.ravel()]
             ub += [hi.ravel(), jhi.ravel()]
         self.n_state = offset
@@ -136,8 +141,8 @@ class StaticRows:
 
     Attributes: coo (rows, cols, vals), lo, hi (n,), lazy (n,) bool (the
     inequalities, which the solver may leave out while they are slack),
-    count.  ``hi_for(h_max)`` gives hi with the polygon rows' bulge margins
-    for the longest step per phase.
+    count.  ``hi_for(steps)`` gives hi with the polygon rows' bulge margins
+    for the steps on either side of each knot.
     """
 
     def __init__(self, phases, layout, polygon):
@@ -148,19 +153,19 @@ class StaticRows:
             if ph.kind != 'blend':
                 continue
             pos, vel, acc, jerk = layout.index[p]
-            spos, svel, sacc, _ = layout.index[p - 1]
-            npos, nvel, nacc, _ = layout.index[p + 1]
-            length = phases[p - 1].length
-            # In: y_0 = g_in (s_N - L), y'_0 = g_in s'_N, ...; out: y_N = g_out s_0, ...
-            for mine, theirs, g, shift in ((pos[0], spos[-1, 0], ph.g_in, -length),
-                                           (vel[0], svel[-1, 0], ph.g_in, 0.0),
-                                           (acc[0], sacc[-1, 0], ph.g_in, 0.0),
-                                           (pos[-1], npos[0, 0], ph.g_out, 0.0),
-                                           (vel[-1], nvel[0, 0], ph.g_out, 0.0),
-                                           (acc[-1], nacc[0, 0], ph.g_out, 0.0)):
-                cols = np.stack([mine, np.full(ph.dim, theirs)], axis=1)
-                blocks.add(cols, np.stack([np.ones(ph.dim), -g], axis=1), g * shift, g * shift)
-                lazy.append(np.zeros(ph.dim, dtype=bool))
+            if p > 0 and phases[p - 1].kind == 'segment':
+                _segment_junction(blocks, lazy, ph.g_in, (pos[0], vel[0], acc[0]),
+                                  [i[-1, 0] for i in layout.index[p - 1][:3]],
+                                  -phases[p - 1].length)
+            # (A window's first or last phase may be a blend cut at a point junction, its
+            # state there fixed by the bounds.)
+            nxt = phases[p + 1] if p + 1 < len(phases) else None
+            if nxt is not None and nxt.kind == 'segment':
+                _segment_junction(blocks, lazy, ph.g_out, (pos[-1], vel[-1], acc[-1]),
+                                  [i[0, 0] for i in layout.index[p + 1][:3]], 0.0)
+            elif nxt is not None:
+                _point_junction(blocks, lazy, ph, nxt, layout.index[p], layout.index[p + 1],
+                                polygon)
             for d in np.flatnonzero(np.any(ph.basis != 0.0, axis=1)):
                 for idx, lim in ((vel, ph.vmax[d]), (acc, ph.amax[d]), (jerk, ph.jmax[d])):
                     blocks.add(idx, ph.basis[d], -lim, lim)
@@ -171,24 +176,75 @@ class StaticRows:
                 cols = np.repeat(inner, len(facets), axis=0)
                 vals = np.tile(facets, (len(inner), 1))
                 first = blocks.add(cols.reshape(-1, ph.dim), vals, -np.inf, 0.0)
-                self._balls.append((first, len(cols), radius, anorm, p))
+                self._balls.append((first, len(facets), radius, anorm, p))
                 lazy.append(np.ones(len(cols), dtype=bool))
         self.count = blocks.count
         self.coo = blocks.coo()
         self.lo, self.hi = blocks.bounds()
         self.lazy = np.concatenate(lazy) if lazy else np.zeros(0, dtype=bool)
 
-    def hi_for(self, h_max):
+    def hi_for(self, steps):
         """
         Return the upper bounds with each polygon at its radius less the bulge margin.
 
-        h_max: (n_phases,) the longest step of each phase, s.  Between two
-        knots the cubic leaves their chord by at most |a_max| h^2 / 8.
+        steps: per phase (n,) its step durations, s.  Between two knots the
+        cubic leaves their chord by at most |a_max| h^2 / 8, so an interior
+        knot keeps the margin of the longer of its two steps (both chords
+        then lie in the polygon shrunk by their own margin).  Per knot, not
+        per phase: a knot one short step from where the path must reach the
+        sphere (a point junction) would otherwise keep the margin of the
+        phase's longest step, which no motion in that short step can meet.
         """
         hi = self.hi.copy()
-        for first, n, radius, anorm, p in self._balls:
-            hi[first:first + n] = max(0.5 * radius, radius - anorm * h_max[p] ** 2 / 8.0)
+        for first, n_facets, radius, anorm, p in self._balls:
+            h = steps[p]
+            longer = np.maximum(h[:-1], h[1:])
+            bound = np.maximum(0.5 * radius, radius - anorm * longer ** 2 / 8.0)
+            hi[first:first + n_facets * len(bound)] = np.repeat(bound, n_facets)
         return hi
+
+
+def _segment_junction(blocks, lazy, g, mine, theirs, shift):
+    """
+    Add the rows joining a blend's end knot to a segment's: y = g (s + shift), y' = g s', ...
+
+    g: (q,) the segment's direction in the blend's coordinates; mine: the
+    blend knot's (pos, vel, acc) index arrays (q,); theirs: the segment
+    knot's three indices; shift: -L at the segment's end, 0 at its start.
+    """
+    for idx, other, off in zip(mine, theirs, (shift, 0.0, 0.0)):
+        cols = np.stack([idx, np.full(len(idx), other)], axis=1)
+        blocks.add(cols, np.stack([np.ones(len(idx)), -g], axis=1), g * off, g * off)
+        lazy.append(np.zeros(len(idx), dtype=bool))
+
+
+def _point_junction(blocks, lazy, ph, nxt, index, next_index, polygon):
+    """
+    Add the rows of a point junction: blend ph ends, blend nxt starts at their touching point.
+
+    Positions fixed at the point (ph.end_point, nxt.start_point), velocity
+    and acceleration equal in the axes (z = B_next^T B y: the blends share
+    their plane), and the velocity through the facets of every polygon that
+    has the point as a vertex (F v >= 0 leaving ph, <= 0 entering nxt): a
+    path touching the point tangentially would leave the spheres.
+    """
+    turn = nxt.basis.T @ ph.basis
+    end, start = [i[-1] for i in index[:3]], [i[0] for i in next_index[:3]]
+    for idx, point in ((end[0], ph.end_point), (start[0], nxt.start_point)):
+        blocks.add(idx[:, None], 1.0, point, point)
+        lazy.append(np.zeros(len(idx), dtype=bool))
+    for mine, theirs in zip(end[1:], start[1:]):
+        cols = np.hstack([theirs[:, None], np.tile(mine, (len(theirs), 1))])
+        blocks.add(cols, np.hstack([np.ones((len(theirs), 1)), -turn]), 0.0, 0.0)
+        lazy.append(np.zeros(len(theirs), dtype=bool))
+    for phase, vel, point, sign in ((ph, end[1], ph.end_point, 1.0),
+                                    (nxt, start[1], nxt.start_point, -1.0)):
+        for w, radius, _ in phase.balls:
+            facets = polygon(w, [-phase.g_in, phase.g_out])
+            at = facets[facets @ point >= radius * (1.0 - 1e-9)]
+            if len(at):
+                blocks.add(np.tile(vel, (len(at), 1)), sign * at, 0.0, np.inf)
+                lazy.append(np.ones(len(at), dtype=bool))
 
 
 class DynamicRows:

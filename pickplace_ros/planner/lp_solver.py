@@ -122,7 +122,12 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
     highs = _core._Highs()
     options = (('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
                ('dual_feasibility_tolerance', DUAL_TOLERANCE),
-               ('simplex_iteration_limit', int(iteration_limit)))
+               ('simplex_iteration_limit', int(iteration_limit)),
+               # An LP optimal when scaled but not unscaled is a failure here (its durations
+               # count as infeasible): HiGHS's unscaled clean-up is not bounded by the
+               # iteration limit (measured: 20 s and 216 iterations on a warm-started LP of
+               # 2619 rows at point junctions, 0.1 s without it).
+               ('simplex_unscaled_solution_strategy', 0))
     for name, value in options:
         highs.setOptionValue(name, value)
     start = None if basis is None else basis.on(rows, A.shape[1], lb)

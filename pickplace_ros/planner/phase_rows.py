@@ -33,6 +33,8 @@ import numpy as np
 CHECK_FRACTIONS = (0.25, 0.5, 0.75)
 #: Relative margin that keeps a junction inside its sphere despite the LP's tolerance.
 JUNCTION_MARGIN = 1e-5
+#: Static row entries below this are rounding noise of exact zeros (the entries are O(1)).
+ROUNDING = 1e-12
 
 
 class RowBlocks:
@@ -63,11 +65,16 @@ class RowBlocks:
         return first
 
     def coo(self):
-        """Return (rows, cols, vals) of every entry added."""
+        """Return (rows, cols, vals) of every entry added, rounding noise left out."""
         if not self._rows:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
-        return (np.concatenate(self._rows), np.concatenate(self._cols),
-                np.concatenate(self._vals))
+        vals = np.concatenate(self._vals)
+        # The entries are O(1) geometry (bases, directions, facets): a product of two
+        # orthonormal bases of one plane leaves ~1e-17 where it is zero, and such entries
+        # wreck HiGHS's scaling (measured: an LP of 2619 rows at a point junction took 20 s
+        # and 216 iterations to fail, 0.1 s without them).
+        keep = np.abs(vals) >= ROUNDING
+        return (np.concatenate(self._rows)[keep], np.concatenate(self._cols)[keep], vals[keep])
 
     def bounds(self):
         """Return (lo, hi) of every row added."""

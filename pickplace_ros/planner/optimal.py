@@ -577,8 +577,9 @@ def _window_phases(chain, window):
     """
     Return (phases, ranges) of a window (p0, start, p1, end): copies cut to it.
 
-    start, end: None or (knot, (s, v, a)): the window starts (ends) at that
-    knot of segment phase p0 (p1) in that state.  ranges: per phase (p,
+    start, end: None or (knot, state (3, c)): the window starts (ends) at
+    that knot of phase p0 (p1) in that state (a segment's (s, v, a), c = 1,
+    or a blend's at its touching point, :func:`_cut_state`).  ranges: per phase (p,
     first step, last step) of the chain's phase p it holds.
     """
     p0, cut_start, p1, cut_end = window
@@ -665,8 +666,10 @@ def _section_windows(chain, first, last, number, states):
     Return the windows (p0, start, p1, end) of pass `number` of a section between two cuts.
 
     first, last: (phase, None or (knot, state)) the section's ends.  A
-    section of up to WHOLE_BLENDS blends is one window in the first pass and
-    none after it.
+    section of up to WHOLE_BLENDS blends (WHOLE_TOUCHING if it has a point
+    junction) is one window in the first pass and none after it; a longer
+    one is cut every WINDOW_BLENDS (WINDOW_TOUCHING) blends, in a segment or
+    at a touching point (:func:`_cut_at`).
     """
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])

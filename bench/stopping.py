@@ -21,27 +21,34 @@ Stop-quality figures (not a test): python bench/stopping.py.
    per-axis brake against the closed form v / A + A / J (v >= A^2 / J;
    2 sqrt(v / J) below).
 2. Over test_node_stops' seeded draws (dense helices, zig-zags, poses;
-   planned offline as the node plans them): the methods now and as 00e9154
-   chose them (no path brake), the worst deviation, the braking time now /
-   before, and the CPU time per stop.  ``python bench/stopping.py [N]``
-   (N draws, default 200).
+   planned offline as the node plans them): the methods now and at a git
+   revision (default main; its planner imported beside this one), the worst
+   deviation, the braking time now / then, and the CPU time per stop (both
+   timed draw by draw in one process).  ``python bench/stopping.py [N
+   [REVISION]]`` (N draws, default 200).
 The fixed-path optimum from the same state: ``bench/stop_nlp.py``.
 """
 
+import importlib.util
+import io
 import math
 import os
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 
 import numpy as np
-from pickplace_ros.planner import braking, Limits, plan, plan_poses, stopping
+from pickplace_ros.planner import braking, Limits, plan, plan_poses
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test'))
 import test_node_stops as node_stops  # noqa: E402  (its generator of dense paths)
 
 #: The node's default limits (config/planner.yaml): x, y, z, then the angular rates.
-NODE_LIMITS = Limits([1.0, 1.0, 1.0, 1.5, 1.5, 1.5], [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
-                     [50.0, 50.0, 50.0, 80.0, 80.0, 80.0])
+NODE_LIMITS_ARGS = ([1.0, 1.0, 1.0, 1.5, 1.5, 1.5], [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
+                    [50.0, 50.0, 50.0, 80.0, 80.0, 80.0])
+NODE_LIMITS = Limits(*NODE_LIMITS_ARGS)
 
 
 def closed_form(v, a_max, j_max):
@@ -82,60 +89,97 @@ def line_figures():
                   f'({brake.duration / ideal:.5f})')
 
 
-def node_plan(seed):
+def node_plan(seed, planner=None):
     """
     Return (kind, plan, t_stop) of test_node_stops' seeded random stop, planned offline.
 
     The same draw (its generator, by import) planned as the node plans it
     (plan_poses, the node's default limits, radii and angles, fast mode);
     t_stop is the drawn fraction of the motion time (the node brakes a
-    margin later).
+    margin later).  planner: the planner package to plan with (default
+    this checkout's; see base_planner).
     """
     rng = np.random.default_rng(seed)
     kind, positions, quats, radii = node_stops.dense_path(rng)
     n = len(positions)
     quats = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)) if quats is None else quats
     radii = np.full(n, 0.05) if len(radii) == 0 else np.asarray(radii)
-    traj = plan_poses(positions, quats, radii, np.full(n, 0.2), NODE_LIMITS)
+    plan_of = plan_poses if planner is None else planner.plan_poses
+    limits = NODE_LIMITS if planner is None else planner.Limits(*NODE_LIMITS_ARGS)
+    traj = plan_of(positions, quats, radii, np.full(n, 0.2), limits)
     return kind, traj, max(0.0, rng.uniform(-0.02, 0.5)) * traj.duration
 
 
-def stop_without_path_brake(traj, t_stop):
-    """Return the stop as 00e9154 computed it: time-scaling, else the per-axis brake."""
-    saved = stopping.PATH_BRAKE_GAIN
-    stopping.PATH_BRAKE_GAIN = math.inf
-    try:
-        return traj.stop_trajectory(t_stop)
-    finally:
-        stopping.PATH_BRAKE_GAIN = saved
+def base_planner(revision):
+    """
+    Return the planner package of a git revision, imported beside this one (as base_planner).
+
+    Its files (git archive of pickplace_ros/planner) go to a temporary
+    folder; the package imports only itself (relative imports), so both
+    run in one process and their stops are timed under the same load.
+    """
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+    folder = tempfile.mkdtemp(prefix='stopping-base-')
+    archive = subprocess.run(['git', '-C', root, 'archive', revision, 'pickplace_ros/planner'],
+                             check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter='data')
+    package = os.path.join(folder, 'pickplace_ros', 'planner')
+    spec = importlib.util.spec_from_file_location(
+        'base_planner', os.path.join(package, '__init__.py'),
+        submodule_search_locations=[package])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules['base_planner'] = module
+    spec.loader.exec_module(module)
+    return module
 
 
-def node_stop_figures(seeds=range(200)):
-    """Print, over test_node_stops' seeded stops, methods now and before, times and CPU."""
-    now, before, ratio, cpu = {}, {}, [], []
-    worst = {'now': 0.0, 'before': 0.0}
+def timed_stop(traj, t_stop):
+    """Return (stop, CPU seconds) of traj.stop_trajectory(t_stop)."""
+    start = time.process_time()
+    stop = traj.stop_trajectory(t_stop)
+    return stop, time.process_time() - start
+
+
+def node_stop_figures(seeds=range(200), revision='main'):
+    """
+    Print, over test_node_stops' seeded stops, methods, deviation, times and CPU.
+
+    Now (this checkout) and at revision (its planner, base_planner), each
+    draw planned and stopped by both in turn (the same load for both CPU
+    figures).
+    """
+    base = base_planner(revision)
+    runs = {'now': (None, {}, []), revision: (base, {}, [])}
+    worst = dict.fromkeys(runs, 0.0)
+    ratio, changed = [], []
     for seed in seeds:
-        kind, traj, t_stop = node_plan(seed)
-        start = time.process_time()
-        stop = traj.stop_trajectory(t_stop)
-        cpu.append(time.process_time() - start)
-        old = stop_without_path_brake(traj, t_stop)
-        now[stop.method] = now.get(stop.method, 0) + 1
-        before[old.method] = before.get(old.method, 0) + 1
-        worst['now'] = max(worst['now'], stop.path_deviation)
-        worst['before'] = max(worst['before'], old.path_deviation)
-        if old.rest_time > t_stop:
-            ratio.append((stop.rest_time - t_stop) / (old.rest_time - t_stop))
-    cpu = np.array(cpu) * 1e3
-    print(f'{len(seeds)} node stops (test_node_stops.dense_path, planned offline):')
-    print(f'  now:    {now}, worst deviation {worst["now"] * 1e3:.3f} mm')
-    print(f'  before: {before}, worst deviation {worst["before"] * 1e3:.3f} mm')
-    print(f'  braking time now / before: median {np.median(ratio):.3f}, '
+        rests = {}
+        for name, (planner, methods, cpu) in runs.items():
+            kind, traj, t_stop = node_plan(seed, planner)
+            stop, seconds = timed_stop(traj, t_stop)
+            cpu.append(seconds)
+            methods[stop.method] = methods.get(stop.method, 0) + 1
+            worst[name] = max(worst[name], stop.path_deviation)
+            rests[name] = (stop.method, stop.rest_time - t_stop)
+        if rests[revision][1] > 0.0:
+            ratio.append(rests['now'][1] / rests[revision][1])
+        if rests['now'][0] != rests[revision][0]:
+            changed.append(f'{seed}: {rests[revision][0]} -> {rests["now"][0]}')
+    print(f'{len(seeds)} node stops (test_node_stops.dense_path, planned offline), '
+          f'now and at {revision}:')
+    for name, (_, methods, cpu) in runs.items():
+        cpu = np.array(cpu) * 1e3
+        print(f'  {name:8s} {methods}, worst deviation {worst[name] * 1e3:.3f} mm; CPU per '
+              f'stop median {np.median(cpu):.0f} ms, 90 % {np.percentile(cpu, 90):.0f} ms, '
+              f'99 % {np.percentile(cpu, 99):.0f} ms, max {cpu.max():.0f} ms')
+    print(f'  braking time now / {revision}: median {np.median(ratio):.3f}, '
           f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
-    print(f'  CPU per stop: median {np.median(cpu):.0f} ms, 90 % {np.percentile(cpu, 90):.0f} '
-          f'ms, max {cpu.max():.0f} ms')
+    print(f'  method changed: {", ".join(changed) or "none"}')
 
 
 if __name__ == '__main__':
+    # python bench/stopping.py [N [REVISION]]: N draws (200), compared with REVISION (main).
     line_figures()
-    node_stop_figures(range(int(sys.argv[1]) if len(sys.argv) > 1 else 200))
+    node_stop_figures(range(int(sys.argv[1]) if len(sys.argv) > 1 else 200),
+                      sys.argv[2] if len(sys.argv) > 2 else 'main')

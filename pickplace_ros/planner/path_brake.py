@@ -83,6 +83,10 @@ GRID_INTERVALS = 50
 #: interval the quintic of the LP's (s, s', s'') at its ends swings wildly (a 10 us piece of
 #: the plan gave s'' +-3000 / s^2 and 6 times the jerk limit).
 KNOT_GAP = 0.1
+#: The knot gap of a retry at the longest horizon where the first found no stop: zig-zags
+#: whose jerk switches 0.2-0.5 ms apart need those switches as knots (node-stop draws 106
+#: and 189; a gap of 0 lets the quintics swing again).
+FINE_KNOT_GAP = 0.01
 #: Horizons of the LP in the per-axis brake's durations (plan time from t_stop), tried in
 #: turn while it finds no rest within (waiting out phases where braking cannot start).
 HORIZONS = (1.5, 4.0)
@@ -220,15 +224,15 @@ def tail_pieces(s0, d0, a_s, j_s):
     return out
 
 
-def _knots(t_stop, end, inner):
+def _knots(t_stop, end, inner, knot_gap=KNOT_GAP):
     """
     Return the LP's knots (N + 1,) s: t_stop, end, the plan boundaries inner, a uniform grid.
 
-    Knots closer than KNOT_GAP uniform steps are thinned: of two plan
+    Knots closer than knot_gap uniform steps are thinned: of two plan
     boundaries the later is dropped, a uniform knot near one is dropped.
     """
     step = (end - t_stop) / GRID_INTERVALS
-    gap = KNOT_GAP * step
+    gap = knot_gap * step
     kept = [t_stop]
     for t in inner.tolist():
         if t - kept[-1] >= gap and end - t >= gap:
@@ -251,10 +255,11 @@ class PathBrakeLP:
     The phase-plane LP of a stop along the path from t_stop (see the module docstring).
 
     traj: the plan (rates(sigma) -> (v, a, j) (K, D)); t_stop, end: the
-    horizon in plan time (s); limits: the Limits kept.
+    horizon in plan time (s); limits: the Limits kept; bounds: the plan's
+    piece boundaries (s); knot_gap: see _knots.
     """
 
-    def __init__(self, traj, t_stop, end, limits, bounds):
+    def __init__(self, traj, t_stop, end, limits, bounds, knot_gap=KNOT_GAP):
         self.vmax = np.asarray(limits.velocity, dtype=float)
         self.amax = np.asarray(limits.acceleration, dtype=float)
         self.jmax = np.asarray(limits.jerk, dtype=float)
@@ -262,7 +267,7 @@ class PathBrakeLP:
         # differ, as the limits' terms switch there (a jerk jumps); a uniform grid alone,
         # whose one b_ss spans a boundary, finds no rest on zig-zags that change every few ms.
         inner = bounds[(bounds > t_stop) & (bounds < end)]
-        knots = _knots(t_stop, end, inner)
+        knots = _knots(t_stop, end, inner, knot_gap)
         self.knots = knots
         self.h = np.diff(knots)
         n = self.h.size
@@ -416,13 +421,24 @@ def path_brake(problem, t_stop, budget, brake_duration):
     problem: the stop's _Problem (traj, limits, bounds, dense check);
     budget: a rest later than t_stop + budget s is of no use;
     brake_duration: the per-axis brake's time (s), the horizon's scale.
+    Where the LPs on the thinned knots find none, once more at the longest
+    horizon with FINE_KNOT_GAP.
     """
+    curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP)
+    if curve is None and FINE_KNOT_GAP < KNOT_GAP:
+        curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS[-1:],
+                            FINE_KNOT_GAP)
+    return curve
+
+
+def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap):
+    """Return path_brake's curve over the horizons (brake durations) with knot_gap, or None."""
     traj = problem.traj
-    for horizon in HORIZONS:
+    for horizon in horizons:
         end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
         if not end > t_stop:
             return None
-        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds)
+        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
         solved = lp.solve(MARGINS[0])
         if solved is not None:
             break

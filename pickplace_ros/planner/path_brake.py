@@ -87,6 +87,8 @@ KNOT_GAP = 0.1
 #: whose jerk switches 0.2-0.5 ms apart need those switches as knots (node-stop draws 106
 #: and 189; a gap of 0 lets the quintics swing again).
 FINE_KNOT_GAP = 0.01
+#: Horizons of that retry (its jerk rows the tangent ones, see _JerkRows).
+RETRY_HORIZONS = (4.0, 8.0)
 #: Horizons of the LP in the per-axis brake's durations (plan time from t_stop), tried in
 #: turn while it finds no rest within (waiting out phases where braking cannot start).
 HORIZONS = (1.5, 4.0)
@@ -250,6 +252,86 @@ def _left(t):
     return t - LEFT_SIDE_PRECISION * np.maximum(1.0, np.abs(t))
 
 
+def _dynamics(h, col_b, col_d, col_c, n_var):
+    """
+    Return the (2 N, n_var) rows of the exact double integrator between the knots.
+
+    b_{k+1} - b_k - h d_k - h^2/2 c_k = 0 and d_{k+1} - d_k - h c_k = 0,
+    h (N,) the intervals (s); col_b, col_d (N + 1,), col_c (N,) the columns.
+    """
+    n = h.size
+    k = np.arange(n)
+    rows = np.concatenate([np.repeat(k, 4), n + np.repeat(k, 3)])
+    cols = np.concatenate([np.stack([col_b[k + 1], col_b[k], col_d[k], col_c[k]],
+                                    axis=1).ravel(),
+                           np.stack([col_d[k + 1], col_d[k], col_c[k]], axis=1).ravel()])
+    one = np.ones(n)
+    vals = np.concatenate([np.stack([one, -one, -h, -0.5 * h * h], axis=1).ravel(),
+                           np.stack([one, -one, -h], axis=1).ravel()])
+    return sparse.csr_array((vals, (rows, cols)), shape=(2 * n, n_var))
+
+
+class _RowBlock:
+    """
+    Sparse LP rows of check-point quantities linear in their interval's (b_k, d_k, c_k).
+
+    cols: (Q, 3) the columns of each point's (b, d, c); kept: (Q D,) the
+    (point, axis) rows kept (the axes that move); n_var: columns.
+    """
+
+    def __init__(self, cols, kept, n_var):
+        self.cols = cols
+        self.kept = kept
+        self.n_var = n_var
+
+    def rows(self, weights, per_axis=True):
+        """Return the rows of weights (Q, D, 3) (the kept axes) or (Q, 1, 3) (per point)."""
+        q, dim = weights.shape[:2]
+        point_cols = np.repeat(self.cols[:, None, :], dim, axis=1)
+        rows_of = np.repeat(np.arange(q * dim), 3)
+        out = sparse.csr_array((weights.ravel(), (rows_of, point_cols.ravel())),
+                               shape=(q * dim, self.n_var))
+        return out[self.kept] if per_axis else out
+
+
+class _JerkRows:
+    """
+    The jerk rows of one linearisation at b_bar (Q,): s |row| <= J as linear rows.
+
+    row = x''' b + 3 x'' b_s / 2 + x' b_ss / 2, weights (Q, D, 3) on the
+    point's (b_k, d_k, c_k); wb (Q, 3) those of b; jmax (D,) the jerk
+    limits (times the factor); keep (Q, D) the plan's own share of the
+    margin.  Plain: |row| <= J / sqrt(b_bar), a sufficient condition with
+    b <= b_bar (s <= sqrt(b_bar)).  Tangent: 1 / sqrt(b) is convex, so its
+    tangent at b_bar, (3 - b / b_bar) / (2 sqrt(b_bar)), lies below it for
+    every b > 0, and |row| + J b / (2 b_bar^1.5) <= 3 J / (2 sqrt(b_bar))
+    (two one-sided rows) implies s |row| <= J.  It equals the plain rows at
+    b = b_bar and is wider below: the room a braking start needs where an
+    axis runs at its jerk limit all the time (node-stop draw 187).
+    """
+
+    def __init__(self, block, weights, wb, jmax, keep, tangent):
+        self.block = block
+        self.weights = weights
+        self.wb = wb
+        self.jmax = np.asarray(jmax, dtype=float)
+        self.keep = keep.ravel()[block.kept]
+        self.tangent = tangent
+        self.plain = None if tangent else block.rows(weights)
+
+    def at(self, b_bar):
+        """Return (rows (R, n_var), lo (R,), hi (R,)) of the linearisation at b_bar (Q,)."""
+        root = np.sqrt(np.maximum(b_bar, B_FLOOR))[:, None]
+        if not self.tangent:
+            cap = (self.jmax[None, :] / root).ravel()[self.block.kept] + self.keep
+            return self.plain, -cap, cap
+        cap = (1.5 * self.jmax[None, :] / root).ravel()[self.block.kept] + self.keep
+        slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * self.wb[:, None, :]
+        rows = sparse.vstack([self.block.rows(self.weights + slope),
+                              self.block.rows(slope - self.weights)], format='csr')
+        return rows, np.full(2 * cap.size, -np.inf), np.concatenate([cap, cap])
+
+
 class PathBrakeLP:
     """
     The phase-plane LP of a stop along the path from t_stop (see the module docstring).
@@ -297,53 +379,35 @@ class PathBrakeLP:
         wc = np.stack([zero, zero, one], axis=1)
         return wb, wd, wc
 
-    def solve(self, factor=1.0):
+    def solve(self, factor=1.0, tangent=False):
         """
         Return (b, d) at the knots (N + 1,), c (N,) after ITERATIONS LPs, or None.
 
         None: infeasible (no rest within the horizon).
 
-        factor: the acceleration and jerk limits are multiplied by it.
+        factor: the acceleration and jerk limits are multiplied by it;
+        tangent: the jerk rows by the tangent of 1 / sqrt(b) (see _JerkRows).
         """
         n = self.n
-        nb, nd = n + 1, n + 1
-        col_b = np.arange(nb)
-        col_d = nb + np.arange(nd)
-        col_c = nb + nd + np.arange(n)
-        n_var = nb + nd + n
-        # Dynamics: b_{k+1} - b_k - h d_k - h^2/2 c_k = 0 ; d_{k+1} - d_k - h c_k = 0.
-        k = np.arange(n)
-        h = self.h
-        dyn_rows = np.concatenate([np.repeat(k, 4), n + np.repeat(k, 3)])
-        dyn_cols = np.concatenate([np.stack([col_b[k + 1], col_b[k], col_d[k], col_c[k]],
-                                            axis=1).ravel(),
-                                   np.stack([col_d[k + 1], col_d[k], col_c[k]], axis=1).ravel()])
-        dyn_vals = np.concatenate([np.stack([np.ones(n), -np.ones(n), -h, -0.5 * h * h],
-                                            axis=1).ravel(),
-                                   np.stack([np.ones(n), -np.ones(n), -h], axis=1).ravel()])
-        dyn = sparse.csr_array((dyn_vals, (dyn_rows, dyn_cols)), shape=(2 * n, n_var))
+        col_b = np.arange(n + 1)
+        col_d = n + 1 + np.arange(n + 1)
+        col_c = 2 * n + 2 + np.arange(n)
+        n_var = 3 * n + 2
         cols = np.stack([col_b[self.k], col_d[self.k], col_c[self.k]], axis=1)   # (Q, 3)
         wb, wd, wc = self._point_weights()
         xv, xa, xj = self.rates
-        q, dim = xv.shape
+        q = xv.shape[0]
         with np.errstate(divide='ignore'):
             vcap = np.min(np.where(xv != 0.0, (self.vmax / np.abs(xv)) ** 2, np.inf), axis=1)
-        # Per (point, axis) rows: acceleration, then jerk.
+        # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
+        used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
+        block = _RowBlock(cols, np.tile(used, q), n_var)
+        # Per (point, axis) rows: acceleration, then jerk; per point the speed b.
         acc_w = xa[:, :, None] * wb[:, None, :] + 0.5 * xv[:, :, None] * wd[:, None, :]
         jerk_w = (xj[:, :, None] * wb[:, None, :] + 1.5 * xa[:, :, None] * wd[:, None, :]
                   + 0.5 * xv[:, :, None] * wc[:, None, :])
-        point_cols = np.repeat(cols[:, None, :], dim, axis=1)
-        rows_of = np.repeat(np.arange(q * dim), 3)
-        acc = sparse.csr_array((acc_w.ravel(), (rows_of, point_cols.ravel())),
-                               shape=(q * dim, n_var))
-        jerk = sparse.csr_array((jerk_w.ravel(), (rows_of, point_cols.ravel())),
-                                shape=(q * dim, n_var))
-        speed = sparse.csr_array((wb.ravel(), (np.repeat(np.arange(q), 3), cols.ravel())),
-                                 shape=(q, n_var))
-        # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
-        used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
-        axis_rows = np.tile(used, q)
-        A = sparse.vstack([dyn, acc[axis_rows], jerk[axis_rows], speed], format='csr')
+        speed = block.rows(wb[:, None, :], per_axis=False)
+        head = [_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)]
         lb = np.full(n_var, -np.inf)
         ub = np.full(n_var, np.inf)
         lb[col_b], ub[col_b] = 0.0, 1.0
@@ -352,18 +416,27 @@ class PathBrakeLP:
         lb[col_b[-1]] = ub[col_b[-1]] = 0.0
         lb[col_d[-1]] = ub[col_d[-1]] = 0.0
         cost = np.zeros(n_var)
-        cost[col_b] = np.concatenate(([0.0], h)) + np.concatenate((h, [0.0]))
-        b_bar = np.ones(q)
-        x = basis = None
+        cost[col_b] = np.concatenate(([0.0], self.h)) + np.concatenate((self.h, [0.0]))
         # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
         keep = 1.0 - factor
-        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[axis_rows]
+        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[block.kept]
+        jerk = _JerkRows(block, jerk_w, wb, factor * self.jmax, keep * np.abs(xj), tangent)
+        b_bar = np.ones(q)
+        x = basis = None
         for _ in range(ITERATIONS):
-            jerk_lim = (factor * self.jmax[None, :] / np.sqrt(np.maximum(b_bar, B_FLOOR))[:, None]
-                        + keep * np.abs(xj)).ravel()[axis_rows]
-            lo = np.concatenate([np.zeros(2 * n), -acc_lim, -jerk_lim, np.zeros(q)])
-            hi = np.concatenate([np.zeros(2 * n), acc_lim, jerk_lim, np.minimum(vcap, b_bar)])
-            # Only bounds change between the linearisations: each starts from the last basis.
+            rows, jerk_lo, jerk_hi = jerk.at(b_bar)
+            blocks = [(rows, jerk_lo, jerk_hi), (speed, np.zeros(q), np.minimum(vcap, b_bar))]
+            # HiGHS's path depends on the row order: the plain rows keep the order they had
+            # (with the speed rows first a warm LP of node-stop draw 156 crawled through
+            # 20,000 iterations, 38 s), the tangent ones go last (first, presolve called
+            # draw 187's LP infeasible: without presolve it is optimal, and the solution
+            # found in this order violates that order's rows by 3e-14).
+            if tangent:
+                blocks.reverse()
+            A = sparse.vstack(head + [blk[0] for blk in blocks], format='csr')
+            lo = np.concatenate([np.zeros(2 * n), -acc_lim] + [blk[1] for blk in blocks])
+            hi = np.concatenate([np.zeros(2 * n), acc_lim] + [blk[2] for blk in blocks])
+            # Each linearisation starts from the last one's basis (the same rows).
             solved, basis = lp_solver.solve(cost, A, lo, hi, lb, ub, SIMPLEX_LIMIT, basis=basis)
             if solved is None:
                 break
@@ -424,22 +497,22 @@ def path_brake(problem, t_stop, budget, brake_duration):
     Where the LPs on the thinned knots find none, once more at the longest
     horizon with FINE_KNOT_GAP.
     """
-    curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP)
-    if curve is None and FINE_KNOT_GAP < KNOT_GAP:
-        curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS[-1:],
-                            FINE_KNOT_GAP)
+    curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP, False)
+    if curve is None:
+        curve = _path_brake(problem, t_stop, budget, brake_duration, RETRY_HORIZONS,
+                            FINE_KNOT_GAP, True)
     return curve
 
 
-def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap):
-    """Return path_brake's curve over the horizons (brake durations) with knot_gap, or None."""
+def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tangent):
+    """Return path_brake's curve over horizons (brake durations), knot_gap, tangent, or None."""
     traj = problem.traj
     for horizon in horizons:
         end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
         if not end > t_stop:
             return None
         lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
-        solved = lp.solve(MARGINS[0])
+        solved = lp.solve(MARGINS[0], tangent)
         if solved is not None:
             break
         if end >= traj.duration:
@@ -448,7 +521,7 @@ def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap):
         return None
     for factor in MARGINS:
         if factor != MARGINS[0]:
-            solved = lp.solve(factor)
+            solved = lp.solve(factor, tangent)
         if solved is None:
             return None
         curve = lp.curve(*solved, factor=factor)

@@ -158,7 +158,7 @@ def node_stop_figures(seeds=range(200), revision='main'):
         for name, (planner, methods, cpu) in runs.items():
             kind, traj, t_stop = node_plan(seed, planner)
             stop, seconds = timed_stop(traj, t_stop)
-            cpu.append(seconds)
+            cpu.append((seconds, seed, stop.method))
             methods[stop.method] = methods.get(stop.method, 0) + 1
             worst[name] = max(worst[name], stop.path_deviation)
             rests[name] = (stop.method, stop.rest_time - t_stop)
@@ -168,11 +168,13 @@ def node_stop_figures(seeds=range(200), revision='main'):
             changed.append(f'{seed}: {rests[revision][0]} -> {rests["now"][0]}')
     print(f'{len(seeds)} node stops (test_node_stops.dense_path, planned offline), '
           f'now and at {revision}:')
-    for name, (_, methods, cpu) in runs.items():
-        cpu = np.array(cpu) * 1e3
+    for name, (_, methods, timed) in runs.items():
+        cpu = np.array([t[0] for t in timed]) * 1e3
         print(f'  {name:8s} {methods}, worst deviation {worst[name] * 1e3:.3f} mm; CPU per '
               f'stop median {np.median(cpu):.0f} ms, 90 % {np.percentile(cpu, 90):.0f} ms, '
               f'99 % {np.percentile(cpu, 99):.0f} ms, max {cpu.max():.0f} ms')
+        print('    slowest: ' + ', '.join(f'{seed} ({method}) {seconds * 1e3:.0f} ms' for
+                                         seconds, seed, method in sorted(timed)[::-1][:5]))
     print(f'  braking time now / {revision}: median {np.median(ratio):.3f}, '
           f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
     print(f'  method changed: {", ".join(changed) or "none"}')

@@ -307,17 +307,21 @@ class _JerkRows:
     every b > 0, and |row| + J b / (2 b_bar^1.5) <= 3 J / (2 sqrt(b_bar))
     (two one-sided rows) implies s |row| <= J.  It equals the plain rows at
     b = b_bar and is wider below: the room a braking start needs where an
-    axis runs at its jerk limit all the time (node-stop draw 187).
+    axis runs at its jerk limit all the time (node-stop draw 187).  cache:
+    a dict that keeps the plain rows from one margin to the next.
     """
 
-    def __init__(self, block, weights, wb, jmax, keep, tangent):
+    def __init__(self, block, weights, wb, jmax, keep, tangent, cache):
         self.block = block
         self.weights = weights
         self.wb = wb
         self.jmax = np.asarray(jmax, dtype=float)
         self.keep = keep.ravel()[block.kept]
         self.tangent = tangent
-        self.plain = None if tangent else block.rows(weights)
+        # The plain rows depend on the weights only: built once per LP (cache['plain']).
+        if not tangent and cache.get('plain') is None:
+            cache['plain'] = block.rows(weights)
+        self.plain = cache.get('plain')
 
     def at(self, b_bar):
         """Return (rows (R, n_var), lo (R,), hi (R,)) of the linearisation at b_bar (Q,)."""
@@ -368,6 +372,7 @@ class PathBrakeLP:
         self.f = np.concatenate([f, fb, fb])
         sigma = np.concatenate([sigma, inner, _left(inner)])
         self.rates = [np.asarray(r, dtype=float) for r in traj.rates(sigma)]
+        self._parts = None
         self.speed_max = float(np.max(np.abs(self.rates[0]) / self.vmax)) if n else 0.0
 
     def _point_weights(self):
@@ -379,15 +384,18 @@ class PathBrakeLP:
         wc = np.stack([zero, zero, one], axis=1)
         return wb, wd, wc
 
-    def solve(self, factor=1.0, tangent=False):
+    def _rows(self):
         """
-        Return (b, d) at the knots (N + 1,), c (N,) after ITERATIONS LPs, or None.
+        Return the LP's parts that no margin or linearisation changes (built once, kept).
 
-        None: infeasible (no rest within the horizon).
-
-        factor: the acceleration and jerk limits are multiplied by it;
-        tangent: the jerk rows by the tangent of 1 / sqrt(b) (see _JerkRows).
+        A dict: cols (b, d, c column indices), block (_RowBlock), head (the
+        dynamics and acceleration rows), speed (b at the check points),
+        jerk_w and wb (the jerk rows' and b's weights), vcap (Q,), lb, ub,
+        cost; basis: the first LP's last basis (a warm start for the next
+        margin: only bounds differ).
         """
+        if self._parts is not None:
+            return self._parts
         n = self.n
         col_b = np.arange(n + 1)
         col_d = n + 1 + np.arange(n + 1)
@@ -396,18 +404,15 @@ class PathBrakeLP:
         cols = np.stack([col_b[self.k], col_d[self.k], col_c[self.k]], axis=1)   # (Q, 3)
         wb, wd, wc = self._point_weights()
         xv, xa, xj = self.rates
-        q = xv.shape[0]
         with np.errstate(divide='ignore'):
             vcap = np.min(np.where(xv != 0.0, (self.vmax / np.abs(xv)) ** 2, np.inf), axis=1)
         # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
         used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
-        block = _RowBlock(cols, np.tile(used, q), n_var)
+        block = _RowBlock(cols, np.tile(used, xv.shape[0]), n_var)
         # Per (point, axis) rows: acceleration, then jerk; per point the speed b.
         acc_w = xa[:, :, None] * wb[:, None, :] + 0.5 * xv[:, :, None] * wd[:, None, :]
         jerk_w = (xj[:, :, None] * wb[:, None, :] + 1.5 * xa[:, :, None] * wd[:, None, :]
                   + 0.5 * xv[:, :, None] * wc[:, None, :])
-        speed = block.rows(wb[:, None, :], per_axis=False)
-        head = [_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)]
         lb = np.full(n_var, -np.inf)
         ub = np.full(n_var, np.inf)
         lb[col_b], ub[col_b] = 0.0, 1.0
@@ -417,15 +422,41 @@ class PathBrakeLP:
         lb[col_d[-1]] = ub[col_d[-1]] = 0.0
         cost = np.zeros(n_var)
         cost[col_b] = np.concatenate(([0.0], self.h)) + np.concatenate((self.h, [0.0]))
+        self._parts = dict(
+            cols=(col_b, col_d, col_c), block=block, vcap=vcap, jerk_w=jerk_w, wb=wb,
+            head=[_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)],
+            speed=block.rows(wb[:, None, :], per_axis=False), lb=lb, ub=ub, cost=cost,
+            plain=None, basis={})
+        return self._parts
+
+    def solve(self, factor=1.0, tangent=False):
+        """
+        Return (b, d) at the knots (N + 1,), c (N,) after ITERATIONS LPs, or None.
+
+        None: infeasible (no rest within the horizon).
+
+        factor: the acceleration and jerk limits are multiplied by it;
+        tangent: the jerk rows by the tangent of 1 / sqrt(b) (see _JerkRows).
+        Every margin after the first starts from the first LP's basis of the
+        one before (the same rows, other bounds: a warm start).
+        """
+        parts = self._rows()
+        col_b, col_d, col_c = parts['cols']
+        xa, xj = self.rates[1:]
+        q = xa.shape[0]
+        ub = parts['ub'].copy()
         # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
         keep = 1.0 - factor
-        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[block.kept]
-        jerk = _JerkRows(block, jerk_w, wb, factor * self.jmax, keep * np.abs(xj), tangent)
+        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[parts['block'].kept]
+        jerk = _JerkRows(parts['block'], parts['jerk_w'], parts['wb'], factor * self.jmax,
+                         keep * np.abs(xj), tangent, parts)
         b_bar = np.ones(q)
-        x = basis = None
-        for _ in range(ITERATIONS):
+        x = None
+        basis = parts['basis'].get(tangent)
+        for step in range(ITERATIONS):
             rows, jerk_lo, jerk_hi = jerk.at(b_bar)
-            blocks = [(rows, jerk_lo, jerk_hi), (speed, np.zeros(q), np.minimum(vcap, b_bar))]
+            blocks = [(rows, jerk_lo, jerk_hi),
+                      (parts['speed'], np.zeros(q), np.minimum(parts['vcap'], b_bar))]
             # HiGHS's path depends on the row order: the plain rows keep the order they had
             # (with the speed rows first a warm LP of node-stop draw 156 crawled through
             # 20,000 iterations, 38 s), the tangent ones go last (first, presolve called
@@ -433,15 +464,18 @@ class PathBrakeLP:
             # found in this order violates that order's rows by 3e-14).
             if tangent:
                 blocks.reverse()
-            A = sparse.vstack(head + [blk[0] for blk in blocks], format='csr')
-            lo = np.concatenate([np.zeros(2 * n), -acc_lim] + [blk[1] for blk in blocks])
-            hi = np.concatenate([np.zeros(2 * n), acc_lim] + [blk[2] for blk in blocks])
+            A = sparse.vstack(parts['head'] + [blk[0] for blk in blocks], format='csr')
+            lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
+            hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).
-            solved, basis = lp_solver.solve(cost, A, lo, hi, lb, ub, SIMPLEX_LIMIT, basis=basis)
+            solved, basis = lp_solver.solve(parts['cost'], A, lo, hi, parts['lb'], ub,
+                                            SIMPLEX_LIMIT, basis=basis)
             if solved is None:
                 break
+            if step == 0:
+                parts['basis'][tangent] = basis
             x = solved
-            b_bar = np.maximum(speed @ x, 0.0)
+            b_bar = np.maximum(parts['speed'] @ x, 0.0)
             ub[col_b] = np.maximum(x[col_b], 0.0)
             ub[col_b[0]] = 1.0
         if x is None:
@@ -494,39 +528,47 @@ def path_brake(problem, t_stop, budget, brake_duration):
     problem: the stop's _Problem (traj, limits, bounds, dense check);
     budget: a rest later than t_stop + budget s is of no use;
     brake_duration: the per-axis brake's time (s), the horizon's scale.
-    Where the LPs on the thinned knots find none, once more at the longest
-    horizon with FINE_KNOT_GAP.
+    Where the LPs on the thinned knots find no rest at all, once more at
+    RETRY_HORIZONS with FINE_KNOT_GAP and the tangent jerk rows (not where
+    they found one too late or rejected by the dense check: the stops a
+    time-scaling wins, where a retry was a slow stop's largest cost).
     """
-    curve = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP, False)
-    if curve is None:
+    curve, found = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP,
+                               False)
+    if not found:
         curve = _path_brake(problem, t_stop, budget, brake_duration, RETRY_HORIZONS,
-                            FINE_KNOT_GAP, True)
+                            FINE_KNOT_GAP, True)[0]
     return curve
 
 
 def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tangent):
-    """Return path_brake's curve over horizons (brake durations), knot_gap, tangent, or None."""
+    """
+    Return (curve or None, found): path_brake over horizons with knot_gap and tangent.
+
+    found: whether an LP found a rest within a horizon (the curve may
+    still be None: too long for the budget, or rejected by the dense check).
+    """
     traj = problem.traj
     for horizon in horizons:
         end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
         if not end > t_stop:
-            return None
+            return None, False
         lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
         solved = lp.solve(MARGINS[0], tangent)
         if solved is not None:
             break
         if end >= traj.duration:
-            return None
+            return None, False
     if solved is None:
-        return None
+        return None, False
     for factor in MARGINS:
         if factor != MARGINS[0]:
             solved = lp.solve(factor, tangent)
         if solved is None:
-            return None
+            return None, True
         curve = lp.curve(*solved, factor=factor)
         if curve is None or curve.duration >= budget:
-            return None
+            return None, True
         if problem.feasible(t_stop, curve, problem.rate):
-            return curve
-    return None
+            return curve, True
+    return None, True

@@ -173,8 +173,10 @@ def node_stop_figures(seeds=range(200), revision='main'):
         print(f'  {name:8s} {methods}, worst deviation {worst[name] * 1e3:.3f} mm; CPU per '
               f'stop median {np.median(cpu):.0f} ms, 90 % {np.percentile(cpu, 90):.0f} ms, '
               f'99 % {np.percentile(cpu, 99):.0f} ms, max {cpu.max():.0f} ms')
-        print('    slowest: ' + ', '.join(f'{seed} ({method}) {seconds * 1e3:.0f} ms' for
-                                         seconds, seed, method in sorted(timed)[::-1][:5]))
+        slowest = sorted(timed)[::-1][:5]
+        listed = ', '.join(f'{seed} ({method}) {seconds * 1e3:.0f} ms'
+                           for seconds, seed, method in slowest)
+        print(f'    slowest: {listed}')
     print(f'  braking time now / {revision}: median {np.median(ratio):.3f}, '
           f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
     print(f'  method changed: {", ".join(changed) or "none"}')

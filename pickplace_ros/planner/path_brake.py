@@ -422,11 +422,11 @@ class PathBrakeLP:
         lb[col_d[-1]] = ub[col_d[-1]] = 0.0
         cost = np.zeros(n_var)
         cost[col_b] = np.concatenate(([0.0], self.h)) + np.concatenate((self.h, [0.0]))
-        self._parts = dict(
-            cols=(col_b, col_d, col_c), block=block, vcap=vcap, jerk_w=jerk_w, wb=wb,
-            head=[_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)],
-            speed=block.rows(wb[:, None, :], per_axis=False), lb=lb, ub=ub, cost=cost,
-            plain=None, basis={})
+        self._parts = {
+            'cols': (col_b, col_d, col_c), 'block': block, 'vcap': vcap, 'jerk_w': jerk_w,
+            'wb': wb, 'head': [_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)],
+            'speed': block.rows(wb[:, None, :], per_axis=False), 'lb': lb, 'ub': ub,
+            'cost': cost, 'plain': None, 'basis': {}}
         return self._parts
 
     def solve(self, factor=1.0, tangent=False):

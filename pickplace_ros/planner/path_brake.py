@@ -109,6 +109,11 @@ HERMITE_NEWTON = 8
 #: Simplex iterations an LP may take (a count, not a time: the result does not depend on
 #: the machine's load); a cold LP here takes a few hundred, a warm one tens.
 SIMPLEX_LIMIT = 20000
+#: Iterations a warm linearisation may take (it takes tens, 93 the most seen); past it the
+#: LP is solved again from scratch.  From its warm basis a linearisation of node-stop draw 51
+#: (at t_stop + 0.15 s, on b80b438 as well) crawled through 20,000 iterations, ~3 ms each,
+#: for a minute; cold the same LP takes 120 iterations, 7 ms.
+WARM_SIMPLEX_LIMIT = 150
 #: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
 FOLLOW_PRECISION = 1e-5
 
@@ -468,8 +473,12 @@ class PathBrakeLP:
             lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).
-            solved, basis = lp_solver.solve(parts['cost'], A, lo, hi, parts['lb'], ub,
-                                            SIMPLEX_LIMIT, basis=basis)
+            args = (parts['cost'], A, lo, hi, parts['lb'], ub)
+            solved = None
+            if basis is not None:
+                solved, basis = lp_solver.solve(*args, WARM_SIMPLEX_LIMIT, basis=basis)
+            if solved is None:
+                solved, basis = lp_solver.solve(*args, SIMPLEX_LIMIT)
             if solved is None:
                 break
             if step == 0:

@@ -428,9 +428,11 @@ class PosePath:
         p0, q0, q1 = self.positions[k], self.quats[k], self.quats[k + 1]
         lam_p = np.where(dd > 0.0, _rowdot(p - p0, d) / np.where(dd > 0.0, dd, 1.0), 0.0)
         # Project the rotation from the nearer end: its arc is below pi / 2, log is exact.
+        # Only that end's arc is computed (the log is the costly part).
         wsafe = np.maximum(ww, 1e-300)
-        lam_r = np.where(angles[:, 0] <= angles[:, 1], _rowdot(_arc(q0, q), w) / wsafe,
-                         1.0 + _rowdot(_arc(q1, q), w) / wsafe)
+        near0 = angles[:, 0] <= angles[:, 1]
+        lam_r = _rowdot(_arc(np.where(near0[:, None], q0, q1), q), w) / wsafe
+        lam_r = np.where(near0, lam_r, 1.0 + lam_r)
         lam = np.clip((lam_p * dd + lam_r * ww) / (dd + ww), 0.0, 1.0)
         dist = np.linalg.norm(p - p0 - lam[:, None] * d, axis=1)
         on_arc = rotation.multiply(rotation.exp(lam[:, None] * w), q0)
@@ -473,12 +475,17 @@ def pose_path_distance(p, q, positions, quaternions):
         rows = np.arange(len(pb))
         first = np.argmin(lower, axis=1)
         ends = angles[rows[:, None], first[:, None] + [0, 1]]
-        top = np.maximum(*path.scores(pb, qb, first, ends))
+        dist, ang = path.scores(pb, qb, first, ends)
+        top = np.maximum(dist, ang)
         # Slack on the bound: rounding of the angles (1e-15 rad) must not drop the winner.
-        more_rows, more_k = np.nonzero(lower <= top[:, None] * (1.0 + 1e-9) + 1e-12)
+        # The segment with the smallest bound is scored already: only the others are added.
+        maybe = lower <= top[:, None] * (1.0 + 1e-9) + 1e-12
+        maybe[rows, first] = False
+        more_rows, more_k = np.nonzero(maybe)
+        ends = angles[more_rows[:, None], more_k[:, None] + [0, 1]]
+        more = path.scores(pb[more_rows], qb[more_rows], more_k, ends)
         rows, ks = np.concatenate([rows, more_rows]), np.concatenate([first, more_k])
-        ends = angles[rows[:, None], ks[:, None] + [0, 1]]
-        dist, ang = path.scores(pb[rows], qb[rows], ks, ends)
+        dist, ang = np.concatenate([dist, more[0]]), np.concatenate([ang, more[1]])
         order = np.lexsort((ks, np.maximum(dist, ang), rows))
         win = order[np.concatenate(([True], rows[order][1:] != rows[order][:-1]))]
         best[0, b][rows[win]], best[1, b][rows[win]] = dist[win], ang[win]

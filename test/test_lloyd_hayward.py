@@ -53,7 +53,8 @@ def _reference(tau, p, e1, e2, v, eps, duration):
     """
     u = (tau - eps / v)[:, None]
     s = (tau / duration)[:, None]
-    alpha = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    # 10 s^3 - 15 s^4 + 6 s^5, in Horner form (powers of an array cost ten times more).
+    alpha = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
     x1 = p + e1 * v * u
     x2 = p + e2 * v * u
     return x1 + alpha * (x2 - x1)
@@ -71,6 +72,21 @@ def _pair(dim, angle_deg, rng):
 def _random_unit(dim, rng):
     e = rng.normal(size=dim)
     return e / np.linalg.norm(e)
+
+
+def _dense(tau, coeffs):
+    """
+    Return npoly.polyval(tau, coeffs) (D, n) of coeffs (7, D) at tau (n,), with its bits.
+
+    The same Horner steps (times tau, plus the next coefficient), done in place on one
+    array: a third of polyval's cost on the 40,001 samples.
+    """
+    out = np.empty((coeffs.shape[1], len(tau)))
+    out[:] = coeffs[-1][:, None]
+    for c in coeffs[-2::-1]:
+        out *= tau
+        out += c[:, None]
+    return out
 
 
 def _piecewise(tau, p, e1, e2, v, d_in, d_out, duration, coeffs):
@@ -98,11 +114,13 @@ def check_geometry(p, e1, e2, v, eps, variant):
     assert lh.blend_extent(eps, variant) == pytest.approx((d_in, d_out), rel=1e-12, abs=0)
 
     tau = np.linspace(0.0, duration, N_SAMPLES)
-    x = npoly.polyval(tau, coeffs).T
+    x = _dense(tau, coeffs).T
     scale = eps + np.max(np.abs(p))
-    # The polynomial is the Lloyd-Hayward blend itself, everywhere.
-    np.testing.assert_allclose(x, _reference(tau, p, e1, e2, v, eps, duration),
-                               rtol=0, atol=1e-10 * scale)
+    # The polynomial is the Lloyd-Hayward blend itself, everywhere (what assert_allclose with
+    # rtol 0 asserts, without its cost of a per-element report on 40,001 x D samples).
+    off = np.abs(x - _reference(tau, p, e1, e2, v, eps, duration))
+    assert off.shape == x.shape and off.max() <= 1e-10 * scale, \
+        f'blend off the reference formula by {off.max()} at tau = {tau[off.argmax() // dim]}'
     # Inside the blend sphere.
     assert np.max(np.linalg.norm(x - p, axis=1)) <= eps * (1 + REL_SPHERE)
 
@@ -153,7 +171,7 @@ def _sampled_peaks(duration, coeffs):
     out = np.zeros((3, coeffs.shape[1]))
     for k in range(3):
         c = npoly.polyder(coeffs, k + 1)
-        vals = np.abs(npoly.polyval(tau, c))
+        vals = np.abs(_dense(tau, c))
         for i in range(coeffs.shape[1]):
             j = int(np.argmax(vals[i]))
             fine = np.linspace(max(0.0, tau[j] - step), min(duration, tau[j] + step), 401)

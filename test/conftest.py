@@ -67,6 +67,28 @@ def pytest_configure(config):
         config.addinivalue_line('markers', line)
 
 
+def pytest_collection_modifyitems(session, config, items):
+    """Run the tests of the background linters last: their processes then have the most time."""
+    import background_lint
+    last = {f'test_{name}' for name in background_lint.COMMANDS}
+    items.sort(key=lambda item: item.path.stem in last)
+
+
+def pytest_collection_finish(session):
+    """Start the linters whose tests were collected, to run beside the other tests."""
+    import background_lint
+    modules = {item.path.stem for item in session.items}
+    for name in background_lint.COMMANDS:
+        if f'test_{name}' in modules:
+            background_lint.start(name)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """End any linter process still running (its test was not reached)."""
+    import background_lint
+    background_lint.stop_all()
+
+
 def pytest_report_header(config):
     """Show the ROS isolation settings in pytest's header."""
     return 'ROS_DOMAIN_ID=%s ROS_AUTOMATIC_DISCOVERY_RANGE=%s' % (

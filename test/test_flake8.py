@@ -14,11 +14,7 @@
 
 """flake8 (ament_flake8 configuration: 99 columns, Jazzy's plugins) over the project's code."""
 
-import subprocess
-import sys
-
-from lint_paths import python_paths
-from lint_paths import ROOT
+import background_lint
 import pytest
 
 
@@ -26,11 +22,9 @@ import pytest
 @pytest.mark.linter
 def test_flake8():
     """Check pickplace_ros/, test/, scripts/, bench/, launch/ and setup.py with ament_flake8."""
-    # In a process of its own: flake8 forks worker processes, and a fork of this pytest process
-    # after an in-process rclpy client has started its DDS threads crashed in the children
-    # (segmentation fault during garbage collection, the pool then hung).
-    result = subprocess.run(
-        [sys.executable, '-c', 'import sys; from ament_flake8.main import main; sys.exit(main())',
-         *python_paths()],
-        cwd=ROOT, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, 'ament_flake8 found code style errors:\n' + result.stdout
+    # In a process of its own (background_lint, started after collection): flake8 forks worker
+    # processes, and a fork of this pytest process after an in-process rclpy client has started
+    # its DDS threads crashed in the children (segmentation fault during garbage collection,
+    # the pool then hung).
+    rc, output = background_lint.result('flake8')
+    assert rc == 0, 'ament_flake8 found code style errors:\n' + output

@@ -14,11 +14,7 @@
 
 """Docstring style (ament_pep257, ament convention) over the project's code."""
 
-import os
-
-from ament_pep257.main import main
-from lint_paths import python_paths
-from lint_paths import ROOT
+import background_lint
 import pytest
 
 
@@ -26,10 +22,6 @@ import pytest
 @pytest.mark.pep257
 def test_pep257():
     """Check pickplace_ros/, test/, scripts/, bench/ and setup.py with ament_pep257."""
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        rc = main(argv=python_paths())
-    finally:
-        os.chdir(cwd)
-    assert rc == 0, 'Found docstring style errors (see the output above)'
+    # In a process of its own, started after collection (background_lint).
+    rc, output = background_lint.result('pep257')
+    assert rc == 0, 'ament_pep257 found docstring style errors:\n' + output

@@ -82,7 +82,12 @@ def _check_modes(pos, quats, radii, angles, limits, rate=500.0, modes=MODES):
     out = {}
     for mode in ('fast', 'stop') + tuple(m for m in modes if m not in ('fast', 'stop')):
         traj = plan_poses(pos, quats, radii, angles, limits, mode=mode)
-        trajcheck.check_pose_all(traj, pos, quats, limits, rate=rate)
+        sampled = trajcheck.pose_samples(traj, rate)
+        trajcheck.check_pose_all(traj, pos, quats, limits, rate=rate, sampled=sampled)
+        if mode == 'fast':
+            # The same uniform samples serve the check of the rotation through the zones.
+            times, parts, x = sampled
+            fast_uniform = times[parts['uniform']], type(x)(*(a[parts['uniform']] for a in x))
         assert (traj.effective_blend_radii <= _run_max(radii, pos, quats) * (1 + 1e-12)).all()
         assert (traj.effective_blend_angles <= np.minimum(_run_max(angles, pos, quats),
                                                           MAX_BLEND_ANGLE) * (1 + 1e-12)).all()
@@ -90,7 +95,7 @@ def _check_modes(pos, quats, radii, angles, limits, rate=500.0, modes=MODES):
     assert out['fast'].duration <= out['stop'].duration * (1 + 1e-9) + 1e-12
     if 'optimal' in out:
         assert out['optimal'].duration <= out['fast'].duration * (1 + 1e-9)
-    _check_rotation_moving(out['fast'], pos, quats, rate)
+    _check_rotation_moving(out['fast'], pos, quats, fast_uniform)
     return out
 
 
@@ -101,16 +106,17 @@ def _run_max(values, pos, quats):
     return trajcheck.run_max(values, same)
 
 
-def _check_rotation_moving(traj, pos, quats, rate):
+def _check_rotation_moving(traj, pos, quats, uniform):
     """
     In fast mode, assert the rotation keeps moving through every blended waypoint.
 
-    At a waypoint with an orientation zone whose rotation continues in a
-    similar direction (both steps turn, at under 90 degrees to each other), the
+    uniform: (t, PoseSample) the fast plan's samples at uniform times.  At a
+    waypoint with an orientation zone whose rotation continues in a similar
+    direction (both steps turn, at under 90 degrees to each other), the
     sampled angular speed stays above zero while the pose is in its zone;
     the stop mode comes to rest there instead.
     """
-    t, s = traj.sample_uniform(rate)
+    t, s = uniform
     quats = trajcheck.unit_quaternions(quats)
     speed = np.linalg.norm(s.angular_velocity, axis=1)
     for m in range(1, len(pos) - 1):

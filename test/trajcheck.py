@@ -554,16 +554,22 @@ def check_pose_samples(t, s, positions, quaternions, radii, angles, limits, geom
                         angles)
 
 
+def pose_samples(traj, rate=1000.0):
+    """Return (times, parts, PoseSample) of traj at shared_times(traj, rate) (see its parts)."""
+    times, parts = shared_times(traj, rate)
+    return times, parts, traj.sample(times)
+
+
 def check_pose_all(traj, positions, quaternions, limits, rate=1000.0, geometry_every=1,
-                   ratios=None):
+                   ratios=None, sampled=None):
     """
     Run every check on a PoseTrajectory sampled at rate and at its piece boundaries.
 
-    geometry_every: as check_pose_samples's.  Returns the largest sampled
-    peak / limit (check_limits; ratios: as its).
+    geometry_every: as check_pose_samples's.  sampled: pose_samples(traj,
+    rate) when the caller has them (they are not sampled again), or None.
+    Returns the largest sampled peak / limit (check_limits; ratios: as its).
     """
-    times, parts = shared_times(traj, rate)
-    x = traj.sample(times)
+    times, parts, x = pose_samples(traj, rate) if sampled is None else sampled
     u, b = parts['uniform'], parts['boundaries']
     radii, angles = traj.effective_blend_radii, traj.effective_blend_angles
     s = type(x)(*(arr[u] for arr in x))

@@ -386,6 +386,43 @@ def check_angular_rates(t, q, omega, alpha, vmax, amax, jmax):
                  np.asarray(amax) + 2.0 * h * q3 / 3.0, jmax)
 
 
+#: Bound (rad) of |screened_angles - rotation.angle_between|: a dot product of two unit
+#: quaternions is off by at most ~1e-15, which 2 arccos (1/2-Hoelder, constant 2 sqrt 2) turns
+#: into at most 2 sqrt(2e-14) = 2.8e-7 rad.
+ANGLE_SCREEN = 1e-6
+
+
+def screened_angles(q, quats):
+    """
+    Return the angles (K, N) in rad between orientations q (K, 4) and unit quats (N, 4), fast.
+
+    One matrix product, 2 arccos |q . w| / |q|: within ANGLE_SCREEN of
+    rotation.angle_between, so they only choose which pairs to measure exactly.
+    """
+    q = np.asarray(q, dtype=float)
+    cos_half = np.abs(q @ np.asarray(quats, dtype=float).T) / np.linalg.norm(q, axis=1)[:, None]
+    return 2.0 * np.arccos(np.minimum(cos_half, 1.0))
+
+
+def angles_within(q, quats, reach):
+    """
+    Return (K, Z) bool: rotation.angle_between(q[k], quats[z]) <= reach[z], exactly.
+
+    q (K, 4), unit quats (Z, 4), reach (Z,) rad.  Decided by screened_angles
+    where they are clear of reach by ANGLE_SCREEN, by angle_between elsewhere.
+    """
+    cheap = screened_angles(q, quats)
+    within = cheap + ANGLE_SCREEN <= reach
+    rows, zs = np.nonzero(~within & ~(cheap - ANGLE_SCREEN > reach))
+    within[rows, zs] = rotation.angle_between(q[rows], quats[zs]) <= reach[zs]
+    return within
+
+
+def _end_angles(q, quats, ks):
+    """Return the angles (M, 2) of q (M, 4) to quats[ks] and quats[ks + 1] (ks (M,)), exactly."""
+    return rotation.angle_between(q[:, None, :], quats[np.stack([ks, ks + 1], axis=1)])
+
+
 def _arc(q0, q1):
     """Return the shortest-arc rotation vectors (..., 3) from q0 to q1 (..., 4) (world frame)."""
     return rotation.log(rotation.multiply(q1, rotation.conjugate(q0)))
@@ -470,20 +507,21 @@ def pose_path_distance(p, q, positions, quaternions):
         return best[0], best[1]
     for b in _blocks(len(p)):
         pb, qb = p[b], q[b]
-        angles = rotation.angle_between(qb[:, None, :], path.quats[None])
-        lower = path.lower_bounds(pb, angles)
+        # The bounds from screened angles are within ANGLE_SCREEN of those from exact ones;
+        # the scores take exact angles.
+        lower = path.lower_bounds(pb, screened_angles(qb, path.quats))
         rows = np.arange(len(pb))
         first = np.argmin(lower, axis=1)
-        ends = angles[rows[:, None], first[:, None] + [0, 1]]
-        dist, ang = path.scores(pb, qb, first, ends)
+        dist, ang = path.scores(pb, qb, first, _end_angles(qb, path.quats, first))
         top = np.maximum(dist, ang)
-        # Slack on the bound: rounding of the angles (1e-15 rad) must not drop the winner.
-        # The segment with the smallest bound is scored already: only the others are added.
-        maybe = lower <= top[:, None] * (1.0 + 1e-9) + 1e-12
+        # Slack on the bound: rounding of the angles (1e-15 rad) and their screening must not
+        # drop the winner.  The segment with the smallest bound is scored already: only the
+        # others are added.
+        maybe = lower - ANGLE_SCREEN <= top[:, None] * (1.0 + 1e-9) + 1e-12
         maybe[rows, first] = False
         more_rows, more_k = np.nonzero(maybe)
-        ends = angles[more_rows[:, None], more_k[:, None] + [0, 1]]
-        more = path.scores(pb[more_rows], qb[more_rows], more_k, ends)
+        more = path.scores(pb[more_rows], qb[more_rows], more_k,
+                           _end_angles(qb[more_rows], path.quats, more_k))
         rows, ks = np.concatenate([rows, more_rows]), np.concatenate([first, more_k])
         dist, ang = np.concatenate([dist, more[0]]), np.concatenate([ang, more[1]])
         order = np.lexsort((ks, np.maximum(dist, ang), rows))
@@ -511,7 +549,7 @@ def check_pose_geometry(p, q, positions, quaternions, radii, angles, tol=1e-9):
     inside = np.zeros(len(p), dtype=bool)
     for b in _blocks(len(p)):
         near = np.linalg.norm(p[b, None, :] - positions[zone][None], axis=2) <= reach[0]
-        turn = rotation.angle_between(q[b, None, :], quats[zone][None]) <= reach[1]
+        turn = angles_within(q[b], quats[zone], reach[1])
         inside[b] = (near & turn).any(axis=1)
     # Only the samples outside every zone need the path (the same verdict, less work).
     out = np.flatnonzero(~inside)

@@ -51,13 +51,14 @@ def _reference(tau, p, e1, e2, v, eps, duration):
     Both variants leave the incoming line at t_c - eps / v, so t - t_c is
     tau - eps / v; only the window length (duration) differs.
     """
-    u = (tau - eps / v)[:, None]
-    s = (tau / duration)[:, None]
+    # Computed axis-major, (D, n): numpy's loops then run over the n samples, not the D axes.
+    u = tau - eps / v
+    s = tau / duration
     # 10 s^3 - 15 s^4 + 6 s^5, in Horner form (powers of an array cost ten times more).
     alpha = s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
-    x1 = p + e1 * v * u
-    x2 = p + e2 * v * u
-    return x1 + alpha * (x2 - x1)
+    x1 = p[:, None] + (e1 * v)[:, None] * u
+    x2 = p[:, None] + (e2 * v)[:, None] * u
+    return (x1 + alpha * (x2 - x1)).T
 
 
 def _pair(dim, angle_deg, rng):

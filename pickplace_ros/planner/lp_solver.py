@@ -106,7 +106,7 @@ class Basis:
         return out
 
 
-def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
+def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean_up=True):
     """
     Return (x (n,) or None, Basis or None): min cost x, lo <= A x <= hi, lb <= x <= ub.
 
@@ -114,7 +114,8 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
     A's rows in the caller's numbering (for the returned basis); basis: a
     Basis to start from (its rows mapped onto these), or None (a cold
     start, with presolve).  x is None unless HiGHS proves optimality within
-    iteration_limit simplex iterations.
+    iteration_limit simplex iterations.  clean_up=False: an LP optimal only
+    when scaled counts as unsolved (HiGHS's unscaled clean-up is skipped).
     """
     if not DIRECT:
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
@@ -123,11 +124,11 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None):
     options = (('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
                ('dual_feasibility_tolerance', DUAL_TOLERANCE),
                ('simplex_iteration_limit', int(iteration_limit)),
-               # An LP optimal when scaled but not unscaled is a failure here (its durations
-               # count as infeasible): HiGHS's unscaled clean-up is not bounded by the
-               # iteration limit (measured: 20 s and 216 iterations on a warm-started LP of
-               # 2619 rows at point junctions, 0.1 s without it).
-               ('simplex_unscaled_solution_strategy', 0))
+               # HiGHS's unscaled clean-up is not bounded by the iteration limit (measured:
+               # 20 s and 216 iterations on a warm-started LP of 2619 rows at point junctions
+               # of `optimal`, 0.1 s without it); the path brake keeps it (without it one
+               # stop of bench/stopping.py took 713 ms instead of 233).
+               ('simplex_unscaled_solution_strategy', 1 if clean_up else 0))
     for name, value in options:
         highs.setOptionValue(name, value)
     start = None if basis is None else basis.on(rows, A.shape[1], lb)

@@ -327,9 +327,10 @@ def _highs(cost, A, lo, hi, lb, ub, rows=None, basis=None):
     """Return (x or None, basis) of min cost x, lo <= A x <= hi, lb <= x <= ub by HiGHS."""
     # Proving infeasibility can take HiGHS a hundred times a feasible solve's iterations;
     # past a generous cap the durations count as infeasible, which only shrinks the trust
-    # region.  A count, not a time: the plan must not depend on the machine's load.
+    # region.  A count, not a time: the plan must not depend on the machine's load.  An LP
+    # optimal only when scaled counts as infeasible too, for the same reason (clean_up).
     return lp_solver.solve(cost, A, lo, hi, lb, ub, ITERATIONS_PER_ROW * A.shape[0] + 1000,
-                           rows, basis)
+                           rows, basis, clean_up=False)
 
 
 #: Simplex iterations allowed per constraint row (a feasible solve takes about 0.3).

@@ -119,6 +119,27 @@ def run_ros2(command, env, cwd=ROOT, timeout=60.0):
     return result.returncode, result.stdout
 
 
+#: Times a `ros2` command that found no node is asked again (1 s apart).
+NOT_FOUND_RETRIES = 5
+
+
+def run_asked_again(command, env, cwd=ROOT, timeout=60.0):
+    """
+    Run a command line as run_ros2 does; ask again while it says `Node not found`.
+
+    The daemon's graph cache can miss a node that is up, also after it listed it (the
+    upstream README's "ask again"; seen in a clean-clone CI run: `ros2 param set` against the
+    node `ros2 node list` had shown, several calls earlier).  Returns the last (status, output).
+    """
+    status, out = run_ros2(command, env, cwd, timeout)
+    for _ in range(NOT_FOUND_RETRIES):
+        if status == 0 or 'Node not found' not in out:
+            break
+        time.sleep(1.0)
+        status, out = run_ros2(command, env, cwd, timeout)
+    return status, out
+
+
 def run_many(commands, env, cwd=ROOT, workers=5, timeout=60.0):
     """Run independent commands concurrently (a few at a time); return their results in order."""
     with concurrent.futures.ThreadPoolExecutor(max_workers=workers) as pool:

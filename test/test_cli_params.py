@@ -25,6 +25,7 @@ import subprocess
 import time
 
 from cli_tools import needs_ros2
+from cli_tools import NOT_FOUND_RETRIES
 from cli_tools import PLANNER
 from cli_tools import ROOT
 from cli_tools import run_ros2
@@ -82,10 +83,6 @@ def env(ros_domain_id):
     finally:
         node.interrupt()
         stop_daemon(env)
-
-
-#: Times a `ros2 param` command that found no node is asked again (1 s apart).
-NOT_FOUND_RETRIES = 5
 
 
 def _param_command(args):

@@ -30,6 +30,7 @@ from cli_tools import needs_ros2
 from cli_tools import PLANNER
 from cli_tools import readme_commands
 from cli_tools import ROOT
+from cli_tools import run_asked_again
 from cli_tools import run_ros2
 from cli_tools import start_node
 from cli_tools import stop_daemon
@@ -145,7 +146,7 @@ def test_readme_lines_against_the_node(ros_domain_id):
                 'the README echo lines never subscribed:\n'
                 + '\n'.join(b.output() for b in started))
         for command in _lines('call'):
-            status, out = run_ros2(command, env)
+            status, out = run_asked_again(command, env)
             check_call(command, status, out)
         for stream in started:
             # echo ends each message it prints with '---'; hz prints an average rate.

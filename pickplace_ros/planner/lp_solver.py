@@ -51,6 +51,8 @@ DUAL_TOLERANCE = 1e-7
 DIRECT = _core is not None
 # HiGHS's MatrixFormat::kRowwise and ObjSense::kMinimize.
 _ROWWISE, _MINIMIZE = 2, 1
+# HiGHS's simplex_strategy values: the dual (serial, its default) and the primal simplex.
+_DUAL, _PRIMAL = 1, 4
 # HiGHS's simplex_dual_edge_weight_strategy values.
 _DEVEX, _STEEPEST_EDGE = 1, 2
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
@@ -70,7 +72,7 @@ class Basis:
         self.n_col = n_col
         self.highs_basis = highs_basis
 
-    def on(self, rows, n_col, lb=None):
+    def on(self, rows, n_col, lb=None, start=None):
         """
         Return a HighsBasis for the rows (sorted ids) and n_col columns, or None (no fit).
 
@@ -78,6 +80,9 @@ class Basis:
         jerk bounds): they start nonbasic at their lower bound lb[j] (at zero
         if free), and the new rows basic, which keeps one basic variable per
         row and, where the old LP's costs were zero, dual feasibility.
+        start: None, or (columns, row ids) of a primal feasible start the
+        caller knows: those new columns basic, those new rows nonbasic at
+        their upper bound instead (as many of each).
         """
         if n_col < self.n_col:
             return None
@@ -86,27 +91,30 @@ class Basis:
         # One basic variable per row: a new row brings its slack and a row that left
         # basic took its own, but one that left at a bound leaves one too many (then
         # start cold).
-        old = self.highs_basis.row_status
+        status = _core.HighsBasisStatus
+        old = np.array(self.highs_basis.row_status, dtype=object)
         pos = np.minimum(np.searchsorted(rows, self.rows), len(rows) - 1)
         kept = rows[pos] == self.rows
-        basic = _core.HighsBasisStatus.kBasic
-        if not kept.all() and any(old[i] != basic for i in np.flatnonzero(~kept).tolist()):
+        if not kept.all() and np.any(old[~kept] != status.kBasic):
             return None
-        row_status = [basic] * len(rows)
-        for i in np.flatnonzero(kept).tolist():
-            row_status[pos[i]] = old[i]
+        row_status = np.full(len(rows), status.kBasic, dtype=object)
+        row_status[pos[kept]] = old[kept]
         col_status = self.highs_basis.col_status
         if n_col > self.n_col:
             lower = np.full(n_col, -np.inf) if lb is None else np.asarray(lb, dtype=float)
-            status = _core.HighsBasisStatus
             col_status = list(col_status) + [status.kLower if np.isfinite(b) else status.kZero
                                              for b in lower[self.n_col:n_col].tolist()]
+            if start is not None:
+                for j in np.asarray(start[0], dtype=int).tolist():
+                    col_status[j] = status.kBasic
+                row_status[np.searchsorted(rows, np.asarray(start[1], dtype=int))] = status.kUpper
         out = _core.HighsBasis()
-        out.col_status, out.row_status, out.valid = col_status, row_status, True
+        out.col_status, out.row_status, out.valid = col_status, row_status.tolist(), True
         return out
 
 
-def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean_up=True):
+def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean_up=True,
+          start=None):
     """
     Return (x (n,) or None, Basis or None): min cost x, lo <= A x <= hi, lb <= x <= ub.
 
@@ -116,6 +124,9 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
     start, with presolve).  x is None unless HiGHS proves optimality within
     iteration_limit simplex iterations.  clean_up=False: an LP optimal only
     when scaled counts as unsolved (HiGHS's unscaled clean-up is skipped).
+    start: None, or a primal feasible start of the columns and rows A has
+    past the basis's (see :meth:`Basis.on`): then the primal simplex runs
+    from it, and if that fails the dual one from the plain basis.
     """
     if not DIRECT:
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
@@ -131,12 +142,15 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
                ('simplex_unscaled_solution_strategy', 1 if clean_up else 0))
     for name, value in options:
         highs.setOptionValue(name, value)
-    start = None if basis is None else basis.on(rows, A.shape[1], lb)
+    first = None if basis is None else basis.on(rows, A.shape[1], lb, start)
+    primal = first is not None and start is not None and A.shape[1] > basis.n_col
     # Presolve would discard a starting basis (from scratch it halves the time); Devex
     # starts from unit weights where steepest edge would first compute its own.
-    highs.setOptionValue('presolve', 'on' if start is None else 'off')
+    highs.setOptionValue('presolve', 'on' if first is None else 'off')
     highs.setOptionValue('simplex_dual_edge_weight_strategy',
-                         _STEEPEST_EDGE if start is None else _DEVEX)
+                         _STEEPEST_EDGE if first is None else _DEVEX)
+    if primal:
+        highs.setOptionValue('simplex_strategy', _PRIMAL)
     A = sparse.csr_array(A)
     inf = _core.kHighsInf
     highs.passModel(A.shape[1], A.shape[0], A.nnz, _ROWWISE, _MINIMIZE, 0.0,
@@ -144,12 +158,22 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
                     np.maximum(lo, -inf), np.minimum(hi, inf), A.indptr.astype(np.int32),
                     A.indices.astype(np.int32), A.data.astype(float),
                     np.zeros(A.shape[1], dtype=np.int32))
-    if start is not None and highs.setBasis(start) != _core.HighsStatus.kOk:
+    if first is not None and highs.setBasis(first) != _core.HighsStatus.kOk:
         highs.setOptionValue('presolve', 'on')
         highs.setOptionValue('simplex_dual_edge_weight_strategy', _STEEPEST_EDGE)
+        highs.setOptionValue('simplex_strategy', _DUAL)
+        primal = False
     highs.run()
     COUNTS['lps'] += 1
     COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
+    if primal and highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
+        # The primal start did not get there (HiGHS left it unknown): the dual simplex
+        # from the plain basis, as without a start.
+        highs.setOptionValue('simplex_strategy', _DUAL)
+        highs.setBasis(basis.on(rows, A.shape[1], lb))
+        highs.run()
+        COUNTS['lps'] += 1
+        COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
     if highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
         return None, None
     return (np.array(highs.getSolution().col_value),

@@ -55,6 +55,8 @@ _ROWWISE, _MINIMIZE = 2, 1
 _DUAL, _PRIMAL = 1, 4
 # HiGHS's simplex_dual_edge_weight_strategy values.
 _DEVEX, _STEEPEST_EDGE = 1, 2
+#: Primal simplex iterations allowed per appended column from a caller's start (see solve).
+PRIMAL_PER_COLUMN = 5
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
 COUNTS = {'lps': 0, 'iterations': 0}
 
@@ -150,7 +152,13 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
     highs.setOptionValue('simplex_dual_edge_weight_strategy',
                          _STEEPEST_EDGE if first is None else _DEVEX)
     if primal:
+        # A feasible smooth LP takes the primal simplex 0.3-3.5 iterations per new
+        # column from the start, an infeasible one (a back-off that fails) thousands in
+        # its phase 1 where the dual simplex proves it in tens: past PRIMAL_PER_COLUMN
+        # the dual one takes over.
         highs.setOptionValue('simplex_strategy', _PRIMAL)
+        highs.setOptionValue('simplex_iteration_limit', min(
+            int(iteration_limit), PRIMAL_PER_COLUMN * (A.shape[1] - basis.n_col) + 50))
     A = sparse.csr_array(A)
     inf = _core.kHighsInf
     highs.passModel(A.shape[1], A.shape[0], A.nnz, _ROWWISE, _MINIMIZE, 0.0,
@@ -170,6 +178,7 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
         # The primal start did not get there (HiGHS left it unknown): the dual simplex
         # from the plain basis, as without a start.
         highs.setOptionValue('simplex_strategy', _DUAL)
+        highs.setOptionValue('simplex_iteration_limit', int(iteration_limit))
         highs.setBasis(basis.on(rows, A.shape[1], lb))
         highs.run()
         COUNTS['lps'] += 1

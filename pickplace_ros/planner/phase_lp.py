@@ -188,6 +188,7 @@ class ChainLP:
         self._working = None        # the working set (lazy rows kept), None: all of them
         self._basis = None          # the last optimal basis (lp_solver.Basis), a warm start
         self._x = None              # the last solution (n_var,), the smooth solve's start
+        self._primal = True         # whether the smooth solve starts primal (until one fails)
 
     def _rows(self, h, x_bar=None, h_poly=None):
         """Return (A csr, lo, hi) of all rows at durations h (linearised with x_bar)."""
@@ -281,12 +282,16 @@ class ChainLP:
             lb = np.concatenate([lb, np.zeros(n)])
             ub = np.concatenate([ub, np.full(n, np.inf)])
             cost = np.concatenate([cost, h[self._dynamic.group]])
-            if self._x is not None and len(self._x) >= self.n_var:
+            if self._primal and self._x is not None:
                 # From the last solution: t = |u| basic, the row of u's sign at its bound
                 # (measured: 3-5 times fewer simplex iterations than t nonbasic at zero).
+                # Where one such start failed (the durations were infeasible: the primal
+                # simplex is slow to prove it), the window's next ones start dual.
                 first = A.shape[0] - 2 * n
                 start = (t, first + np.arange(n) + n * (self._x[u] < 0.0))
         x = self._solve(cost, A, lo, hi, lb, ub, start)
+        if start is not None and x is None:
+            self._primal = False
         return None if x is None else x[:self.n_var]
 
     def solve_step(self, h, x, rho):

@@ -309,6 +309,36 @@ def test_warm_start_gives_the_cold_answer(monkeypatch):
     assert counts['warm'] <= 0.5 * counts['cold'], counts
 
 
+def test_smooth_solve_from_the_primal_start_finds_the_dual_answer(monkeypatch):
+    """
+    The smooth solve started at t = |u| by the primal simplex finds the dual one's answer.
+
+    The zig-zag's last durations are solved plain (the start: its jerks and
+    basis), then smooth twice from that same state: from the primal start
+    (t = |u| basic, the row of u's sign at its bound) and, as before it, by
+    the dual simplex with t nonbasic at zero.  Both hold every row and reach
+    the same least L1 jerk; the primal start takes fewer simplex iterations
+    (a count, not a time).
+    """
+    lp, h = _zigzag_lps(monkeypatch)
+    assert lp.solve_fixed(h) is not None
+    state = (lp._basis, lp._x, lp._working.copy())
+    counts, answers = {}, {}
+    for how in ('primal', 'dual'):
+        lp._basis, lp._x, lp._working = state[0], state[1], state[2].copy()
+        lp._primal = how == 'primal'
+        before = dict(lp_solver.COUNTS)
+        answers[how] = lp.solve_fixed(h, smooth=True)
+        counts[how] = lp_solver.COUNTS['iterations'] - before['iterations']
+        assert answers[how] is not None and lp.holds(h, answers[how]), how
+        assert lp_solver.COUNTS['lps'] - before['lps'] == 1, how     # no dual fallback run
+    jerk = lp._dynamic.jerk
+    weights = h[lp._dynamic.group]
+    l1 = {how: float(weights @ np.abs(x[jerk])) for how, x in answers.items()}
+    assert l1['primal'] == pytest.approx(l1['dual'], rel=1e-7)
+    assert counts['primal'] < counts['dual'], counts
+
+
 def test_basis_carries_over_to_more_rows():
     """A basis on rows {0, 2} starts an LP on rows {0, 1, 2} (the new row basic), not on {0}."""
     cost = np.array([1.0, 1.0])

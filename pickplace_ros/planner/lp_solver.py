@@ -28,8 +28,14 @@ A :class:`Basis` names its rows (ids of the caller's global row list), so a
 basis found on one working set starts an LP on a larger one: rows in both
 keep their status, a new row starts basic (its slack).  From a given basis
 the dual simplex prices by Devex (steepest edge would first compute its
-weights, a solve per row: most of a warm LP's time).  The iteration cap is
-a count, never a time, so a result does not depend on the machine's load.
+weights, a solve per row: most of a warm LP's time).  Where the caller
+knows a primal feasible start for the columns and rows it appended (the
+smooth solve's |u| bounds, :meth:`.phase_lp.ChainLP.solve_fixed`), the
+primal simplex runs from it (measured on bench/optimal_speed.py's 100
+waypoints: 2,058 iterations for the 40 smooth solves instead of 7,704),
+the dual one from the plain basis if it does not finish.  The iteration
+caps are counts, never times, so a result does not depend on the
+machine's load.
 """
 
 import warnings
@@ -57,22 +63,31 @@ _DUAL, _PRIMAL = 1, 4
 _DEVEX, _STEEPEST_EDGE = 1, 2
 #: Primal simplex iterations allowed per appended column from a caller's start (see solve).
 PRIMAL_PER_COLUMN = 5
+# HighsBasisStatus by its code, and the codes used.
+_STATUS = (np.array([_core.HighsBasisStatus(i) for i in range(5)], dtype=object)
+           if _core is not None else None)
+_LOWER, _BASIC, _UPPER, _ZERO = 0, 1, 2, 3
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
 COUNTS = {'lps': 0, 'iterations': 0}
 
 
 class Basis:
     """
-    A simplex basis with named rows: rows (r,) ids, n_col, and HiGHS's own HighsBasis.
+    A simplex basis with named rows: rows (r,) ids, n_col, HiGHS's own HighsBasis, statuses.
 
     Kept as HiGHS's object: handing it back unchanged (the same rows) costs
-    nothing, converting its statuses to Python a millisecond.
+    nothing.  Reading its statuses in Python costs a millisecond (pybind
+    makes an object per entry, a third of a warm LP's time around HiGHS's
+    run, measured), so they are kept too, as codes from numpy arrays
+    (:func:`_statuses`): status (col (n_col,), row (r,)) int8 codes of
+    HighsBasisStatus.
     """
 
-    def __init__(self, rows, n_col, highs_basis):
+    def __init__(self, rows, n_col, highs_basis, status):
         self.rows = np.asarray(rows, dtype=int)
         self.n_col = n_col
         self.highs_basis = highs_basis
+        self.status = status
 
     def on(self, rows, n_col, lb=None, start=None):
         """
@@ -93,26 +108,50 @@ class Basis:
         # One basic variable per row: a new row brings its slack and a row that left
         # basic took its own, but one that left at a bound leaves one too many (then
         # start cold).
-        status = _core.HighsBasisStatus
-        old = np.array(self.highs_basis.row_status, dtype=object)
+        old_col, old_row = self.status
         pos = np.minimum(np.searchsorted(rows, self.rows), len(rows) - 1)
         kept = rows[pos] == self.rows
-        if not kept.all() and np.any(old[~kept] != status.kBasic):
+        if not kept.all() and np.any(old_row[~kept] != _BASIC):
             return None
-        row_status = np.full(len(rows), status.kBasic, dtype=object)
-        row_status[pos[kept]] = old[kept]
-        col_status = self.highs_basis.col_status
+        row_status = np.full(len(rows), _BASIC, dtype=np.int8)
+        row_status[pos[kept]] = old_row[kept]
+        col_status = old_col
         if n_col > self.n_col:
             lower = np.full(n_col, -np.inf) if lb is None else np.asarray(lb, dtype=float)
-            col_status = list(col_status) + [status.kLower if np.isfinite(b) else status.kZero
-                                             for b in lower[self.n_col:n_col].tolist()]
+            col_status = np.concatenate([old_col, np.where(
+                np.isfinite(lower[self.n_col:n_col]), _LOWER, _ZERO).astype(np.int8)])
             if start is not None:
-                for j in np.asarray(start[0], dtype=int).tolist():
-                    col_status[j] = status.kBasic
-                row_status[np.searchsorted(rows, np.asarray(start[1], dtype=int))] = status.kUpper
+                col_status[np.asarray(start[0], dtype=int)] = _BASIC
+                row_status[np.searchsorted(rows, np.asarray(start[1], dtype=int))] = _UPPER
         out = _core.HighsBasis()
-        out.col_status, out.row_status, out.valid = col_status, row_status.tolist(), True
+        out.col_status = _STATUS[col_status].tolist()
+        out.row_status = _STATUS[row_status].tolist()
+        out.valid = True
         return out
+
+
+def _statuses(highs, solution, x, lb, ub, lo, hi):
+    """
+    Return the (col, row) int8 status codes of HiGHS's optimal basis, from numpy arrays.
+
+    The basic variables come from HiGHS's list of them; a nonbasic one is
+    at its nearer bound (kLower, kUpper; kZero if free) and, fixed, at
+    kUpper where its dual says so (a column's < 0, a row's > 0), as HiGHS
+    reports it (checked entry by entry against getBasis on the bench suite).
+    """
+    _, basic = highs.getBasicVariables()
+    out = []
+    for value, low, high, dual in ((x, lb, ub, np.array(solution.col_dual)),
+                                   (np.array(solution.row_value), lo, hi,
+                                    -np.array(solution.row_dual))):
+        code = np.where(np.abs(value - low) <= np.abs(value - high), _LOWER, _UPPER)
+        code[(low == high) & (dual < 0.0)] = _UPPER
+        code[(low == high) & (dual >= 0.0)] = _LOWER
+        code[np.isinf(low) & np.isinf(high)] = _ZERO
+        out.append(code.astype(np.int8))
+    out[0][basic[basic >= 0]] = _BASIC
+    out[1][-1 - basic[basic < 0]] = _BASIC
+    return tuple(out)
 
 
 def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean_up=True,
@@ -185,8 +224,11 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
         COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
     if highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
         return None, None
-    return (np.array(highs.getSolution().col_value),
-            Basis(rows, A.shape[1], highs.getBasis()))
+    solution = highs.getSolution()
+    x = np.array(solution.col_value)
+    status = _statuses(highs, solution, x, np.maximum(lb, -inf), np.minimum(ub, inf),
+                       np.maximum(lo, -inf), np.minimum(hi, inf))
+    return x, Basis(rows, A.shape[1], highs.getBasis(), status)
 
 
 def _milp(cost, A, lo, hi, lb, ub, iteration_limit):

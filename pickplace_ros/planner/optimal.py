@@ -90,9 +90,16 @@ local optimum.  Planning takes about ten LPs per window, each started
 from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
 a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
-(``bench/optimal_speed.py`` measures it; on 10 and 100 waypoints 45 and
-40 % of it is HiGHS's simplex, 20-25 % handing each LP and its starting
-basis to HiGHS, 10-15 % building and checking the rows).
+(``bench/optimal_speed.py`` measures it).  Where the time goes, on its 100
+waypoints (41 sections split where fast cruises, each one window; 535 LPs
+of 440 rows on average, 33 simplex iterations each): about 60 % in
+:func:`.lp_solver.solve` (HiGHS's run, and about 1.5 ms per LP around
+it: the HiGHS object, the model, mapping the basis's statuses), 9 %
+assembling the rows, 8 % building the windows' LPs, 8 % the working-set
+checks, 10 % the fast plan's states and the final motion and checks.
+An LP of a few tens of iterations costs about 3 ms in all, so the
+count of LPs (about 13 per window: the seed, 7 unchecked steps, their
+working-set re-solves, the smooth check) sets the time.
 """
 
 import copy

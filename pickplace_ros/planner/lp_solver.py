@@ -38,6 +38,7 @@ caps are counts, never times, so a result does not depend on the
 machine's load.
 """
 
+import threading
 import warnings
 
 import numpy as np
@@ -67,6 +68,8 @@ PRIMAL_PER_COLUMN = 5
 _STATUS = (np.array([_core.HighsBasisStatus(i) for i in range(5)], dtype=object)
            if _core is not None else None)
 _LOWER, _BASIC, _UPPER, _ZERO = 0, 1, 2, 3
+# Per thread, its HiGHS object (_highs_object).
+_LOCAL = threading.local()
 #: LPs solved and simplex iterations taken by the direct binding (for benchmarks).
 COUNTS = {'lps': 0, 'iterations': 0}
 
@@ -172,8 +175,8 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
     if not DIRECT:
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
     rows = np.arange(A.shape[0]) if rows is None else np.asarray(rows, dtype=int)
-    highs = _core._Highs()
-    options = (('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
+    highs = _highs_object()
+    options = (('simplex_strategy', _DUAL), ('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
                ('dual_feasibility_tolerance', DUAL_TOLERANCE),
                ('simplex_iteration_limit', int(iteration_limit)),
                # HiGHS's unscaled clean-up is not bounded by the iteration limit (measured:
@@ -229,6 +232,21 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
     status = _statuses(highs, solution, x, np.maximum(lb, -inf), np.minimum(ub, inf),
                        np.maximum(lo, -inf), np.minimum(hi, inf))
     return x, Basis(rows, A.shape[1], highs.getBasis(), status)
+
+
+def _highs_object():
+    """
+    Return this thread's HiGHS object (every option that solve uses is set again per LP).
+
+    Making one costs 0.4 ms, an eighth of a warm LP (measured); passModel
+    replaces the model and its basis, and the plans are bit-identical to
+    those with a new object per LP (the bench suite).  One per thread: the
+    node may plan in several.
+    """
+    highs = getattr(_LOCAL, 'highs', None)
+    if highs is None:
+        highs = _LOCAL.highs = _core._Highs()
+    return highs
 
 
 def _milp(cost, A, lo, hi, lb, ub, iteration_limit):

@@ -21,9 +21,10 @@ is done before the stream gets there (else the publisher holds the stream
 from that instant until it is: a gap, then a burst), and no further (every
 second of lead is a second more of the plan before braking starts).
 StopLead keeps the wall time of the node's last WINDOW stops, from the
-freeze to the tail handed over, and leads by their PERCENTILE percentile
-times FACTOR plus MARGIN, at most LEAD_MAX s; urgent() runs the
-computation ahead of the machine's other work, which keeps the lead short.
+freeze to the tail handed over, and leads by the costliest of them but
+OUTLIERS (of 100: their 99th percentile by rank) times FACTOR plus MARGIN,
+at most LEAD_MAX s; urgent() runs the computation ahead of the machine's
+other work, which keeps the lead short.
 """
 
 from collections import deque
@@ -31,13 +32,15 @@ import contextlib
 import os
 import threading
 
-import numpy as np
-
 #: Stops remembered: the lead follows the machine's load over the last ones.
 WINDOW = 100
-#: The percentile of their cost led by, and its factor and margin (s): room for a stop
-#: costlier than the ones seen, and for the freeze's and the tail's round trips.
-PERCENTILE = 99.0
+#: The costliest stops of the window not led for: one stop far above the others (0.77 s
+#: among 0.05-0.2 s) set an interpolated 99th percentile to ~0.98 s, and every one of the
+#: next WINDOW stops then braked up to a second later than needed.  A stop that runs over
+#: its lead holds the stream and says so; it takes OUTLIERS + 1 such stops to set the lead.
+OUTLIERS = 1
+#: The factor and margin (s) of the cost led by: room for a stop costlier than the ones
+#: seen, and for the freeze's and the tail's round trips.
 FACTOR = 1.25
 MARGIN = 0.02
 #: The longest lead, s: a stop slower than that holds the stream rather than run on.
@@ -67,9 +70,10 @@ class StopLead:
         self._costs.append(float(seconds))
 
     def cost(self):
-        """Return the stop cost led for, s: the percentile of the last ones (or the prior)."""
-        measured = float(np.percentile(self._costs, PERCENTILE)) if self._costs else 0.0
-        return measured if len(self._costs) >= MEASURED_FIRST else max(measured, PRIOR_COST)
+        """Return the stop cost led for, s: the last ones' costliest but OUTLIERS (or the prior)."""
+        ranked = sorted(self._costs)
+        measured = ranked[max(len(ranked) - 1 - OUTLIERS, 0)] if ranked else 0.0
+        return measured if len(ranked) >= MEASURED_FIRST else max(measured, PRIOR_COST)
 
     def seconds(self):
         """Return the lead of the next stop, s: FACTOR * cost + MARGIN, at most LEAD_MAX."""

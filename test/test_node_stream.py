@@ -348,7 +348,7 @@ def test_paced_stream_freezes_only_before_its_end():
 
 
 def test_stop_lead_follows_the_measured_costs():
-    """The lead: the prior until five stops are measured, then their p99, bounded."""
+    """The lead: the prior until five stops are measured, then their p99 by rank, bounded."""
     lead = StopLead(window=100)
     assert lead.seconds() == pytest.approx(1.25 * PRIOR_COST + MARGIN)
     for _ in range(4):
@@ -357,8 +357,16 @@ def test_stop_lead_follows_the_measured_costs():
     lead.record(0.01)
     assert lead.cost() == pytest.approx(0.01)
     assert lead.seconds() == pytest.approx(1.25 * 0.01 + MARGIN)
-    lead.record(0.4)  # one slow stop among six: the p99 follows it
-    assert 0.3 < lead.cost() < 0.4
+    # One slow stop does not set the lead of the next ones (on 69933de, an interpolated p99,
+    # 0.77 s among 95 stops of 0.05-0.2 s led the next 100 by ~1 s); a second one does.
+    lead.record(0.77)
+    assert lead.cost() == pytest.approx(0.01)
+    for cost in np.linspace(0.05, 0.2, 94):
+        lead.record(cost)
+    assert lead.cost() == pytest.approx(0.2)
+    lead.record(0.4)
+    assert lead.cost() == pytest.approx(0.4)
+    lead.record(5.0)
     lead.record(5.0)
     assert lead.seconds() == LEAD_MAX
     for _ in range(100):  # the window forgets them

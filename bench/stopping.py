@@ -26,6 +26,8 @@ Stop-quality figures (not a test): python bench/stopping.py.
    deviation, the braking time now / then, and the CPU time per stop (both
    timed draw by draw in one process).  ``python bench/stopping.py [N
    [REVISION]]`` (N draws, default 200).
+3. The stops of LATER_STOPS (a draw asked a lead later, as the node asks
+   it), now and at the revision: their CPU time (regression figures).
 The fixed-path optimum from the same state: ``bench/stop_nlp.py``.
 """
 
@@ -141,6 +143,27 @@ def timed_stop(traj, t_stop):
     return stop, time.process_time() - start
 
 
+#: (seed, s after its instant) of node-stop draws that were slow a lead later: draw 51 at
+#: t_stop + 0.15 s took 61 s of CPU on b80b438 (warm LPs crawling for 20,000 iterations),
+#: 0.77 s on 69933de (two of them capped at 150 iterations).
+LATER_STOPS = ((51, 0.15),)
+
+
+def later_stop_figures(base, revision):
+    """Print the CPU time of the LATER_STOPS, now and with base (the revision's planner)."""
+    print(f'stops asked later (seed, s after its instant): CPU now / at {revision}')
+    for seed, later in LATER_STOPS:
+        seconds, rests = [], []
+        for planner in (None, base):
+            _, traj, t_stop = node_plan(seed, planner)
+            asked = min(t_stop + later, traj.duration)
+            stop, cpu = timed_stop(traj, asked)
+            seconds.append(cpu)
+            rests.append(f'{stop.method} {stop.rest_time - asked:.5f} s')
+        print(f'  {seed} +{later:g} s: {seconds[0] * 1e3:.0f} ms / {seconds[1] * 1e3:.0f} ms '
+              f'(braking {rests[0]} / {rests[1]})')
+
+
 def node_stop_figures(seeds=range(200), revision='main'):
     """
     Print, over test_node_stops' seeded stops, methods, deviation, times and CPU.
@@ -180,6 +203,7 @@ def node_stop_figures(seeds=range(200), revision='main'):
     print(f'  braking time now / {revision}: median {np.median(ratio):.3f}, '
           f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
     print(f'  method changed: {", ".join(changed) or "none"}')
+    later_stop_figures(base, revision)
 
 
 if __name__ == '__main__':

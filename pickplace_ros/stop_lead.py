@@ -70,7 +70,7 @@ class StopLead:
         self._costs.append(float(seconds))
 
     def cost(self):
-        """Return the stop cost led for, s: the last ones' costliest but OUTLIERS (or the prior)."""
+        """Return the stop cost led for, s: the costliest measured but OUTLIERS (or the prior)."""
         ranked = sorted(self._costs)
         measured = ranked[max(len(ranked) - 1 - OUTLIERS, 0)] if ranked else 0.0
         return measured if len(ranked) >= MEASURED_FIRST else max(measured, PRIOR_COST)

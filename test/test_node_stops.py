@@ -69,6 +69,10 @@ PLAN_TIMEOUT = 60.0
 #: The random stops allow SCHEDULING_MISSES gaps too long where a stop acts (see
 #: streamcheck.check_publication_gaps): 1 + 1 in 50 stops.
 SCHEDULING_MISSES = (1, 50)
+#: The random stops' summary names their SLOWEST stop computations (and their seeds).
+SLOWEST = 5
+#: ... and their lead over time: min/median/max per LEAD_BLOCK stops in turn.
+LEAD_BLOCK = 50
 
 
 def unit(rng):
@@ -284,6 +288,8 @@ def random_stop(client, recorder, limits, seed, tally):
     tally['worst gap'] = max(tally.get('worst gap', 0.0), answer.gap)
     tally.setdefault('misses', []).extend(answer.misses)
     tally.setdefault('leads', []).append(answer.lead)
+    if answer.took is not None:
+        tally.setdefault('costs', []).append((answer.took, seed, answer.method))
     tally['ratios'] = np.maximum(tally.get('ratios', np.zeros(3)), limit_ratios(rec, limits))
 
 
@@ -300,12 +306,19 @@ def run_random_stops(client, recorder, limits, seeds):
         random_stop(client, recorder, limits, seed, tally)
     assert tally['kinds'] == {'helix', 'zigzag', 'poses'}
     leads = np.array(tally.get('leads', [np.nan]))
+    slowest = sorted(tally.get('costs', []), reverse=True)[:SLOWEST]
     methods = ', '.join(f'{count} {name}' for name, count in sorted(tally['methods'].items()))
     report(f'{len(seeds)} random stops (seeds {seeds[0]}..{seeds[-1]}) at {RATE:g} Hz: '
            f'{methods}; worst reported deviation {tally.get("worst deviation", 0.0):.3g} m; '
            'worst |v|, |a|, |da/dt| / limit '
            + ', '.join(f'{r:.6f}' for r in tally.get('ratios', np.zeros(3)))
-           + f'; lead {np.nanmin(leads):.3f}..{np.nanmax(leads):.3f} s, '
+           + f'; lead min {np.nanmin(leads):.3f}, median {np.nanmedian(leads):.3f}, max '
+           f'{np.nanmax(leads):.3f} s (per {LEAD_BLOCK} stops in turn: '
+           + ', '.join(f'{np.min(block):.3f}/{np.median(block):.3f}/{np.max(block):.3f}'
+                       for block in np.array_split(leads, max(1, -(-leads.size // LEAD_BLOCK))))
+           + '); slowest stop computations (wall time, seed, method): '
+           + ', '.join(f'{took:.3f} s ({seed}, {method})' for took, seed, method in slowest)
+           + '; '
            f'{tally.get("held", 0)} held the stream, worst publication gap around a stop '
            f'{tally.get("worst gap", 0.0) * 1e3:.2f} ms ({tally.get("worst gap", 0.0) * RATE:.2f}'
            f' periods), {len(tally.get("misses", []))} too long where a stop acts; '

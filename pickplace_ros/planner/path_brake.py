@@ -110,13 +110,14 @@ HERMITE_NEWTON = 8
 #: the machine's load); a cold LP here takes a few hundred, a warm one tens.
 SIMPLEX_LIMIT = 20000
 #: Iterations a warm linearisation may take (median 4, 99 % at most 36 over the 200 node-stop
-#: draws, at their instant and 0.15 s later); past it the LP is solved again from scratch,
-#: and so is every later LP of the same horizon.  From its warm basis a linearisation of
-#: node-stop draw 51 (at t_stop + 0.15 s) crawls: HiGHS's dual simplex, far from primal
-#: feasible once the jerk rows' caps move (up to 1000 J at b_bar = B_FLOOR), rebuilds again
-#: and again ('possibly dual unbounded'), 2.5-4 ms an iteration, 20,000 in over a minute;
-#: cold the same LP takes 120 iterations, 7 ms.  At 150 (69933de) two such warm LPs made that
-#: stop 0.77 s of CPU, at 30 and cold after the first about 0.1 s.
+#: draws, at their instant and 0.15 s later); past it the LP is solved again from scratch.
+#: From its warm basis a linearisation of node-stop draw 51 (at t_stop + 0.15 s) crawls:
+#: HiGHS's dual simplex, far from primal feasible once the jerk rows' caps move (up to
+#: 1000 J at b_bar = B_FLOOR), rebuilds again and again ('possibly dual unbounded'),
+#: 2.5-4 ms an iteration, 20,000 in over a minute; cold the same LP takes 120 iterations,
+#: 7 ms.  At 150 (69933de) two such warm LPs made that stop 0.77 s of CPU, at 30 0.12-0.17 s.
+#: (Solving the rest of a margin cold after a failed warm LP cut it to 0.1 s, but made 187
+#: and 135, whose warm LPs fail quickly, slower; a higher B_FLOOR moved the crawl elsewhere.)
 WARM_SIMPLEX_LIMIT = 30
 #: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
 FOLLOW_PRECISION = 1e-5
@@ -401,7 +402,7 @@ class PathBrakeLP:
         dynamics and acceleration rows), speed (b at the check points),
         jerk_w and wb (the jerk rows' and b's weights), vcap (Q,), lb, ub,
         cost; basis: the first LP's last basis (a warm start for the next
-        margin: only bounds differ); warm: False once a warm start failed.
+        margin: only bounds differ).
         """
         if self._parts is not None:
             return self._parts
@@ -435,7 +436,7 @@ class PathBrakeLP:
             'cols': (col_b, col_d, col_c), 'block': block, 'vcap': vcap, 'jerk_w': jerk_w,
             'wb': wb, 'head': [_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)],
             'speed': block.rows(wb[:, None, :], per_axis=False), 'lb': lb, 'ub': ub,
-            'cost': cost, 'plain': None, 'basis': {}, 'warm': True}
+            'cost': cost, 'plain': None, 'basis': {}}
         return self._parts
 
     def solve(self, factor=1.0, tangent=False):
@@ -479,10 +480,8 @@ class PathBrakeLP:
             # Each linearisation starts from the last one's basis (the same rows).
             args = (parts['cost'], A, lo, hi, parts['lb'], ub)
             solved = None
-            if basis is not None and parts['warm']:
+            if basis is not None:
                 solved, basis = lp_solver.solve(*args, WARM_SIMPLEX_LIMIT, basis=basis)
-                # A warm start that crawled here once is likely to again: cold from now on.
-                parts['warm'] = solved is not None
             if solved is None:
                 solved, basis = lp_solver.solve(*args, SIMPLEX_LIMIT)
             if solved is None:

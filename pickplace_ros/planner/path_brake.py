@@ -308,42 +308,98 @@ class _JerkRows:
     """
     The jerk rows of one linearisation at b_bar (Q,): s |row| <= J as linear rows.
 
-    row = x''' b + 3 x'' b_s / 2 + x' b_ss / 2, weights (Q, D, 3) on the
-    point's (b_k, d_k, c_k); wb (Q, 3) those of b; jmax (D,) the jerk
-    limits (times the factor); keep (Q, D) the plan's own share of the
-    margin.  Plain: |row| <= J / sqrt(b_bar), a sufficient condition with
-    b <= b_bar (s <= sqrt(b_bar)).  Tangent: 1 / sqrt(b) is convex, so its
-    tangent at b_bar, (3 - b / b_bar) / (2 sqrt(b_bar)), lies below it for
-    every b > 0, and |row| + J b / (2 b_bar^1.5) <= 3 J / (2 sqrt(b_bar))
-    (two one-sided rows) implies s |row| <= J.  It equals the plain rows at
-    b = b_bar and is wider below: the room a braking start needs where an
-    axis runs at its jerk limit all the time (node-stop draw 187).  cache:
-    a dict that keeps the plain rows from one margin to the next.
+    row = x''' b + 3 x'' b_s / 2 + x' b_ss / 2, static's jerk_w (Q, D, 3)
+    on the point's (b_k, d_k, c_k) (static: the LP's _StaticParts); jmax
+    (D,) the jerk limits (times the factor); keep (Q, D) the plan's own
+    share of the margin.  Plain: |row| <= J / sqrt(b_bar), a sufficient
+    condition with b <= b_bar (s <= sqrt(b_bar)).  Tangent: 1 / sqrt(b) is
+    convex, so its tangent at b_bar, (3 - b / b_bar) / (2 sqrt(b_bar)),
+    lies below it for every b > 0, and |row| + J b / (2 b_bar^1.5) <= 3 J
+    / (2 sqrt(b_bar)) (two one-sided rows) implies s |row| <= J.  It
+    equals the plain rows at b = b_bar and is wider below: the room a
+    braking start needs where an axis runs at its jerk limit all the time
+    (node-stop draw 187).
     """
 
-    def __init__(self, block, weights, wb, jmax, keep, tangent, cache):
-        self.block = block
-        self.weights = weights
-        self.wb = wb
+    def __init__(self, static, jmax, keep, tangent):
+        self.static = static
         self.jmax = np.asarray(jmax, dtype=float)
-        self.keep = keep.ravel()[block.kept]
+        self.keep = keep.ravel()[static.block.kept]
         self.tangent = tangent
-        # The plain rows depend on the weights only: built once per LP (cache['plain']).
-        if not tangent and cache.get('plain') is None:
-            cache['plain'] = block.rows(weights)
-        self.plain = cache.get('plain')
 
     def at(self, b_bar):
         """Return (rows (R, n_var), lo (R,), hi (R,)) of the linearisation at b_bar (Q,)."""
+        static = self.static
+        kept = static.block.kept
         root = np.sqrt(np.maximum(b_bar, B_FLOOR))[:, None]
         if not self.tangent:
-            cap = (self.jmax[None, :] / root).ravel()[self.block.kept] + self.keep
-            return self.plain, -cap, cap
-        cap = (1.5 * self.jmax[None, :] / root).ravel()[self.block.kept] + self.keep
-        slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * self.wb[:, None, :]
-        rows = sparse.vstack([self.block.rows(self.weights + slope),
-                              self.block.rows(slope - self.weights)], format='csr')
+            cap = (self.jmax[None, :] / root).ravel()[kept] + self.keep
+            return static.plain_jerk_rows(), -cap, cap
+        cap = (1.5 * self.jmax[None, :] / root).ravel()[kept] + self.keep
+        slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * static.wb[:, None, :]
+        rows = sparse.vstack([static.block.rows(static.jerk_w + slope),
+                              static.block.rows(slope - static.jerk_w)], format='csr')
         return rows, np.full(2 * cap.size, -np.inf), np.concatenate([cap, cap])
+
+
+def _point_weights(fh):
+    """Return (wb, wd, wc) (Q, 3): b, b_s, b_ss from (b_k, d_k, c_k) at fh (Q,) s into k."""
+    zero, one = np.zeros_like(fh), np.ones_like(fh)
+    return (np.stack([one, fh, 0.5 * fh * fh], axis=1), np.stack([zero, one, fh], axis=1),
+            np.stack([zero, zero, one], axis=1))
+
+
+class _StaticParts:
+    """
+    The parts of a PathBrakeLP's LPs that no margin or linearisation changes (built once).
+
+    cols: the columns of b, d ((N + 1,) each) and c ((N,)); block: the
+    _RowBlock of the check points; head: the dynamics and acceleration
+    rows; speed: the rows of b at the check points; jerk_w (Q, D, 3) and
+    wb (Q, 3): the jerk rows' and b's weights; vcap (Q,): b's bound by the
+    velocity limits; lb, ub, cost (n_var,); basis: per jerk-row kind
+    (tangent or not) the first LP's last basis, a warm start for the next
+    margin (only bounds differ).
+    """
+
+    def __init__(self, lp):
+        n = lp.n
+        col_b = np.arange(n + 1)
+        col_d = n + 1 + np.arange(n + 1)
+        col_c = 2 * n + 2 + np.arange(n)
+        n_var = 3 * n + 2
+        self.cols = (col_b, col_d, col_c)
+        point_cols = np.stack([col_b[lp.k], col_d[lp.k], col_c[lp.k]], axis=1)   # (Q, 3)
+        wb, wd, wc = _point_weights(lp.f * lp.h[lp.k])
+        xv, xa, xj = lp.rates
+        with np.errstate(divide='ignore'):
+            self.vcap = np.min(np.where(xv != 0.0, (lp.vmax / np.abs(xv)) ** 2, np.inf), axis=1)
+        # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
+        used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
+        self.block = _RowBlock(point_cols, np.tile(used, xv.shape[0]), n_var)
+        # Per (point, axis) rows: acceleration, then jerk; per point the speed b.
+        acc_w = xa[:, :, None] * wb[:, None, :] + 0.5 * xv[:, :, None] * wd[:, None, :]
+        self.jerk_w = (xj[:, :, None] * wb[:, None, :] + 1.5 * xa[:, :, None] * wd[:, None, :]
+                       + 0.5 * xv[:, :, None] * wc[:, None, :])
+        self.wb = wb
+        self.head = [_dynamics(lp.h, col_b, col_d, col_c, n_var), self.block.rows(acc_w)]
+        self.speed = self.block.rows(wb[:, None, :], per_axis=False)
+        self.lb = np.full(n_var, -np.inf)
+        self.ub = np.full(n_var, np.inf)
+        self.lb[col_b], self.ub[col_b] = 0.0, 1.0
+        # At rest by the horizon; at t_stop the plan's own state (b = 1, b_s = 0).
+        for col, value in ((col_b[0], 1.0), (col_d[0], 0.0), (col_b[-1], 0.0), (col_d[-1], 0.0)):
+            self.lb[col] = self.ub[col] = value
+        self.cost = np.zeros(n_var)
+        self.cost[col_b] = np.concatenate(([0.0], lp.h)) + np.concatenate((lp.h, [0.0]))
+        self.basis = {}
+        self._plain = None
+
+    def plain_jerk_rows(self):
+        """Return the plain jerk rows: they depend on the weights only (built once, kept)."""
+        if self._plain is None:
+            self._plain = self.block.rows(self.jerk_w)
+        return self._plain
 
 
 class PathBrakeLP:
@@ -382,62 +438,8 @@ class PathBrakeLP:
         self.f = np.concatenate([f, fb, fb])
         sigma = np.concatenate([sigma, inner, _left(inner)])
         self.rates = [np.asarray(r, dtype=float) for r in traj.rates(sigma)]
-        self._parts = None
+        self._static = None
         self.speed_max = float(np.max(np.abs(self.rates[0]) / self.vmax)) if n else 0.0
-
-    def _point_weights(self):
-        """Return (wb, wd, wc) (Q, 3): b, b_s, b_ss at each check point from (b_k, d_k, c_k)."""
-        fh = self.f * self.h[self.k]
-        zero, one = np.zeros_like(fh), np.ones_like(fh)
-        wb = np.stack([one, fh, 0.5 * fh * fh], axis=1)
-        wd = np.stack([zero, one, fh], axis=1)
-        wc = np.stack([zero, zero, one], axis=1)
-        return wb, wd, wc
-
-    def _rows(self):
-        """
-        Return the LP's parts that no margin or linearisation changes (built once, kept).
-
-        A dict: cols (b, d, c column indices), block (_RowBlock), head (the
-        dynamics and acceleration rows), speed (b at the check points),
-        jerk_w and wb (the jerk rows' and b's weights), vcap (Q,), lb, ub,
-        cost; basis: the first LP's last basis (a warm start for the next
-        margin: only bounds differ).
-        """
-        if self._parts is not None:
-            return self._parts
-        n = self.n
-        col_b = np.arange(n + 1)
-        col_d = n + 1 + np.arange(n + 1)
-        col_c = 2 * n + 2 + np.arange(n)
-        n_var = 3 * n + 2
-        cols = np.stack([col_b[self.k], col_d[self.k], col_c[self.k]], axis=1)   # (Q, 3)
-        wb, wd, wc = self._point_weights()
-        xv, xa, xj = self.rates
-        with np.errstate(divide='ignore'):
-            vcap = np.min(np.where(xv != 0.0, (self.vmax / np.abs(xv)) ** 2, np.inf), axis=1)
-        # Rows of an axis the motion does not move (a pose plan's fixed orientation) are 0.
-        used = np.abs(xv).max(axis=0) + np.abs(xa).max(axis=0) + np.abs(xj).max(axis=0) > 0.0
-        block = _RowBlock(cols, np.tile(used, xv.shape[0]), n_var)
-        # Per (point, axis) rows: acceleration, then jerk; per point the speed b.
-        acc_w = xa[:, :, None] * wb[:, None, :] + 0.5 * xv[:, :, None] * wd[:, None, :]
-        jerk_w = (xj[:, :, None] * wb[:, None, :] + 1.5 * xa[:, :, None] * wd[:, None, :]
-                  + 0.5 * xv[:, :, None] * wc[:, None, :])
-        lb = np.full(n_var, -np.inf)
-        ub = np.full(n_var, np.inf)
-        lb[col_b], ub[col_b] = 0.0, 1.0
-        lb[col_b[0]] = ub[col_b[0]] = 1.0
-        lb[col_d[0]] = ub[col_d[0]] = 0.0
-        lb[col_b[-1]] = ub[col_b[-1]] = 0.0
-        lb[col_d[-1]] = ub[col_d[-1]] = 0.0
-        cost = np.zeros(n_var)
-        cost[col_b] = np.concatenate(([0.0], self.h)) + np.concatenate((self.h, [0.0]))
-        self._parts = {
-            'cols': (col_b, col_d, col_c), 'block': block, 'vcap': vcap, 'jerk_w': jerk_w,
-            'wb': wb, 'head': [_dynamics(self.h, col_b, col_d, col_c, n_var), block.rows(acc_w)],
-            'speed': block.rows(wb[:, None, :], per_axis=False), 'lb': lb, 'ub': ub,
-            'cost': cost, 'plain': None, 'basis': {}}
-        return self._parts
 
     def solve(self, factor=1.0, tangent=False):
         """
@@ -450,23 +452,24 @@ class PathBrakeLP:
         Every margin after the first starts from the first LP's basis of the
         one before (the same rows, other bounds: a warm start).
         """
-        parts = self._rows()
-        col_b, col_d, col_c = parts['cols']
+        if self._static is None:
+            self._static = _StaticParts(self)
+        parts = self._static
+        col_b, col_d, col_c = parts.cols
         xa, xj = self.rates[1:]
         q = xa.shape[0]
-        ub = parts['ub'].copy()
+        ub = parts.ub.copy()
         # A margin (factor < 1) that the plan itself keeps: factor L + (1 - factor) |x^(k)|.
         keep = 1.0 - factor
-        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[parts['block'].kept]
-        jerk = _JerkRows(parts['block'], parts['jerk_w'], parts['wb'], factor * self.jmax,
-                         keep * np.abs(xj), tangent, parts)
+        acc_lim = (factor * self.amax[None, :] + keep * np.abs(xa)).ravel()[parts.block.kept]
+        jerk = _JerkRows(parts, factor * self.jmax, keep * np.abs(xj), tangent)
         b_bar = np.ones(q)
         x = None
-        basis = parts['basis'].get(tangent)
+        basis = parts.basis.get(tangent)
         for step in range(ITERATIONS):
             rows, jerk_lo, jerk_hi = jerk.at(b_bar)
             blocks = [(rows, jerk_lo, jerk_hi),
-                      (parts['speed'], np.zeros(q), np.minimum(parts['vcap'], b_bar))]
+                      (parts.speed, np.zeros(q), np.minimum(parts.vcap, b_bar))]
             # HiGHS's path depends on the row order: the plain rows keep the order they had
             # (with the speed rows first a warm LP of node-stop draw 156 crawled through
             # 20,000 iterations, 38 s), the tangent ones go last (first, presolve called
@@ -474,11 +477,11 @@ class PathBrakeLP:
             # found in this order violates that order's rows by 3e-14).
             if tangent:
                 blocks.reverse()
-            A = sparse.vstack(parts['head'] + [blk[0] for blk in blocks], format='csr')
+            A = sparse.vstack(parts.head + [blk[0] for blk in blocks], format='csr')
             lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).
-            args = (parts['cost'], A, lo, hi, parts['lb'], ub)
+            args = (parts.cost, A, lo, hi, parts.lb, ub)
             solved = None
             if basis is not None:
                 solved, basis = lp_solver.solve(*args, WARM_SIMPLEX_LIMIT, basis=basis)
@@ -487,9 +490,9 @@ class PathBrakeLP:
             if solved is None:
                 break
             if step == 0:
-                parts['basis'][tangent] = basis
+                parts.basis[tangent] = basis
             x = solved
-            b_bar = np.maximum(parts['speed'] @ x, 0.0)
+            b_bar = np.maximum(parts.speed @ x, 0.0)
             ub[col_b] = np.maximum(x[col_b], 0.0)
             ub[col_b[0]] = 1.0
         if x is None:

@@ -176,7 +176,8 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
     rows = np.arange(A.shape[0]) if rows is None else np.asarray(rows, dtype=int)
     highs = _highs_object()
-    options = (('simplex_strategy', _DUAL), ('output_flag', False), ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
+    options = (('simplex_strategy', _DUAL), ('output_flag', False),
+               ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
                ('dual_feasibility_tolerance', DUAL_TOLERANCE),
                ('simplex_iteration_limit', int(iteration_limit)),
                # HiGHS's unscaled clean-up is not bounded by the iteration limit (measured:

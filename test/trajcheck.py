@@ -160,6 +160,47 @@ def _screened_squares(p, waypoints):
     return rr - 2.0 * s * rd + s * s * ll
 
 
+#: From this many segments on, distance_to_polyline first prunes by chunks of segments (a dense
+#: polyline of plan samples: 20,000 segments took a stop check's whole time screened).
+CHUNKED_FROM = 256
+
+
+def _chunks(waypoints):
+    """
+    Return (first (C,), count (C,), lo (C, D), hi (C, D)): chunks of consecutive segments.
+
+    Chunk c holds segments first[c] .. first[c] + count[c] - 1, about sqrt(N) each; lo
+    and hi bound its points (a segment lies in the box of its two ends).
+    """
+    segments = len(waypoints) - 1
+    size = max(16, int(np.sqrt(segments)))
+    first = np.arange(0, segments, size)
+    count = np.minimum(first + size, segments) - first
+    ends = waypoints[first + count]
+    lo = np.minimum(np.minimum.reduceat(waypoints[:-1], first, axis=0), ends)
+    hi = np.maximum(np.maximum.reduceat(waypoints[:-1], first, axis=0), ends)
+    return first, count, lo, hi
+
+
+def _chunk_candidates(p, waypoints, chunks, slack):
+    """
+    Return (rows, ks): every segment ks of a chunk that may hold sample p[rows]'s nearest.
+
+    A chunk is kept where the squared distance to its box does not exceed, by
+    slack, the squared distance to the nearest first point of any chunk (a
+    point of the polyline): the nearest segment's chunk always is.
+    """
+    first, count, lo, hi = chunks
+    gap = np.maximum(np.maximum(lo[None] - p[:, None], p[:, None] - hi[None]), 0.0)
+    lower = np.einsum('kcd,kcd->kc', gap, gap)
+    rel = p[:, None] - waypoints[first][None]
+    upper = np.einsum('kcd,kcd->kc', rel, rel).min(axis=1)
+    rows, cs = np.nonzero(lower <= upper[:, None] + slack)
+    sizes = count[cs]
+    offsets = np.arange(sizes.sum()) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    return np.repeat(rows, sizes), np.repeat(first[cs], sizes) + offsets
+
+
 def distance_to_polyline(p, waypoints):
     """
     Return the distance (K,) of each sample p (K, D) to the polyline through waypoints.
@@ -167,7 +208,10 @@ def distance_to_polyline(p, waypoints):
     Each distance is computed exactly (as segment_distances does) to every
     segment whose screened squared distance (_screened_squares) is within
     SCREEN_SLACK of the sample's least: the nearest segment is always among
-    them, and most samples have one or two.
+    them, and most samples have one or two.  From CHUNKED_FROM segments on,
+    the segments measured exactly are those of the chunks _chunk_candidates
+    keeps instead: the nearest is among them too, so the distances are the
+    same, bit for bit.
     """
     p = np.asarray(p, dtype=float)
     waypoints = np.asarray(waypoints, dtype=float)
@@ -175,9 +219,13 @@ def distance_to_polyline(p, waypoints):
     if len(waypoints) < 2 or not len(p):
         return best
     slack = SCREEN_SLACK * (1.0 + max(np.abs(waypoints).max(), np.abs(p).max())) ** 2
+    chunks = _chunks(waypoints) if len(waypoints) > CHUNKED_FROM else None
     for b in _blocks(len(p)):
-        squares = _screened_squares(p[b], waypoints)
-        rows, ks = np.nonzero(squares <= squares.min(axis=1)[:, None] + slack)
+        if chunks is None:
+            squares = _screened_squares(p[b], waypoints)
+            rows, ks = np.nonzero(squares <= squares.min(axis=1)[:, None] + slack)
+        else:
+            rows, ks = _chunk_candidates(p[b], waypoints, chunks, slack)
         np.minimum.at(best[b], rows, _pair_distances(p[b], waypoints, rows, ks))
     return best
 

@@ -15,7 +15,7 @@
 """trajcheck's screened angles decide as the exact ones; the pose geometry fails at 1e-8 rad."""
 
 import numpy as np
-from pickplace_ros.planner import Limits, plan_poses, rotation
+from pickplace_ros.planner import Limits, plan, plan_poses, rotation
 import pytest
 import trajcheck
 
@@ -98,3 +98,37 @@ def test_a_sample_just_outside_an_orientation_zone_fails(beyond, fails):
             trajcheck.check_pose_geometry(*args)
     else:
         trajcheck.check_pose_geometry(*args)
+
+
+
+def _dense_polylines():
+    """Yield (samples (K, D), polyline (N, D)): plans' dense samples, a line walked to and fro."""
+    rng = np.random.default_rng(7)
+    for dim in (1, 3, 6):
+        pts = rng.uniform(-1.0, 1.0, size=(6, dim))
+        limits = Limits(np.ones(dim), np.full(dim, 5.0), np.full(dim, 50.0))
+        traj = plan(pts, np.full(6, 0.2), limits, 'fast')
+        # As the stop tests' reference (20,001 samples of the plan's path), fewer.
+        ref = traj.sample(np.linspace(0.0, traj.duration, 1201))[0]
+        p = traj.sample(np.sort(rng.uniform(0.0, traj.duration, 600)))[0]
+        p[::3] += rng.normal(size=p[::3].shape) * 10.0 ** rng.uniform(-12.0, -1.0, (200, 1))
+        yield np.vstack([p, rng.normal(size=(20, dim))]), ref
+    # Every chunk's box overlaps every other's: ties everywhere.
+    ref = np.zeros((300, 2))
+    ref[:, 0] = np.arange(300) % 2
+    yield rng.uniform(-0.5, 1.5, size=(400, 2)), ref
+
+
+def test_chunked_distances_are_the_screened_ones(monkeypatch):
+    """Long polylines are pruned by chunks of segments: the same distances, bit for bit."""
+    for p, ref in _dense_polylines():
+        assert len(ref) > trajcheck.CHUNKED_FROM
+        chunked = trajcheck.distance_to_polyline(p, ref)
+        with monkeypatch.context() as patch:
+            patch.setattr(trajcheck, 'CHUNKED_FROM', len(ref))
+            screened = trajcheck.distance_to_polyline(p, ref)
+        assert chunked.tobytes() == screened.tobytes()
+        # And both are the least distance to any segment.
+        brute = np.concatenate([trajcheck.segment_distances(p[i:i + 100], ref).min(axis=1)
+                                for i in range(0, len(p), 100)])
+        np.testing.assert_allclose(chunked, brute, rtol=1e-12, atol=1e-15)

@@ -100,7 +100,6 @@ def test_a_sample_just_outside_an_orientation_zone_fails(beyond, fails):
         trajcheck.check_pose_geometry(*args)
 
 
-
 def _dense_polylines():
     """Yield (samples (K, D), polyline (N, D)): plans' dense samples, a line walked to and fro."""
     rng = np.random.default_rng(7)

@@ -153,25 +153,30 @@ class Background:
 
     interrupt() does what Ctrl-C in a terminal does: SIGINT to the whole group (`ros2 run`
     does not forward signals; its node gets the terminal's SIGINT itself). Output goes to a
-    temporary file (a full pipe would block the command).
+    temporary file (a full pipe would block the command). stderr_apart: stderr goes to a
+    file of its own (errors()), not into output(): a command whose stdout is parsed (`topic
+    echo`'s YAML) writes stdout in blocks when it is a file, and a warning on stderr could
+    land inside a document.
     """
 
-    def __init__(self, command, env, cwd=ROOT):
+    def __init__(self, command, env, cwd=ROOT, stderr_apart=False):
         self.command = command
         args = ['bash', '-c', command] if isinstance(command, str) else list(command)
         self._out = tempfile.TemporaryFile()
+        self._err = tempfile.TemporaryFile() if stderr_apart else None
         self.process = subprocess.Popen(args, env=env, cwd=str(cwd), stdin=subprocess.DEVNULL,
-                                        stdout=self._out, stderr=subprocess.STDOUT,
+                                        stdout=self._out,
+                                        stderr=self._err or subprocess.STDOUT,
                                         start_new_session=True)
         self.returncode = None
 
     def output(self):
-        """Return everything the command wrote so far, as text."""
-        self._out.flush()
-        self._out.seek(0)
-        text = self._out.read().decode(errors='replace')
-        self._out.seek(0, os.SEEK_END)
-        return text
+        """Return everything the command wrote so far (stdout, and stderr unless apart)."""
+        return _written(self._out)
+
+    def errors(self):
+        """Return what the command wrote on stderr so far if it is kept apart, else ''."""
+        return '' if self._err is None else _written(self._err)
 
     def wait_for(self, pattern, timeout=30.0):
         """Wait until the output matches a regex (str or compiled); return the match or None."""
@@ -214,6 +219,15 @@ class Background:
         """End the command (SIGINT to its group, then SIGKILL)."""
         self.interrupt()
         return False
+
+
+def _written(file):
+    """Return the text written to a temporary file so far (its position left at the end)."""
+    file.flush()
+    file.seek(0)
+    text = file.read().decode(errors='replace')
+    file.seek(0, os.SEEK_END)
+    return text
 
 
 def start_node(command, env, cwd=ROOT, timeout=60.0):

@@ -66,10 +66,12 @@ def test_echo_and_hz_show_the_stream(planner):
     """`topic echo` prints the setpoints the node sent, in order; `topic hz` reports a rate."""
     env, client = planner
     # The type named: echo would otherwise need the publisher discovered before it starts.
-    echo = Background(['ros2', 'topic', 'echo', SETPOINTS, SETPOINT_TYPE], env)
+    echo = Background(['ros2', 'topic', 'echo', SETPOINTS, SETPOINT_TYPE], env,
+                      stderr_apart=True)
     hz = Background(['ros2', 'topic', 'hz', SETPOINTS], env)
     try:
-        assert wait_for_subscribers(client, SETPOINTS, 2), echo.output() + hz.output()
+        assert wait_for_subscribers(client, SETPOINTS, 2), (echo.output() + echo.errors()
+                                                            + hz.output())
         response = client.plan(make_request(LONG_MOVE, [0.0, 0.1, 0.0], execute=True))
         assert response.success, response.message
         # echo prints slower than the node streams under load: wait for the last point.  (The
@@ -77,7 +79,8 @@ def test_echo_and_hz_show_the_stream(planner):
         # not be matched by the node's writer yet, and would miss the first setpoints.)
         last = response.trajectory.points[-1].time_from_start
         assert echo.wait_for(rf'sec: {last.sec}\n\s+nanosec: {last.nanosec}\n---',
-                             response.motion_time + 60.0), echo.output()[-2000:]
+                             response.motion_time + 60.0), (echo.output()[-2000:]
+                                                            + echo.errors()[-2000:])
         echoed = echo.output()
         rate = r'average rate: [0-9.]+\n.*window: [0-9]+'
         # `topic hz` may have found the topic only after that stream (its warning "does not
@@ -103,6 +106,7 @@ def test_echo_and_hz_show_the_stream(planner):
     times = [_nanoseconds(d['points'][0]['time_from_start']) for d in shown]
     assert all(a < b for a, b in zip(times, times[1:])), 'echoed in order, each once'
     for doc in shown:
+        assert {'header', 'joint_names', 'points'} <= set(doc), (sorted(doc), echo.errors())
         point = doc['points'][0]
         planned = sent[(point['time_from_start']['sec'], point['time_from_start']['nanosec'])]
         assert doc['joint_names'] == list(response.trajectory.joint_names)

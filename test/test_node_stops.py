@@ -69,6 +69,10 @@ PLAN_TIMEOUT = 60.0
 #: The random stops allow SCHEDULING_MISSES gaps too long where a stop acts (see
 #: streamcheck.check_publication_gaps): 1 + 1 in 50 stops.
 SCHEDULING_MISSES = (1, 50)
+#: A stop asked before or at the first setpoint is asked again (a new stream) up to
+#: LATE_ASKS times in all when it arrived after the motion's end (under load: the motions
+#: are short).
+LATE_ASKS = 3
 #: The random stops' summary names their SLOWEST stop computations (and their seeds).
 SLOWEST = 5
 #: ... and their lead over time: min/median/max per LEAD_BLOCK stops in turn.
@@ -349,8 +353,15 @@ def test_stop_during_the_lead_and_the_first_period(client, recorder, config):
     """A stop asked before the first setpoint, or just after it, brakes a lead later."""
     positions = dense_path(np.random.default_rng(1000))[1]
     for fraction in (-1.0, 0.0):
-        _, answer, rec = stop_at(client, recorder, request_of(positions, None, ()), fraction,
-                                 config)
+        for attempt in range(1, LATE_ASKS + 1):
+            _, answer, rec = stop_at(client, recorder, request_of(positions, None, ()),
+                                     fraction, config)
+            if answer is not None:
+                break
+            # The motion lasts well under a second: under load the stop request arrived
+            # after its end (stop_at checked the stream whole, as planned).  Asked again.
+            report(f'stop asked at {fraction:g} x the motion time arrived after the motion '
+                   f'(attempt {attempt} of {LATE_ASKS})')
         assert answer is not None and answer.rest_time < rec['t'][-1] + 1e-3
         report(f'stop asked at {fraction:g} x the motion time: braking from t = '
                f'{answer.t_stop:.3f} s, at rest at t = {answer.rest_time:.3f} s, '

@@ -204,9 +204,12 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
             int(iteration_limit), PRIMAL_PER_COLUMN * (A.shape[1] - basis.n_col) + 50))
     A = sparse.csr_array(A)
     inf = _core.kHighsInf
+    # The bounds as HiGHS holds them (infinities at its kHighsInf): the model's and the
+    # statuses' (_statuses) alike.
+    bounds = (np.maximum(lb, -inf), np.minimum(ub, inf), np.maximum(lo, -inf),
+              np.minimum(hi, inf))
     highs.passModel(A.shape[1], A.shape[0], A.nnz, _ROWWISE, _MINIMIZE, 0.0,
-                    np.asarray(cost, dtype=float), np.maximum(lb, -inf), np.minimum(ub, inf),
-                    np.maximum(lo, -inf), np.minimum(hi, inf), A.indptr.astype(np.int32),
+                    np.asarray(cost, dtype=float), *bounds, A.indptr.astype(np.int32),
                     A.indices.astype(np.int32), A.data.astype(float),
                     np.zeros(A.shape[1], dtype=np.int32))
     if first is not None and highs.setBasis(first) != _core.HighsStatus.kOk:
@@ -230,8 +233,7 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
         return None, None
     solution = highs.getSolution()
     x = np.array(solution.col_value)
-    status = _statuses(highs, solution, x, np.maximum(lb, -inf), np.minimum(ub, inf),
-                       np.maximum(lo, -inf), np.minimum(hi, inf))
+    status = _statuses(highs, solution, x, *bounds)
     return x, Basis(rows, A.shape[1], highs.getBasis(), status)
 
 

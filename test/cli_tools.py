@@ -119,24 +119,32 @@ def run_ros2(command, env, cwd=ROOT, timeout=60.0):
     return result.returncode, result.stdout
 
 
-#: Times a `ros2` command that found no node is asked again (1 s apart).
+#: Times a `ros2` command that found no node (or hung) is asked again (1 s apart).
 NOT_FOUND_RETRIES = 5
 
 
-def run_asked_again(command, env, cwd=ROOT, timeout=60.0):
+def run_asked_again(command, env, cwd=ROOT, timeout=60.0, hung_again=False):
     """
     Run a command line as run_ros2 does; ask again while it says `Node not found`.
 
     The daemon's graph cache can miss a node that is up, also after it listed it (the
     upstream README's "ask again"; seen in a clean-clone CI run: `ros2 param set` against the
-    node `ros2 node list` had shown, several calls earlier).  Returns the last (status, output).
+    node `ros2 node list` had shown, several calls earlier).  hung_again: a command not
+    ended after timeout s counts as hung (status None) and is asked again too, as a user
+    would (`ros2 param set` waits for its answer without a timeout of its own).  Returns the
+    last (status, output).
     """
-    status, out = run_ros2(command, env, cwd, timeout)
-    for _ in range(NOT_FOUND_RETRIES):
-        if status == 0 or 'Node not found' not in out:
+    for attempt in range(NOT_FOUND_RETRIES + 1):
+        if attempt:
+            time.sleep(1.0)
+        try:
+            status, out = run_ros2(command, env, cwd, timeout)
+        except subprocess.TimeoutExpired as exc:
+            if not hung_again:
+                raise
+            status, out = None, f'no end after {timeout} s: {exc.output or ""}'
+        if status == 0 or (status is not None and 'Node not found' not in out):
             break
-        time.sleep(1.0)
-        status, out = run_ros2(command, env, cwd, timeout)
     return status, out
 
 

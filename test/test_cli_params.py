@@ -21,14 +21,11 @@ so every check reads its output.
 """
 
 import concurrent.futures
-import subprocess
-import time
 
 from cli_tools import needs_ros2
-from cli_tools import NOT_FOUND_RETRIES
 from cli_tools import PLANNER
 from cli_tools import ROOT
-from cli_tools import run_ros2
+from cli_tools import run_asked_again
 from cli_tools import start_node
 from cli_tools import stop_daemon
 from cli_tools import wait_for_listed
@@ -96,35 +93,17 @@ def _param_command(args):
 HUNG_AFTER = 30.0
 
 
-def _run_param(command, env):
-    """Run one `ros2 param` argument list; return (status, output), status None if it hung."""
-    try:
-        return run_ros2(command, env, timeout=HUNG_AFTER)
-    except subprocess.TimeoutExpired as exc:
-        return None, f'no end after {HUNG_AFTER} s: {exc.output or ""}'
-
-
-def _run_params(commands, env):
-    with concurrent.futures.ThreadPoolExecutor(max_workers=10) as pool:
-        return list(pool.map(lambda c: _run_param(_param_command(c), env), commands))
-
-
 def params(env, *commands):
     """Run `ros2 param` commands (tuples of verb and arguments) at once; return their outputs."""
-    results = _run_params(commands, env)
-    for _ in range(NOT_FOUND_RETRIES):
-        # `list` and `dump` ask the daemon's graph cache, which on a fresh domain can miss a
-        # node that is up (the upstream README's "ask again"); they take no --timeout.
-        # `set`/`get`/`delete` wait for the service's response without a timeout of their own:
-        # in clean-clone CI runs one of 20 concurrent calls now and then never got its answer
-        # (the node kept serving the others and the next call): asked again, like a user would.
-        again = [i for i, (status, out) in enumerate(results)
-                 if status is None or (status != 0 and 'Node not found' in out)]
-        if not again:
-            break
-        time.sleep(1.0)
-        for i, result in zip(again, _run_params([commands[i] for i in again], env)):
-            results[i] = result
+    # `list` and `dump` ask the daemon's graph cache, which on a fresh domain can miss a node
+    # that is up; they take no --timeout.  `set`/`get`/`delete` wait for the service's
+    # response without a timeout of their own: in clean-clone CI runs one of 20 concurrent
+    # calls now and then never got its answer (the node kept serving the others and the
+    # next call).  Both are asked again (cli_tools.run_asked_again).
+    with concurrent.futures.ThreadPoolExecutor(max_workers=10) as pool:
+        results = list(pool.map(lambda c: run_asked_again(_param_command(c), env,
+                                                          timeout=HUNG_AFTER,
+                                                          hung_again=True), commands))
     for args, (status, out) in zip(commands, results):
         assert status == 0 and 'Traceback' not in out, f'ros2 param {" ".join(args)}: {out}'
     return [out for _, out in results]

@@ -27,7 +27,7 @@ the segment, 45 degrees off the zig-zag's centre line) optimal took
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import Limits, optimal, plan
+from pickplace_ros.planner import Limits, optimal, phase_chain, plan
 import trajcheck
 
 #: The bench's zig-zag limits (bench/motion.py).
@@ -222,8 +222,13 @@ def test_short_pieces_at_a_touching_point_are_merged():
     an interior knot at the touching point with a long step's bulge
     margin, and the chain had no feasible seed.)  The time is kept.
     """
-    pieces, dropped = optimal._touching_side([2e-5, 1e-5], 0.08)
+    pieces, dropped = phase_chain._touching_side([2e-5, 1e-5], 0.08)
     assert pieces == [] and abs(dropped - 3e-5) <= 1e-15
-    pieces, dropped = optimal._touching_side([0.05, 0.002], 0.08)
+    pieces, dropped = phase_chain._touching_side([0.05, 0.002], 0.08)
     assert np.allclose(pieces, [0.052], rtol=0, atol=1e-15) and dropped == 0.0
-    assert optimal._touching_side([0.05, 0.03], 0.08) == ([0.05, 0.03], 0.0)
+    assert phase_chain._touching_side([0.05, 0.03], 0.08) == ([0.05, 0.03], 0.0)
+    # After the point, in time order: the mirror image (the point's piece first).
+    pieces, dropped = phase_chain._touching_side([0.002, 0.05], 0.08, before=False)
+    assert np.allclose(pieces, [0.052], rtol=0, atol=1e-15) and dropped == 0.0
+    assert phase_chain._touching_side([1e-5, 0.05, 2e-5], 0.08, before=False) == (
+        [1e-5 + 0.05, 2e-5], 0.0)

@@ -104,20 +104,15 @@ working-set re-solves, the smooth check) sets the time.
 
 import copy
 import itertools
-import math
 
 import numpy as np
 
-from .phase_lp import BlendPhase, ChainLP, SegmentPhase
+from .phase_chain import PhaseChain as _Chain
+from .phase_lp import ChainLP
 from .phase_motion import exact_motion, exact_peaks, scale_factor
-from .profile import ramp_distance, track_limits_many
+from .profile import ramp_distance
 from .trajectory import PieceBuilder, Trajectory
 
-#: Steps per constant-jerk piece of the fast plan, on segments and in blends.
-STEPS_SEGMENT = 2
-STEPS_BLEND = 3
-#: Steps of the blend group at a corner where the fast plan stops.
-STEPS_NEW_BLEND = 8
 #: Factors tried on the seed durations until the LP is feasible.
 SEED_SCALES = (1.0, 1.02, 1.05, 1.1, 1.2, 1.4, 1.7, 2.0)
 #: Sequential LP: initial and least trust region, LP budget, relative convergence.
@@ -156,212 +151,8 @@ CONVERGE_FREE = 3
 CONVERGE_DECAY = 0.5
 CONVERGE_BACK_OFF = (2e-4, 1e-3, 5e-3)
 CONVERGE_FIRST = 2e-3
-#: Relative gap of a segment's outside part under which its two spheres touch (a point junction).
-TOUCH_TOL = 1e-10
-#: The least part of fast's piece at a touching point split off into a step group of its own.
-SPLIT_LEAST = 0.25
 #: Relative tolerance of the final geometry check (the polygon margins make it pass exactly).
 GEOMETRY_TOL = 1e-9
-
-
-def _blend_basis(e_in, e_out):
-    """Return an orthonormal basis (D, q) of the corner's plane, q = 2 (1 in 1-D)."""
-    dim = len(e_in)
-    b1 = e_in
-    w = e_out - (e_out @ b1) * b1
-    if np.linalg.norm(w) <= 1e-9:
-        if dim == 1:
-            return b1[:, None]
-        # A reversal: turn in the plane of the axis least along the segment.
-        w = np.zeros(dim)
-        w[int(np.argmin(np.abs(b1)))] = 1.0
-        w -= (w @ b1) * b1
-    return np.stack([b1, w / np.linalg.norm(w)], axis=1)
-
-
-def _fast_groups(fast):
-    """Return {(kind, index): [piece durations]} of the fast plan, s."""
-    bounds = fast.piece_boundaries
-    out = {}
-    for kind, index, t0, t1 in fast.intervals:
-        i0 = int(np.searchsorted(bounds, t0 - 1e-12))
-        i1 = int(np.searchsorted(bounds, t1 - 1e-12))
-        durs = np.diff(bounds[i0:i1 + 1])
-        out[(kind, index)] = [float(d) for d in durs if d > 1e-9]
-    return out
-
-
-def _point_junctions(points, lengths, dirs, blend, balls, bases):
-    """
-    Return {k: touching point (D,)} of the segments left with no straight part.
-
-    Segment k (between the blends of its two waypoints) is a point junction
-    when the two spheres' radii cover it (to a relative TOUCH_TOL), the two
-    blends move in the same plane (always in 2-D) and the point lies in
-    every ball of both corners: the path must pass through that point and
-    nowhere else on the segment, so its velocity there is free, not pinned
-    to the segment's direction.  (Blends in different planes could only
-    meet on their common line, the segment: those keep the segment phase.)
-    """
-    out = {}
-    for k in range(1, len(lengths) - 1):
-        if not (blend[k] and blend[k + 1]):
-            continue
-        r0 = min(r for _, r in balls[k])
-        r1 = min(r for _, r in balls[k + 1])
-        if r0 + r1 < lengths[k] * (1.0 - TOUCH_TOL):
-            continue
-        b0, b1 = bases[k], bases[k + 1]
-        if b0.shape != b1.shape or np.abs(b1 - b0 @ (b0.T @ b1)).max() > 1e-9:
-            continue
-        point = points[k] + dirs[k] * (lengths[k] * r0 / (r0 + r1))
-        inside = all(np.linalg.norm((point - points[m])[axes]) <= radius * (1.0 + 1e-12)
-                     for m in (k, k + 1) for axes, radius in balls[m])
-        if inside:
-            out[k] = point
-    return out
-
-
-def _split_at(fast, durations, k, offset):
-    """
-    Return (before, after, t) of fast's pieces on segment k split where it passes a point.
-
-    durations: fast's piece durations on the segment (s), or None (fast has
-    no segment phase there); offset: the point's offset (D,) from the
-    segment's start.  before / after: the durations up to / from the time
-    t (s) fast passes it (None: no pieces), the piece there split in two
-    unless a part would be shorter than SPLIT_LEAST of it.
-    """
-    if not durations:
-        return [], [], None
-    (t0, t1), = [(a, b) for kind, index, a, b in fast.intervals
-                 if kind == 'segment' and index == k]
-    e = offset / np.linalg.norm(offset)
-    times = np.linspace(t0, t1, 65)
-    s = (fast.sample(times)[0] - fast.waypoints[k]) @ e
-    t = float(np.interp(float(offset @ e), s, times))       # s grows along the segment
-    bounds = t0 + np.concatenate([[0.0], np.cumsum(durations)])
-    piece = int(np.clip(np.searchsorted(bounds, t) - 1, 0, len(durations) - 1))
-    part = (t - bounds[piece]) / durations[piece]
-    if SPLIT_LEAST <= part <= 1.0 - SPLIT_LEAST:
-        return (list(durations[:piece]) + [t - bounds[piece]],
-                [bounds[piece + 1] - t] + list(durations[piece + 1:]), t)
-    # A short part would be a short step at the touching point, where the knot after it
-    # must be the polygon's bulge margin inside: cut at the nearer piece boundary instead.
-    cut = piece + int(part > 0.5)
-    return list(durations[:cut]), list(durations[cut:]), float(bounds[cut])
-
-
-def _touching_side(pieces, outer):
-    """
-    Return (pieces, dropped s): fast's pieces before a touching point, the short ones merged.
-
-    pieces: durations (s) ordered from the blend's own pieces towards the
-    point; outer: the blend's own piece next to them (s).  The piece next
-    to the point, while shorter than SPLIT_LEAST of the longest of them and
-    outer, is merged into its outer neighbour, or dropped (its time
-    returned, for the blend's piece) if that is the blend's: the knot
-    between a short and a long step would be an interior
-    knot practically at the touching point, which must keep the bulge
-    margin of the longer step inside the sphere, for any durations.  (Fast
-    blends nearly fill touching spheres: on zigzag-21x0.05 its segments
-    between them last 2e-5 s against 0.08 s for its blend pieces, and the
-    chain with those steps had no feasible seed at any of SEED_SCALES.)
-    """
-    out = list(pieces)
-    while out and out[-1] < SPLIT_LEAST * max(out[:-1] + [outer]):
-        if len(out) > 1:
-            short = out.pop()
-            out[-1] += short
-        else:
-            return [], out.pop()
-    return out, 0.0
-
-
-class _Chain:
-    """The phases of a path and the seed durations of their groups (touching: point junctions)."""
-
-    def __init__(self, points, eps_in, eps_out, balls, corner_limits, limits, fast,
-                 touching=True):
-        self.points = points
-        delta = np.diff(points, axis=0)
-        self.lengths = np.linalg.norm(delta, axis=1)
-        self.dirs = delta / self.lengths[:, None]
-        vt, at, jt = track_limits_many(self.dirs, limits.velocity, limits.acceleration,
-                                       limits.jerk)
-        n_seg = len(self.lengths)
-        blend = [0 < m < n_seg and eps_in[m] > 0.0 and eps_out[m] > 0.0 and bool(balls[m])
-                 for m in range(n_seg + 1)]
-        bases = {m: _blend_basis(self.dirs[m - 1], self.dirs[m]) for m in range(n_seg + 1)
-                 if blend[m]}
-        self.points_at = (_point_junctions(points, self.lengths, self.dirs, blend, balls, bases)
-                          if touching else {})
-        pieces = _fast_groups(fast)
-        seed, phases = [], []
-
-        def groups(durations, steps):
-            ids = []
-            for d in durations:
-                ids += [len(seed)] * steps
-                seed.append(d / steps)
-            return ids
-
-        self.fast_start = {(kind, index): t0 for kind, index, t0, _ in fast.intervals}
-        after = []
-        for k in range(n_seg):
-            m = k + 1
-            if k in self.points_at:
-                # No segment phase: the blend before ends where the one after starts.  Fast's
-                # pieces on the segment (it blends inside smaller spheres) go to the blends,
-                # split where fast passes the touching point.
-                phases[-1].end_point = bases[k].T @ (self.points_at[k] - points[k])
-                before, after, t_touch = _split_at(fast, pieces.get(('segment', k)), k,
-                                                   self.points_at[k] - points[k])
-                last = phases[-1].groups == phases[-1].groups[-1]
-                before, dropped = _touching_side(before, seed[phases[-1].groups[-1]]
-                                                 * np.count_nonzero(last))
-                seed[phases[-1].groups[-1]] += dropped / np.count_nonzero(last)
-                phases[-1].groups = np.concatenate([phases[-1].groups,
-                                                    groups(before, STEPS_SEGMENT)]).astype(int)
-                if t_touch is not None:
-                    self.fast_start[('blend', m)] = t_touch
-            else:
-                durs = pieces.get(('segment', k)) or [1e-3 * fast.duration / n_seg]
-                if len(durs) == 1:
-                    # Two groups at least: a window may cut the segment between them.
-                    durs = [0.5 * durs[0], 0.5 * durs[0]]
-                phases.append(SegmentPhase(
-                    k, self.lengths[k], vt[k], at[k], jt[k], not blend[k],
-                    eps_out[k] if blend[k] else 0.0, not blend[m],
-                    self.lengths[k] - eps_in[m] if blend[m] else 0.0,
-                    groups(durs, STEPS_SEGMENT)))
-            if m < n_seg and blend[m]:
-                vmax, amax, jmax = corner_limits(m)
-                basis = bases[m]
-                ball_rows = [(basis[axes], radius, float(np.linalg.norm(amax[axes])))
-                             for axes, radius in balls[m]]
-                durs = list(pieces.get(('blend', m), []))
-                ids = []
-                if k in self.points_at and durs:
-                    after, dropped = _touching_side(after[::-1], durs[0])
-                    durs[0] += dropped
-                    ids = groups(after[::-1], STEPS_SEGMENT)
-                elif k in self.points_at:
-                    ids = groups(after, STEPS_SEGMENT)
-                if durs:
-                    ids += groups(durs, STEPS_BLEND)
-                else:
-                    # Fast stops here: about the time to cross the sphere from rest.
-                    radius = min(eps_in[m], eps_out[m])
-                    ids += groups([4.0 * math.sqrt(radius / min(at[k], at[m]))],
-                                  STEPS_NEW_BLEND)
-                phases.append(BlendPhase(m, basis, basis.T @ self.dirs[k],
-                                         basis.T @ self.dirs[m], vmax, amax, jmax, ball_rows,
-                                         ids))
-                if k in self.points_at:
-                    phases[-1].start_point = basis.T @ (self.points_at[k] - points[m])
-        self.phases = phases
-        self.seed = np.array(seed)
 
 
 def _optimise(lp, seed, guess=None, gain_floor=None):

@@ -75,6 +75,11 @@ BUSY_RATE = 250.0
 BUSY_WAYPOINTS = 10000
 BUSY_PLAN_RATE = 100.0
 BUSY_TARGET = 5e-3
+#: A setpoint published this many periods late or more starts a stall (the publisher was not
+#: running at its deadline: the setpoints due meanwhile go out at once, late, in order).
+STALL_PERIODS = 1.5
+#: The start of a stream (s) where the stalls gathered (docs/reliability.md).
+STALL_EARLY = 0.25
 #: How long the node may take to end, s: after a large plan it frees its objects for seconds.
 CLOSE_TIMEOUT = 60.0
 #: The node's line at the end of each stream (pickplace_ros/setpoints.py).
@@ -396,7 +401,33 @@ def stream(client, domain, rate, path=STREAM_PATH, radii=STREAM_RADII, session=N
         't': t, 'delays': arrival - setpoint_time,
         'publish_lags': publish if len(publish) else np.full(t.size, np.nan),
         'lateness': lateness,
+        'stalls': stalls(t, publish, rate) if valid else [],
     }
+
+
+def stalls(t, lags, rate):
+    """
+    Return [(time s, lag s)] of the stalls of a stream: where a run of late setpoints starts.
+
+    t (K,): the setpoints' times from the stream's start, s; lags (K,): their
+    publication lag (source timestamp - setpoint time, s; nan unknown); a
+    setpoint is late when published STALL_PERIODS periods after its time or
+    later; a run of late ones is one stall, placed at its first setpoint.
+    """
+    late = np.asarray(lags) >= STALL_PERIODS / rate
+    first = late & ~np.concatenate([[False], late[:-1]])
+    return [(float(a), float(b)) for a, b in zip(np.asarray(t)[first], np.asarray(lags)[first])]
+
+
+def stall_summary(streams):
+    """Return a Markdown line: the stalls of all streams, how often, where, how long."""
+    found = [s for r in streams for s in r.get('stalls', [])]
+    count = sum(r['received'] for r in streams)
+    early = sum(t < STALL_EARLY for t, _ in found)
+    worst = max((lag for _, lag in found), default=float('nan'))
+    return (f'Stalls (a setpoint published {STALL_PERIODS:g} periods late or more): '
+            f'{len(found)} in {count} setpoints of {len(streams)} streams, {early} of them in '
+            f'the first {STALL_EARLY:g} s of a stream; the worst {worst * 1e3:.1f} ms late.')
 
 
 def _once_in_order(t, rate):
@@ -538,8 +569,17 @@ def stream_runs(session, domain, rates, repeats, progress=print):
                      f'missing {row["missing"]}, repeated {row["repeated"]}, '
                      f'gap p99 {row["gap"][1] * 1e3:.3f} ms, '
                      f'delay p99 {row["delay"][1] * 1e3:.3f} ms, '
-                     f'node lateness p99 {row["lateness"][1] * 1e3:.3f} ms')
+                     f'node lateness p99 {row["lateness"][1] * 1e3:.3f} ms, '
+                     f'max {row["lateness"][2] * 1e3:.3f} ms; {_stall_text(row)}')
     return streams
+
+
+def _stall_text(row):
+    """Return the stalls of a stream row as text: how many, when (s) and how late (ms)."""
+    found = row.get('stalls', [])
+    return (f'{len(found)} stalls (>= {STALL_PERIODS:g} periods late)'
+            + (': ' + ', '.join(f'{lag * 1e3:.1f} ms at {t:.3f} s' for t, lag in found)
+               if found else ''))
 
 
 def busy_run(session, domain, progress=print):
@@ -749,6 +789,7 @@ def main(argv=None):
         streams, busy = run_streams(repeats=args.repeats)
         print('\n'.join(stream_table(streams)))
         print('\n'.join(stream_verdict(streams)))
+        print(stall_summary(streams))
         print('\n'.join(busy_table(busy)))
         return streams, busy
     rates = () if args.round_trips_only else RATES

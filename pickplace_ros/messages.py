@@ -136,11 +136,16 @@ def durations_from_msgs(msgs: Sequence) -> np.ndarray:
     return both[:, 0] + both[:, 1] * 1e-9
 
 
+def duration_parts(times) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (sec, nanosec) (K,) int64 of the Durations of times (K,) s, rounded to whole ns."""
+    nanoseconds = np.round(np.asarray(times, dtype=float) * _NS_PER_S).astype(np.int64)
+    return np.divmod(nanoseconds, _NS_PER_S)
+
+
 def _durations(times) -> List[Duration]:
     """Return one builtin_interfaces/Duration per time (K,) in s, rounded to whole ns."""
-    nanoseconds = np.round(np.asarray(times, dtype=float) * _NS_PER_S).astype(np.int64)
-    sec, nanosec = np.divmod(nanoseconds, _NS_PER_S)
-    return _bulk(Duration, nanoseconds.size, sec=sec.tolist(), nanosec=nanosec.tolist())
+    sec, nanosec = duration_parts(times)
+    return _bulk(Duration, sec.size, sec=sec.tolist(), nanosec=nanosec.tolist())
 
 
 # --------------------------------------------------------------------------- paths

@@ -64,8 +64,8 @@ import time
 
 import numpy as np
 from pickplace_ros import messages
+from pickplace_ros import setpoint_wire
 from pickplace_ros import streaming
-from rclpy.serialization import serialize_message
 
 #: prctl option: the timer slack of this thread (Linux; default 50 us, the wake-up's lateness).
 PR_SET_TIMERSLACK = 29
@@ -80,6 +80,8 @@ REALTIME_PRIORITY = 10
 #: that no deadline waits for a page fault (the node allocating a large answer meanwhile
 #: makes the kernel reclaim pages).
 MCL_CURRENT, MCL_FUTURE = 1, 2
+#: Setpoint messages serialised at a time (one template copy each, ~300 bytes).
+BLOCK = 256
 #: Percentiles of the publication lateness reported at the end of a stream.
 LATENESS_PERCENTILES = (50.0, 99.0, 100.0)
 
@@ -134,7 +136,9 @@ class PacedStream:
         self.held = None
         #: When the held stop was frozen, ns.
         self._frozen_ns = 0
-        self._message = None
+        self._wire = setpoint_wire.stream_wire(self.header, self.joint_names)
+        #: (index of its first sample, [bytes]): the serialised messages built.
+        self._block = (0, [])
         self.origin = 0
         self.times = np.asarray(times, dtype=float)
         self.sample = arrays(*sample)
@@ -170,18 +174,22 @@ class PacedStream:
 
     def message(self, index):
         """
-        Return the setpoint message of sample index, serialised (built once, ahead of its time).
+        Return the setpoint message of sample index, serialised (built ahead of its time).
 
         Serialised: at the deadline publish() only hands bytes to the
-        middleware (16 us here, against 60 us converting a message).
+        middleware (16 us here, against 60 us converting a message).  The
+        messages are built BLOCK at a time from the stream's template
+        (pickplace_ros.setpoint_wire: ~2 us a message, against ~0.5 ms
+        building and serialising one message object).
         """
-        if self._message is None or self._message[0] != index:
+        first, rows = self._block
+        if not first <= index < first + len(rows):
             at = index - self.origin
-            point = messages.pose_trajectory_points(
-                self.times[at:at + 1], type(self.sample)(*(a[at:at + 1] for a in self.sample)))[0]
-            self._message = index, serialize_message(
-                messages.setpoint_message(self.header, self.joint_names, point))
-        return self._message[1]
+            first, rows = index, self._wire.block(
+                self.times[at:at + BLOCK], type(self.sample)(*(a[at:at + BLOCK]
+                                                               for a in self.sample)))
+            self._block = first, rows
+        return rows[index - first]
 
     def freeze(self, lead_ns=0, now_ns=None):
         """
@@ -227,8 +235,8 @@ class PacedStream:
         self.starts = _joined_flags(self.starts, keep, starts, len(times))
         self.origin = self.next
         self.due_ns = streaming.due_times_ns(self.t0_ns, self.times)
-        if self._message is not None and self._message[0] >= first:
-            self._message = None
+        start, rows = self._block
+        self._block = start, rows[:max(0, first - start)]  # those from first on are the plan's
         new_due = self.due_ns[first - self.origin:]
         waited = new_due < now_ns
         self.lateness = np.concatenate([self.lateness[:first],
@@ -318,6 +326,8 @@ class Pacer:
             if self.stream is None or not self.stream.pending:
                 gc.collect()  # idle, a lead before the first sample: the one collection
             self.stream = PacedStream(*command[1:])
+            if self.stream.pending:
+                self.stream.message(0)  # the first block, in the lead, not at the deadline
             self.counter[0] = self.stream.sid << 32
         elif kind in ('freeze', 'tail', 'release'):
             stream = self.stream if self.stream is not None and (

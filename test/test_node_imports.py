@@ -20,7 +20,7 @@ import os
 PACKAGE = os.path.join(os.path.dirname(__file__), '..', 'pickplace_ros')
 #: Each module may import only modules to its right (and the core, pickplace_ros.planner).
 LAYERS = ['demo', 'cli', 'client', 'node', 'actions', 'motion', 'stop_lead', 'setpoints',
-          'publisher_link', 'setpoint_process', 'views', 'streaming', 'requests', 'parameters',
+          'publisher_link', 'setpoint_process', 'setpoint_wire', 'views', 'streaming', 'requests', 'parameters',
           'spinning', 'messages', 'qos', 'callbacks']
 
 

@@ -80,8 +80,9 @@ REALTIME_PRIORITY = 10
 #: that no deadline waits for a page fault (the node allocating a large answer meanwhile
 #: makes the kernel reclaim pages).
 MCL_CURRENT, MCL_FUTURE = 1, 2
-#: Setpoint messages serialised at a time (one template copy each, ~300 bytes).
-BLOCK = 256
+#: Setpoint messages serialised at a time (one template copy each, ~230 bytes): ~0.2 ms a
+#: block, a fifth of a period at 1 kHz, 3.4 us a message (256: 0.44 ms, 1.7 us).
+BLOCK = 64
 #: Percentiles of the publication lateness reported at the end of a stream.
 LATENESS_PERCENTILES = (50.0, 99.0, 100.0)
 
@@ -179,7 +180,7 @@ class PacedStream:
         Serialised: at the deadline publish() only hands bytes to the
         middleware (16 us here, against 60 us converting a message).  The
         messages are built BLOCK at a time from the stream's template
-        (pickplace_ros.setpoint_wire: ~2 us a message, against ~0.5 ms
+        (pickplace_ros.setpoint_wire: ~3 us a message, against ~0.5 ms
         building and serialising one message object).
         """
         first, rows = self._block
@@ -430,6 +431,8 @@ def main(argv=None):
         # No collection while streaming (a full one over rclpy's objects took milliseconds):
         # what this process makes is acyclic but for the sample classes, made once; it
         # collects when a stream starts while it is idle.
+        # The first template pays for imports (0.4 s in a fresh process): not in a stream's lead.
+        setpoint_wire.stream_wire(messages.setpoint_header('', messages.time_from_ns(0)), [''])
         gc.freeze()
         gc.disable()
         events.send(('ready', scheduling))

@@ -16,17 +16,18 @@
 A stream's setpoint messages as serialised bytes, built many at once from a template.
 
 Why: building one setpoint message (pickplace_ros.messages, one point)
-and serialising it took ~0.5 ms of CPU here, half a core at 1 kHz, at
-every period; the publisher then needed more than its share of 2 busy
-cores and fell behind its deadlines when the node and the client were busy
-too (a stream's start).  Every setpoint of a stream is a one-point
+and serialising it took ~0.5 ms of CPU here at every period: half a core
+at 1 kHz, under SCHED_FIFO, where every real-time thread of the machine
+shares the kernel's real-time budget (95 % of each CPU), and the first
+setpoint of a stream was built at its deadline, ~1 ms late.
+Every setpoint of a stream is a one-point
 MultiDOFJointTrajectory with the same header and joint name, so,
 serialised, every one has the same layout: the messages differ only in the
 bytes of their 19 doubles and of time_from_start.  The template is one
 such message serialised by the middleware (serialize_message) with a
 marker value in each of those fields; a block of messages is the template
 repeated with every sample's values written where the markers were
-(numpy: about 1 us a message).  The bytes are serialize_message's for the
+(numpy: ~3 us a message in blocks of 64).  The bytes are serialize_message's for the
 same message but for the padding between fields, which the serializer
 leaves as it finds it (it differs between two calls too): the template is
 checked once, on sample values of its own, by deserialising its message,
@@ -84,8 +85,8 @@ class SetpointWire:
 
     def __init__(self, header, joint_names):
         markers = _marker_sample(FIELDS, 1.0)
-        marked = serialize_message(_message(header, joint_names, MARK_SEC + MARK_NANOSEC * 1e-9,
-                                              markers))
+        marked = serialize_message(
+            _message(header, joint_names, MARK_SEC + MARK_NANOSEC * 1e-9, markers))
         self._template = np.frombuffer(marked, dtype=np.uint8)
         #: (field, column, byte offset) of every double.
         self._slots = []

@@ -20,8 +20,8 @@ import os
 PACKAGE = os.path.join(os.path.dirname(__file__), '..', 'pickplace_ros')
 #: Each module may import only modules to its right (and the core, pickplace_ros.planner).
 LAYERS = ['demo', 'cli', 'client', 'node', 'actions', 'motion', 'stop_lead', 'setpoints',
-          'publisher_link', 'setpoint_process', 'setpoint_wire', 'views', 'streaming', 'requests', 'parameters',
-          'spinning', 'messages', 'qos', 'callbacks']
+          'publisher_link', 'setpoint_process', 'setpoint_wire', 'views', 'streaming', 'requests',
+          'parameters', 'spinning', 'messages', 'qos', 'callbacks']
 
 
 def package_imports(name):

@@ -102,6 +102,9 @@ B_FLOOR = 1e-6
 TAIL_SPEED = 0.05
 #: Share of the path direction's acceleration and jerk limits the tail's s' and s'' take.
 TAIL_SHARE = 0.5
+#: Fractions of the largest a_s that _bounded_tail tries (a larger a_s leaves less of the
+#: jerk limit to j_s).
+TAIL_CUTS = np.array([1.0, 0.5, 0.25])
 #: Limit factors tried in turn when the dense check finds a peak between the LP's rows.
 MARGINS = (0.999, 0.9, 0.75)
 #: Newton steps on a Hermite piece's duration (from length / mean speed).
@@ -437,6 +440,7 @@ class PathBrakeLP:
         self.k = np.concatenate([k, kb, kb])
         self.f = np.concatenate([f, fb, fb])
         sigma = np.concatenate([sigma, inner, _left(inner)])
+        self.sigma = sigma
         self.rates = [np.asarray(r, dtype=float) for r in traj.rates(sigma)]
         self._static = None
         self.speed_max = float(np.max(np.abs(self.rates[0]) / self.vmax)) if n else 0.0
@@ -499,7 +503,7 @@ class PathBrakeLP:
             return None
         return np.maximum(x[col_b], 0.0), x[col_d], x[col_c]
 
-    def curve(self, b, d, c, factor=1.0):
+    def curve(self, b, d, c, factor=1.0, bounded=False):
         """
         Return the PathCurve of the LP's solution with its time-domain tail, or None.
 
@@ -507,7 +511,9 @@ class PathBrakeLP:
 
         The tail (see the module docstring) starts at the last knot before s
         first falls to TAIL_SPEED (or an earlier one, from which s can brake
-        monotonically to 0).
+        monotonically to 0).  bounded: instead the tail of _bounded_tail,
+        whose limits bound every term of y'' and y''' (for where that one
+        starts at a speed s far above TAIL_SPEED, its terms in s then large).
         """
         # Until braking starts the plan itself, exactly (the LP's b = 1 holds to its tolerance).
         follow = int(np.argmax(np.append(b < 1.0 - FOLLOW_PRECISION, True)))
@@ -516,26 +522,128 @@ class PathBrakeLP:
         s, ds = np.sqrt(b), 0.5 * d
         # s'' = s b_ss / 2 on either side of every knot (b_ss jumps there).
         dds_right, dds_left = 0.5 * s[:-1] * c, 0.5 * s[1:] * c
-        # The tail's limits for s', s'': every axis's |y''| ~ |x'| |s'|, |y'''| ~ |x'| |s''|
-        # (the other terms carry a factor s <= TAIL_SPEED), |x'| its largest over the horizon.
-        top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
-        a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
-        j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
         below = np.flatnonzero(s <= TAIL_SPEED)
         if below.size == 0 or below[0] == 0:
             return None
-        m = int(below[0]) - 1
-        while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
-            m -= 1
-        pieces = []
-        for i in range(m):
-            piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
-                                              (s[i + 1], ds[i + 1], dds_left[i])))
-            if piece is None:
+        if bounded:
+            # Every Hermite piece before the first knot below TAIL_SPEED: the tail may start
+            # at any of those knots, the one resting first is taken.
+            pieces = []
+            for i in range(int(below[0]) - 1):
+                piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
+                                                  (s[i + 1], ds[i + 1], dds_left[i])))
+                if piece is None:
+                    break
+                pieces.append(piece)
+            elapsed = np.concatenate(([0.0], np.cumsum([p[0] for p in pieces])))
+            tail = _bounded_tail(self, s, ds, elapsed, factor)
+            if tail is None:
                 return None
-            pieces.append(piece)
+            m, a_s, j_s = tail
+            pieces = pieces[:m]
+        else:
+            # The tail's limits for s', s'': every axis's |y''| ~ |x'| |s'|, |y'''| ~ |x'|
+            # |s''| (the other terms carry a factor s <= TAIL_SPEED), |x'| its largest over
+            # the horizon.
+            top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
+            a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
+            j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
+            m = int(below[0]) - 1
+            while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
+                m -= 1
+            pieces = []
+            for i in range(m):
+                piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
+                                                  (s[i + 1], ds[i + 1], dds_left[i])))
+                if piece is None:
+                    return None
+                pieces.append(piece)
         pieces.extend(tail_pieces(s[m], ds[m], a_s, j_s))
         return PathCurve([p[0] for p in pieces], [p[1] for p in pieces], self.knots[:m + 1])
+
+
+def _suffix_peaks(lp):
+    """Return (V1, V2, V3) (N, D): per knot k the largest |x'|, |x''|, |x'''| at points >= k."""
+    out = []
+    for rate in lp.rates:
+        peak = np.zeros((lp.n, rate.shape[1]))
+        np.maximum.at(peak, lp.k, np.abs(rate))
+        out.append(np.maximum.accumulate(peak[::-1], axis=0)[::-1])
+    return out
+
+
+def _window_peaks(lp, start, length):
+    """Return (V1, V2, V3) (M, D): the largest |x'|, |x''|, |x'''| at points in each window."""
+    sigma = lp.sigma[None, :]
+    inside = (sigma >= start[:, None]) & (sigma <= (start + length)[:, None])
+    return [np.max(np.where(inside[:, :, None], np.abs(rate)[None], 0.0), axis=1)
+            for rate in lp.rates]
+
+
+def _tail_limits(lp, s0, d0, peaks, factor):
+    """
+    Return (ok, a_s, j_s) (M, C): the bounded tails from (s0, d0) (M,) per TAIL_CUTS.
+
+    peaks: (V1, V2, V3) (M, D) over the part of the path each tail covers
+    (see _bounded_tail).
+    """
+    v1, v2, v3 = peaks
+    s0, d0 = s0[:, None], np.abs(d0)[:, None]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv = np.where(v1 > 0.0, 1.0 / v1, np.inf)
+        a_s = np.min((factor * lp.amax - v2 * s0 * s0) * inv, axis=1)[:, None] * TAIL_CUTS
+        top = np.maximum(a_s, d0)[:, :, None]
+        s3 = s0[:, :, None]
+        j_s = np.min((factor * lp.jmax - v3[:, None, :] * s3 ** 3
+                      - 3.0 * v2[:, None, :] * s3 * top) * inv[:, None, :], axis=2)
+    ok = ((a_s > 0.0) & (j_s > 0.0) & np.isfinite(a_s) & np.isfinite(j_s)
+          & (2.0 * s0 * j_s >= d0 * d0))
+    return ok, np.where(ok, a_s, 1.0), np.where(ok, j_s, 1.0)
+
+
+def _bounded_tail(lp, s, ds, elapsed, factor):
+    """
+    Return (m, a_s, j_s) of the tail resting first whose limits bound every term, or None.
+
+    s, ds: (N + 1,) s and s' at the knots; elapsed: (M + 1,) s, the time of
+    the curve at knots 0..M (the tail may start at any of them where s
+    falls, s' <= 0).  From knot m on (s <= s0 = s[m], |s'| <= D, |s''| <=
+    j_s), with V1, V2, V3 each axis's largest |x'|, |x''|, |x'''| over the
+    sigma the tail covers: |y''| <= V2 s0^2 + V1 D and |y'''| <= V3 s0^3 +
+    3 V2 s0 D + V1 j_s, so a_s (D = max(a_s, |s'(m)|), the brake holding
+    an s' beyond a_s) and j_s are the largest keeping factor times the
+    limits (TAIL_CUTS of that a_s tried); s must reach rest without turning
+    back, s0 >= s'(m)^2 / (2 j_s).  The peaks are first those from knot m
+    to the horizon, then those over sigma(m) + s0 T (T that tail's
+    duration: the tail covers less, s <= s0), whose tail is faster still.
+    """
+    m = np.flatnonzero((ds[:elapsed.size] <= 0.0) & (s[:elapsed.size] < 1.0)
+                       & (s[:elapsed.size] > 0.0))
+    if m.size == 0:
+        return None
+    cuts = TAIL_CUTS.size
+    best = None
+    peaks = [peak[np.minimum(m, lp.n - 1)] for peak in _suffix_peaks(lp)]
+    for _ in range(2):
+        ok, a_s, j_s = _tail_limits(lp, s[m], ds[m], peaks, factor)
+        durations = axis_brakes(np.repeat(s[m], cuts), np.repeat(ds[m], cuts),
+                                np.full(m.size * cuts, math.inf), a_s.ravel(),
+                                j_s.ravel())[0].sum(axis=1).reshape(m.size, cuts)
+        durations = np.where(ok, durations, np.inf)
+        rest = elapsed[m][:, None] + durations
+        pick = np.unravel_index(int(np.argmin(rest)), rest.shape)
+        if not np.isfinite(rest[pick]):
+            break
+        if best is None or rest[pick] < best[0]:
+            best = (rest[pick], int(m[pick[0]]), float(a_s[pick]), float(j_s[pick]))
+        # The second pass: each tail's peaks over the sigma it covers at most (its fastest).
+        length = s[m] * np.min(durations, axis=1)
+        keep = np.isfinite(length)
+        m, length = m[keep], length[keep]
+        if m.size == 0:
+            break
+        peaks = _window_peaks(lp, lp.knots[m], length)
+    return None if best is None else best[1:]
 
 
 def path_brake(problem, t_stop, budget, brake_duration):
@@ -583,9 +691,15 @@ def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tan
             solved = lp.solve(factor, tangent)
         if solved is None:
             return None, True
-        curve = lp.curve(*solved, factor=factor)
-        if curve is None or curve.duration >= budget:
+        # The usual tail first, then the bounded one: the usual tail, its limits from the
+        # terms in s' and s'' alone, exceeds the jerk limit where it starts fast (s ~ 0.8,
+        # the LP's s' at the knot before rest too large for a tail from a slower knot; pose
+        # and helix draws 173, 80, 107 of bench/stopping.py, up to 1.75 J at every margin).
+        curves = [lp.curve(*solved, factor=factor, bounded=bounded) for bounded in (False, True)]
+        curves = [curve for curve in curves if curve is not None and curve.duration < budget]
+        if not curves:
             return None, True
-        if problem.feasible(t_stop, curve, problem.rate):
-            return curve, True
+        for curve in curves:
+            if problem.feasible(t_stop, curve, problem.rate):
+                return curve, True
     return None, True

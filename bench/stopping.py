@@ -175,7 +175,7 @@ def node_stop_figures(seeds=range(200), revision='main'):
     base = base_planner(revision)
     runs = {'now': (None, {}, []), revision: (base, {}, [])}
     worst = dict.fromkeys(runs, 0.0)
-    ratio, changed = [], []
+    ratio, changed, longer, by_method = [], [], [], {}
     for seed in seeds:
         rests = {}
         for name, (planner, methods, cpu) in runs.items():
@@ -187,6 +187,10 @@ def node_stop_figures(seeds=range(200), revision='main'):
             rests[name] = (stop.method, stop.rest_time - t_stop)
         if rests[revision][1] > 0.0:
             ratio.append(rests['now'][1] / rests[revision][1])
+            by_method.setdefault(rests[revision][0], []).append(ratio[-1])
+            if ratio[-1] > 1.001:
+                longer.append(f'{seed} ({rests[revision][0]} -> {rests["now"][0]}) '
+                              f'{ratio[-1]:.4f}')
         if rests['now'][0] != rests[revision][0]:
             changed.append(f'{seed}: {rests[revision][0]} -> {rests["now"][0]}')
     print(f'{len(seeds)} node stops (test_node_stops.dense_path, planned offline), '
@@ -202,6 +206,11 @@ def node_stop_figures(seeds=range(200), revision='main'):
         print(f'    slowest: {listed}')
     print(f'  braking time now / {revision}: median {np.median(ratio):.3f}, '
           f'min {np.min(ratio):.3f}, max {np.max(ratio):.3f}')
+    for method, ratios in sorted(by_method.items()):
+        print(f'    stops by {method} at {revision} ({len(ratios)}): braking time now / then '
+              f'median {np.median(ratios):.4f}, min {np.min(ratios):.4f}, '
+              f'max {np.max(ratios):.4f}')
+    print(f'  longer than at {revision} by more than 0.1 %: {", ".join(longer) or "none"}')
     print(f'  method changed: {", ".join(changed) or "none"}')
     later_stop_figures(base, revision)
 

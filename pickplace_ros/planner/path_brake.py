@@ -155,7 +155,10 @@ class PathCurve:
         self._lo = np.full(count, -np.inf)
         self._hi = np.full(count, np.inf)
         self.plan_knots = np.zeros(0)
+        #: Where the pieces tied to knots end (the last knot, plan time s), or None.
+        self.knot_end = None
         if knots is not None and len(knots) > 1:
+            self.knot_end = float(knots[-1])
             knots = np.asarray(knots, dtype=float)
             held = len(knots) - 1
             self._lo[:held] = knots[:-1]
@@ -695,11 +698,17 @@ def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tan
         # terms in s' and s'' alone, exceeds the jerk limit where it starts fast (s ~ 0.8,
         # the LP's s' at the knot before rest too large for a tail from a slower knot; pose
         # and helix draws 173, 80, 107 of bench/stopping.py, up to 1.75 J at every margin).
+        # Where a check fails before both tails start (between the LP's rows: their curves
+        # are the same there) the other is not checked.
         curves = [lp.curve(*solved, factor=factor, bounded=bounded) for bounded in (False, True)]
         curves = [curve for curve in curves if curve is not None and curve.duration < budget]
         if not curves:
             return None, True
+        shared = min(t_stop if curve.knot_end is None else curve.knot_end for curve in curves)
         for curve in curves:
-            if problem.feasible(t_stop, curve, problem.rate):
+            failed = problem.violation(t_stop, curve, problem.rate)
+            if failed is None:
                 return curve, True
+            if failed < shared:
+                break
     return None, True

@@ -299,15 +299,30 @@ class _RowBlock:
         self.cols = cols
         self.kept = kept
         self.n_var = n_var
+        # The rows' sparsity, the same for every weights: 3 ascending columns per row.
+        dim = kept.size // max(cols.shape[0], 1)
+        self._indices = np.repeat(cols[:, None, :], dim, axis=1).reshape(-1, 3)[kept].ravel()
 
     def rows(self, weights, per_axis=True):
         """Return the rows of weights (Q, D, 3) (the kept axes) or (Q, 1, 3) (per point)."""
-        q, dim = weights.shape[:2]
-        point_cols = np.repeat(self.cols[:, None, :], dim, axis=1)
-        rows_of = np.repeat(np.arange(q * dim), 3)
-        out = sparse.csr_array((weights.ravel(), (rows_of, point_cols.ravel())),
-                               shape=(q * dim, self.n_var))
-        return out[self.kept] if per_axis else out
+        if per_axis:
+            data, indices = weights.reshape(-1, 3)[self.kept].ravel(), self._indices
+        else:
+            data, indices = weights.ravel(), self.cols.ravel()
+        count = data.size // 3
+        return sparse.csr_array((data, indices, 3 * np.arange(count + 1)),
+                                shape=(count, self.n_var))
+
+
+def _stack(blocks):
+    """Return the csr rows of blocks (csr arrays of the same columns) one below the other."""
+    offsets = np.cumsum([0] + [block.nnz for block in blocks[:-1]])
+    indptr = np.concatenate([blocks[0].indptr[:1]]
+                            + [block.indptr[1:] + off for block, off in zip(blocks, offsets)])
+    return sparse.csr_array((np.concatenate([block.data for block in blocks]),
+                             np.concatenate([block.indices for block in blocks]), indptr),
+                            shape=(sum(block.shape[0] for block in blocks),
+                                   blocks[0].shape[1]))
 
 
 class _JerkRows:
@@ -343,8 +358,8 @@ class _JerkRows:
             return static.plain_jerk_rows(), -cap, cap
         cap = (1.5 * self.jmax[None, :] / root).ravel()[kept] + self.keep
         slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * static.wb[:, None, :]
-        rows = sparse.vstack([static.block.rows(static.jerk_w + slope),
-                              static.block.rows(slope - static.jerk_w)], format='csr')
+        rows = _stack([static.block.rows(static.jerk_w + slope),
+                       static.block.rows(slope - static.jerk_w)])
         return rows, np.full(2 * cap.size, -np.inf), np.concatenate([cap, cap])
 
 
@@ -484,7 +499,7 @@ class PathBrakeLP:
             # found in this order violates that order's rows by 3e-14).
             if tangent:
                 blocks.reverse()
-            A = sparse.vstack(parts.head + [blk[0] for blk in blocks], format='csr')
+            A = _stack(parts.head + [blk[0] for blk in blocks])
             lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).

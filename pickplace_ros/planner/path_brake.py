@@ -122,6 +122,10 @@ SIMPLEX_LIMIT = 20000
 #: (Solving the rest of a margin cold after a failed warm LP cut it to 0.1 s, but made 187
 #: and 135, whose warm LPs fail quickly, slower; a higher B_FLOOR moved the crawl elsewhere.)
 WARM_SIMPLEX_LIMIT = 30
+#: The cap of a margin's warm linearisations once one of them failed: the one after it, from
+#: the cold basis, crawled through its 30 iterations in 129 ms on draw 156 (4 ms each); of
+#: the 15 such LPs over the 200 draws the others took 0-10 iterations but 2 (28, 29: draw 19).
+WARM_AFTER_FAIL_LIMIT = 10
 #: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
 FOLLOW_PRECISION = 1e-5
 
@@ -488,6 +492,7 @@ class PathBrakeLP:
         b_bar = np.ones(q)
         x = None
         basis = parts.basis.get(tangent)
+        warm_limit = WARM_SIMPLEX_LIMIT
         for step in range(ITERATIONS):
             rows, jerk_lo, jerk_hi = jerk.at(b_bar)
             blocks = [(rows, jerk_lo, jerk_hi),
@@ -504,10 +509,12 @@ class PathBrakeLP:
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).
             args = (parts.cost, A, lo, hi, parts.lb, ub)
-            solved = None
-            if basis is not None:
-                solved, basis = lp_solver.solve(*args, WARM_SIMPLEX_LIMIT, basis=basis)
+            solved, warm = None, basis is not None
+            if warm:
+                solved, basis = lp_solver.solve(*args, warm_limit, basis=basis)
             if solved is None:
+                if warm:
+                    warm_limit = WARM_AFTER_FAIL_LIMIT
                 solved, basis = lp_solver.solve(*args, SIMPLEX_LIMIT)
             if solved is None:
                 break

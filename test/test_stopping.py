@@ -26,7 +26,7 @@ import functools
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
-from pickplace_ros.planner import braking, stopping
+from pickplace_ros.planner import braking, path_brake, stopping
 from pickplace_ros.planner import Limits, MODES, plan, plan_poses
 from pickplace_ros.planner.stopping import stop_trajectory, StopTrajectory
 import pytest
@@ -725,3 +725,55 @@ def test_former_fallbacks_stop_along_the_path(seed):
         positions = bench_stopping().node_stops.dense_path(np.random.default_rng(seed))[1]
         stop = check_pose_stop(traj, positions, t_stop)
     assert stop.method == 'path-brake' and stop.path_deviation == 0.0
+
+
+def check_pose_braking(stop, traj):
+    """Run the independent checks on the braking part of a pose stop (5 kHz, the plan's limits)."""
+    count = int(np.ceil((stop.duration - stop.brake_start) * RATE)) + 2
+    bounds = stop.piece_boundaries
+    t = np.union1d(np.linspace(stop.brake_start, stop.duration, count),
+                   bounds[bounds >= stop.brake_start])
+    got = stop.sample(t)
+    limits = traj.limits
+    trajcheck.check_limits(np.hstack([got.linear_velocity, got.angular_velocity]),
+                           np.hstack([got.linear_acceleration, got.angular_acceleration]),
+                           np.hstack([got.linear_jerk, got.angular_jerk]), limits.velocity,
+                           limits.acceleration, limits.jerk)
+    for name in ('linear_velocity', 'linear_acceleration', 'angular_velocity',
+                 'angular_acceleration', 'linear_jerk', 'angular_jerk'):
+        assert not np.any(getattr(got, name)[-1]), name
+    check_poses_along_the_plan(stop, traj, t, got)
+    check_pose_rates(stop, 2e-5)
+
+
+#: Node-stop draws (poses; 80 turns, 107 a helix) whose path brake the dense check rejected
+#: at every margin on 38f975d: the tail, its limits from the terms in s' and s'' alone,
+#: started at s ~ 0.8 (the LP's s' at the knots before rest too steep for a tail from there)
+#: and took 1.5-1.75 times a jerk limit (angular z, linear y), so a time-scaling stopped them.
+#: The tail bounding every term (path_brake._bounded_tail) brakes them on the path, earlier.
+STEEP_TAILS = (80, 107)
+
+
+@pytest.mark.parametrize('seed', STEEP_TAILS)
+def test_steep_tails_brake_on_the_path(seed):
+    """Those draws brake along the path within the plan's limits (true angular rates)."""
+    _, traj, t_stop = bench_stopping().node_plan(seed)
+    stop = traj.stop_trajectory(t_stop)
+    assert stop.method == 'path-brake' and stop.path_deviation == 0.0
+    check_pose_braking(stop, traj)
+
+
+def test_bounded_tail_keeps_every_term():
+    """On draw 107 the usual tail exceeds the jerk limit, the bounded one keeps it."""
+    _, traj, t_stop = bench_stopping().node_plan(107)
+    problem = stopping._Problem(traj, traj.limits, stopping.CHECK_RATE)
+    brake = braking.Brake(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]),
+                          *(r[0] for r in traj.rates([t_stop])[:2]), traj.limits)
+    end = min(traj.duration, t_stop + path_brake.HORIZONS[0] * brake.duration)
+    lp = path_brake.PathBrakeLP(traj, t_stop, end, traj.limits, problem.bounds)
+    solved = lp.solve(path_brake.MARGINS[0])
+    usual, bounded = (lp.curve(*solved, factor=path_brake.MARGINS[0], bounded=b)
+                      for b in (False, True))
+    assert not problem.feasible(t_stop, usual, problem.rate)
+    assert problem.feasible(t_stop, bounded, problem.rate)
+    assert bounded.duration < usual.duration

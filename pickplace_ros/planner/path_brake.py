@@ -679,41 +679,68 @@ def path_brake(problem, t_stop, budget, brake_duration):
     budget: a rest later than t_stop + budget s is of no use;
     brake_duration: the per-axis brake's time (s), the horizon's scale.
     Where the LPs on the thinned knots find no rest at all, once more at
-    RETRY_HORIZONS with FINE_KNOT_GAP and the tangent jerk rows (not where
-    they found one too late or rejected by the dense check: the stops a
-    time-scaling wins, where a retry was a slow stop's largest cost).
+    RETRY_HORIZONS with FINE_KNOT_GAP, the tangent jerk rows, else the
+    plain ones (not where they found one too late or rejected by the dense
+    check: the stops a time-scaling wins, where a retry was a slow stop's
+    largest cost).
     """
     curve, found = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP,
-                               False)
+                               (False,))
     if not found:
+        # HiGHS's presolve may call a tangent LP infeasible whose plan itself (b = 1 to the
+        # horizon) is feasible (node-stop draw 189 0.114 s after its instant, where the plain
+        # rows on the same knots find a rest): those first, then these.
         curve = _path_brake(problem, t_stop, budget, brake_duration, RETRY_HORIZONS,
-                            FINE_KNOT_GAP, True)[0]
+                            FINE_KNOT_GAP, (True, False))[0]
     return curve
 
 
-def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tangent):
+def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, kinds):
     """
-    Return (curve or None, found): path_brake over horizons with knot_gap and tangent.
+    Return (curve or None, found): path_brake over horizons with knot_gap.
 
+    kinds: the jerk rows tried in turn at each horizon (tangent or not);
     found: whether an LP found a rest within a horizon (the curve may
     still be None: too long for the budget, or rejected by the dense check).
+    The first horizon whose LP finds a rest is kept, unless a margin's LP
+    finds none there (then the next horizon, where a longer one may).
     """
     traj = problem.traj
+    found = False
     for horizon in horizons:
         end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
         if not end > t_stop:
-            return None, False
-        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
-        solved = lp.solve(MARGINS[0], tangent)
-        if solved is not None:
             break
+        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
+        for tangent in kinds:
+            solved = lp.solve(MARGINS[0], tangent)
+            if solved is not None:
+                found = True
+                curve, infeasible = _margins(problem, lp, t_stop, budget, solved,
+                                             (tangent,) + tuple(k for k in kinds if k != tangent))
+                if curve is not None or not infeasible:
+                    return curve, True
+                break
         if end >= traj.duration:
-            return None, False
-    if solved is None:
-        return None, False
+            break
+    return None, found
+
+
+def _margins(problem, lp, t_stop, budget, solved, kinds):
+    """
+    Return (curve or None, infeasible): the first of MARGINS whose curve the dense check keeps.
+
+    solved: the LP's solution at MARGINS[0]; kinds: the jerk rows of each
+    later margin's LP, tried in turn (draw 189 0.264 s after its instant:
+    its tangent LP at 0.9 called infeasible); infeasible: a margin's LP
+    found no rest (with any of kinds).
+    """
     for factor in MARGINS:
         if factor != MARGINS[0]:
-            solved = lp.solve(factor, tangent)
+            for tangent in kinds:
+                solved = lp.solve(factor, tangent)
+                if solved is not None:
+                    break
         if solved is None:
             return None, True
         # The usual tail first, then the bounded one: the usual tail, its limits from the
@@ -725,12 +752,12 @@ def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tan
         curves = [lp.curve(*solved, factor=factor, bounded=bounded) for bounded in (False, True)]
         curves = [curve for curve in curves if curve is not None and curve.duration < budget]
         if not curves:
-            return None, True
+            return None, False
         shared = min(t_stop if curve.knot_end is None else curve.knot_end for curve in curves)
         for curve in curves:
             failed = problem.violation(t_stop, curve, problem.rate)
             if failed is None:
-                return curve, True
+                return curve, False
             if failed < shared:
                 break
-    return None, True
+    return None, False

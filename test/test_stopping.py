@@ -777,3 +777,20 @@ def test_bounded_tail_keeps_every_term():
     assert not problem.feasible(t_stop, usual, problem.rate)
     assert problem.feasible(t_stop, bounded, problem.rate)
     assert bounded.duration < usual.duration
+
+
+#: Instants of node-stop draw 189 (s after its drawn one) that braked per axis on 38f975d
+#: (0.14-0.79 mm off the path; 8 of 150 instants 0-0.3 s after it, z at its jerk limit
+#: throughout): at 0.114 presolve called the retry's tangent LP infeasible though the plan
+#: itself is feasible (the plain rows on the same knots find a rest), at 0.264 its LP at
+#: margin 0.9 (with either rows: a longer horizon finds it).
+LATER_FALLBACKS = (0.114, 0.264)
+
+
+@pytest.mark.parametrize('later', LATER_FALLBACKS)
+def test_later_instants_of_draw_189_stop_on_the_path(later):
+    """Those instants brake along the path within the plan's limits."""
+    _, traj, t_stop = bench_stopping().node_plan(189)
+    stop = traj.stop_trajectory(t_stop + later)
+    assert stop.method == 'path-brake' and stop.path_deviation == 0.0
+    check_pose_braking(stop, traj)

@@ -59,6 +59,9 @@ _SERIES_TERMS = 30
 _K = np.arange(_SERIES_TERMS, dtype=float)
 _A_SERIES = np.array([(-1.0) ** k / math.factorial(2 * k + 2) for k in range(_SERIES_TERMS)])
 _B_SERIES = np.array([(-1.0) ** k / math.factorial(2 * k + 3) for k in range(_SERIES_TERMS)])
+# The series of A, dA/ds, d2A/ds2 and of B, dB/ds, d2B/ds2 (coefficients of s^0, s^1, ...).
+_SERIES = tuple((c, _K[1:] * c[1:], _K[2:] * (_K[2:] - 1.0) * c[2:])
+                for c in (_A_SERIES, _B_SERIES))
 
 #: Values at 0 of A, B and of |dA/ds|, |dB/ds|, |d2A/ds2|, |d2B/ds2|.  Their
 #: magnitudes decrease on [0, pi] (test_rotation checks), so these bound them there.
@@ -197,15 +200,9 @@ def jacobian_coefficients(s, derivatives=True):
     out = [np.empty_like(s) if i in wanted else None for i in range(6)]
     if small.any():
         x = s[small]
-        powers = x[..., None] ** _K
-        for base, series in ((0, _A_SERIES), (3, _B_SERIES)):
-            out[base][small] = powers @ series
-            if not derivatives:
-                continue
-            d1 = (_K[1:] * series[1:])
-            out[base + 1][small] = powers[..., :-1] @ d1
-            d2 = (_K[2:] * (_K[2:] - 1.0) * series[2:])
-            out[base + 2][small] = powers[..., :-2] @ d2
+        for base, series in zip((0, 3), _SERIES):
+            for i in range(3 if derivatives else 1):
+                out[base + i][small] = _polynomial(series[i], x)
     big = ~small
     if big.any():
         t = np.sqrt(s[big])
@@ -223,6 +220,20 @@ def jacobian_coefficients(s, derivatives=True):
                 out[base + 1][big] = h1 / (2.0 * t)
                 out[base + 2][big] = (t * h2 - h1) / (4.0 * t ** 3)
     return tuple(out)
+
+
+def _polynomial(coeffs, x):
+    """
+    Return sum_k coeffs[k] x^k (Horner) for x (N,).
+
+    One multiply-add over N per term, where a table of powers x^k (N, 30)
+    cost 5 times as much (pow per element, then matrix products).
+    """
+    out = np.full_like(x, coeffs[-1])
+    for c in coeffs[-2::-1]:
+        out *= x
+        out += c
+    return out
 
 
 def left_jacobian(r):

@@ -256,18 +256,42 @@ def derivative_coeffs(coeffs, degree=N_COEFFS - 1):
 
 def _horner(columns, idx, tau):
     """
-    Evaluate pieces idx (K,) of columns (7, D, P) at their local times tau (K,): (K, D).
+    Evaluate pieces idx (K,) of columns (C, D, P) at their local times tau (K,): (K, D).
 
     The coefficients are stored power-major and piece-minor (see
     Trajectory.__init__) so that every step of the Horner scheme runs over K
     samples, not over D <= 6 axes: several times faster for D < 6, the same
-    operations in the same order per element, so the same bits.
+    operations in the same order per element, so the same bits.  C <= 7:
+    the columns end at the highest power any piece uses (see
+    :func:`_derivative_columns`).
     """
     out = columns[-1][:, idx]
-    for k in range(N_COEFFS - 2, -1, -1):
+    for k in range(len(columns) - 2, -1, -1):
         out *= tau
         out += columns[k][:, idx]
     return np.ascontiguousarray(out.T)
+
+
+def _derivative_columns(coeffs):
+    """
+    Return the columns (see :func:`_horner`) of coeffs (Q, 7, D) and of its 3 derivatives.
+
+    Each ends at its highest power any piece uses: the cubic pieces of
+    segments and fast blends have 4 of the 7 coefficients, so their Horner
+    steps are 3 + 2 + 1 + 0 instead of 6 + 6 + 6 + 6.  Dropping leading zero
+    coefficients leaves every value the same (only the sign of a zero may
+    differ).
+    """
+    used = np.flatnonzero(np.any(coeffs != 0.0, axis=(0, 2)))
+    degree = int(used[-1]) if used.size else 0
+    out, c = [], coeffs
+    for k in range(4):
+        top = max(degree - k, 0)
+        out.append(np.ascontiguousarray(c[:, :top + 1].transpose(1, 2, 0)))
+        if k < 3:
+            # The k-th derivative has degree at most 6 - k: its top k coefficients are 0.
+            c = derivative_coeffs(c, N_COEFFS - 1 - k)
+    return out
 
 
 #: The kinds of piece, by their blend flag: False 'segment', True 'blend'.
@@ -357,20 +381,13 @@ class Trajectory(MotionTrajectory):
         """
         if idx.size > self._dur.size:
             if self._columns is None:
-                c = [self._pieces.coefficients()]
-                for k in range(3):
-                    # The k-th derivative has degree at most 6 - k: its top k coefficients are 0.
-                    c.append(derivative_coeffs(c[-1], N_COEFFS - 1 - k))
-                self._columns = [np.ascontiguousarray(x.transpose(1, 2, 0)) for x in c]
+                self._columns = _derivative_columns(self._pieces.coefficients())
             for columns in self._columns:
                 yield columns, idx
             return
-        c = self._pieces.take(idx)
         rows = np.arange(idx.size)
-        yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
-        for k in range(3):
-            c = derivative_coeffs(c, N_COEFFS - 1 - k)
-            yield np.ascontiguousarray(c.transpose(1, 2, 0)), rows
+        for columns in _derivative_columns(self._pieces.take(idx)):
+            yield columns, rows
 
     def _group_intervals(self):
         """Return the intervals: runs of consecutive pieces of the same kind and index."""

@@ -128,23 +128,42 @@ def _peaks(v, a, j, limits):
             float(np.max(np.abs(j) / limits.jerk)))
 
 
-def _fd_check(times, pos, vel, acc, limits):
+def _fd_check(times, pos, vel, acc, limits, jump=0.0):
     """
     Check analytic v, a against finite differences of positions on a uniform grid.
 
-    times: (K,) uniform, s; pos, vel, acc: (K, D). Returns a dict: fd_peaks
-    (v, a over the limits, from central differences) and fd_dev (largest
-    |FD - analytic| / limit, velocity and acceleration).
+    times: (K,) uniform, s; pos, vel, acc: (K, D); jump: the largest position
+    jump (m) at a junction of the solution's pieces, 0 where it has none.
+    Returns a dict: fd_peaks (v, a over the limits, from central differences)
+    and fd_dev (largest |FD - analytic| / limit, velocity and acceleration,
+    less what the differences themselves may err by: with |jerk| <= J and
+    step h, J h^2 / 6 in v and J h / 3 in a, and a jump d at a junction
+    d / h in v and 2 d / h^2 in a; that is, 0 for an exact motion).
     """
     dt = times[1] - times[0]
     v_fd = (pos[2:] - pos[:-2]) / (2 * dt)
     a_fd = (pos[2:] - 2 * pos[1:-1] + pos[:-2]) / dt ** 2
+    jerk = np.asarray(limits.jerk, float)
+    v_err = jerk * dt ** 2 / 6.0 + jump / dt
+    a_err = jerk * dt / 3.0 + 2.0 * jump / dt ** 2
     return {
         'fd_peaks': (float(np.max(np.abs(v_fd) / limits.velocity)),
                      float(np.max(np.abs(a_fd) / limits.acceleration))),
-        'fd_dev': (float(np.max(np.abs(v_fd - vel[1:-1]) / limits.velocity)),
-                   float(np.max(np.abs(a_fd - acc[1:-1]) / limits.acceleration))),
+        'fd_dev': (float(np.max((np.abs(v_fd - vel[1:-1]) - v_err) / limits.velocity)),
+                   float(np.max((np.abs(a_fd - acc[1:-1]) - a_err) / limits.acceleration))),
     }
+
+
+def _position_defect(duration, p, v, a, j):
+    """
+    Return the largest shooting defect of one phase's positions, m.
+
+    duration: the phase's T (s); p, v, a: its nodes (n+1, D); j: (n, D).
+    The defect of interval k: |p[k+1] - the cubic of node k at its end|.
+    """
+    h = duration / len(j)
+    ends = p[:-1] + v[:-1] * h + a[:-1] * h ** 2 / 2 + j * h ** 3 / 6
+    return float(np.max(np.abs(p[1:] - ends)))
 
 
 def _require(cond, what):
@@ -491,20 +510,23 @@ class FreeGeometrySolution:
                           float(np.max(along - pb.lengths[k])))
         # Junctions: the state is continuous from phase to phase (nodes, exact cubic ends).
         jump = 0.0
+        # Position defects of the shooting inside phases (what the finite differences see).
+        p_jump = max(_position_defect(*phase[1:]) for phase in self.phases)
         pairs = zip(self.phases[:-1], self.phases[1:])
         for (_, T0, p0, v0, a0, j0), (_, _, p1, v1, a1, _) in pairs:
             h = T0 / len(j0)
             pe = p0[-2] + v0[-2] * h + a0[-2] * h ** 2 / 2 + j0[-1] * h ** 3 / 6
             ve = v0[-2] + a0[-2] * h + j0[-1] * h ** 2 / 2
             ae = a0[-2] + j0[-1] * h
-            jump = max(jump, float(np.max(np.abs(pe - p1[0]))),
+            p_jump = max(p_jump, float(np.max(np.abs(pe - p1[0]))))
+            jump = max(jump, p_jump,
                        float(np.max(np.abs(ve - v1[0]) / pb.limits.velocity)),
                        float(np.max(np.abs(ae - a1[0]) / pb.limits.acceleration)))
         ends = self.sample(np.array([0.0, self.duration]))
         rest = float(np.max(np.abs(np.concatenate(ends[1:]))))
         place = float(np.max(np.abs(ends[0] - pb.points[[0, -1]])))
         times = np.arange(0.0, self.duration, FD_STEP)
-        fd = _fd_check(times, *self.sample(times), pb.limits)
+        fd = _fd_check(times, *self.sample(times), pb.limits, p_jump)
         out = {'peaks': peaks, 'geometry': geo, 'junction': jump, 'rest': rest, 'ends': place,
                **fd}
         size = float(np.max(pb.lengths))

@@ -73,7 +73,7 @@ $(CLI_STAMP): $(UPSTREAM)/install-ros2-cli $(wildcard $(UPSTREAM)/*.tar.gz) $(SE
 endif
 
 test: build
-	@$(ROS_ENV) python -m pytest test/ -q -rfEs $(PYTEST_ARGS)
+	@$(ROS_ENV) python -m pytest test/ -q -rfEs --durations=15 $(PYTEST_ARGS)
 
 lint: env
 	@$(ROS_ENV) python -m pytest -q test/test_flake8.py test/test_pep257.py test/test_copyright.py

@@ -62,7 +62,11 @@ to rest with zero acceleration, so the last part is a time-domain tail: from
 the last knot where s is still above TAIL_SPEED, s brakes to 0 by the 1-D
 time-optimal jerk-limited profile of :func:`.braking.axis_brakes` (s as the
 velocity, s' the acceleration) under a share TAIL_SHARE of the path
-direction's acceleration and jerk limits.  The result (a
+direction's acceleration and jerk limits.  That share ignores the terms
+x''' s^3 and 3 x'' s s', sound where the tail starts slow; where the LP's
+s falls to 0 within a knot or two the tail starts at s ~ 0.8, so where the
+dense check rejects it, a tail whose limits bound every term
+(:func:`_bounded_tail`) is tried from the knot that rests first.  The result (a
 :class:`PathCurve`) is then checked densely (the caller's check, the same
 as for a time-scaling) and, where a peak between the LP's rows exceeds a
 limit, re-planned with limits reduced by MARGINS.

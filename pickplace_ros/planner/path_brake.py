@@ -557,13 +557,7 @@ class PathBrakeLP:
         if bounded:
             # Every Hermite piece before the first knot below TAIL_SPEED: the tail may start
             # at any of those knots, the one resting first is taken.
-            pieces = []
-            for i in range(int(below[0]) - 1):
-                piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
-                                                  (s[i + 1], ds[i + 1], dds_left[i])))
-                if piece is None:
-                    break
-                pieces.append(piece)
+            pieces = _hermite_pieces(self.h, s, ds, dds_right, dds_left, int(below[0]) - 1)
             elapsed = np.concatenate(([0.0], np.cumsum([p[0] for p in pieces])))
             tail = _bounded_tail(self, s, ds, elapsed, factor)
             if tail is None:
@@ -580,15 +574,28 @@ class PathBrakeLP:
             m = int(below[0]) - 1
             while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
                 m -= 1
-            pieces = []
-            for i in range(m):
-                piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
-                                                  (s[i + 1], ds[i + 1], dds_left[i])))
-                if piece is None:
-                    return None
-                pieces.append(piece)
+            pieces = _hermite_pieces(self.h, s, ds, dds_right, dds_left, m)
+            if len(pieces) < m:
+                return None
         pieces.extend(tail_pieces(s[m], ds[m], a_s, j_s))
         return PathCurve([p[0] for p in pieces], [p[1] for p in pieces], self.knots[:m + 1])
+
+
+def _hermite_pieces(h, s, ds, dds_right, dds_left, count):
+    """
+    Return [(T s, coeffs (6,))] of the first count intervals' quintics, to the first that fails.
+
+    h: (N,) the intervals (s of plan time); s, ds: (N + 1,) at the knots;
+    dds_right, dds_left: (N,) s'' at each interval's start and end.
+    """
+    pieces = []
+    for i in range(count):
+        piece = hermite_piece(h[i], ((s[i], ds[i], dds_right[i]),
+                                     (s[i + 1], ds[i + 1], dds_left[i])))
+        if piece is None:
+            break
+        pieces.append(piece)
+    return pieces
 
 
 def _suffix_peaks(lp):

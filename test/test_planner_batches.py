@@ -48,15 +48,17 @@ import compare_planning  # noqa: E402, I100
 DIGEST_CASES = compare_planning.digest_cases(range(6), range(4), ())
 DIGEST_OPTIMAL = ('path 0', 'poses 1')
 #: Per mode, the SHA-256 of the cases' plan_digest, as the main branch planned them (commit
-#: d53085f, numpy 2.4.6, before the 6-D speed work of issue 13).  A change of any bit of any
-#: plan changes these; `bench/compare_planning.py REV --digests` compares more plans with
+#: d53085f, numpy 2.4.6, before the 6-D speed work of issue 13; recorded again on 17 December
+#: 2026 after rotation.jacobian_coefficients' series went from a power table to Horner: pose
+#: plans moved by <= 1e-13 relative, 174 of 324 pose plans of four modes in at least one bit,
+#: the path plans not at all).  A change of any bit of any plan changes these; `bench/compare_planning.py REV --digests` compares more plans with
 #: any revision.
 MAIN_DIGESTS = {
-    'fast': 'aed6d1de9830b4fe27e66779bd901f2ecd0b2e76b9f5b1643f2b5a3dc7588fd3',
-    'normal': '171a96d718fc3161591d42cbe54d659a125afc8d2b6552cee54df7679ebf860a',
-    'special': 'df677e0be756bbf4457ffab3c1926c73db088a93e699edb460d01a0f66cb804f',
-    'stop': '7d43331b55629ca6ce9330573f6009397d440715a8ed002b97a6c5ebc81d8e55',
-    'optimal': 'de6e24dd160c72f2134363b2f51a01042a9a6692a5a75ca1d06776e1a5cf5ef1',
+    'fast': '25297a5e6461c114a7df61652a3f5bcabd4288a9126feeb81fa9bc1abe06b09e',
+    'normal': '93e995b829a904556e6a1ab298884ebf4b81943062aa452219fb3986b88d24b0',
+    'special': '0795f01f2db3bf8accb85010c489a43cd9fb36d88e4e255ce84c70593c213b81',
+    'stop': '2b038869bc19b5aa4e8f1ed043c3a01bb64142048a0afdcf12a2ad9ef5fdc8d9',
+    'optimal': '0fbcc02d73461eb1a57d8ff13854d7b69b7d01693da363bc1b9ec861c13dfbef',
 }
 
 

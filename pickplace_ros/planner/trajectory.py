@@ -266,6 +266,9 @@ def _horner(columns, idx, tau):
     :func:`_derivative_columns`).
     """
     out = columns[-1][:, idx]
+    # The zero coefficients above the columns' top, had they been kept, would have made a
+    # top coefficient of -0.0 a +0.0 (+0.0 + -0.0): the same here, so the same bits.
+    out += 0.0
     for k in range(len(columns) - 2, -1, -1):
         out *= tau
         out += columns[k][:, idx]
@@ -279,8 +282,8 @@ def _derivative_columns(coeffs):
     Each ends at its highest power any piece uses: the cubic pieces of
     segments and fast blends have 4 of the 7 coefficients, so their Horner
     steps are 3 + 2 + 1 + 0 instead of 6 + 6 + 6 + 6.  Dropping leading zero
-    coefficients leaves every value the same (only the sign of a zero may
-    differ).
+    coefficients leaves every value and, with :func:`_horner`'s +0.0,
+    every bit the same.
     """
     used = np.flatnonzero(np.any(coeffs != 0.0, axis=(0, 2)))
     degree = int(used[-1]) if used.size else 0

@@ -364,18 +364,29 @@ class _Chain:
         self.seed = np.array(seed)
 
 
-def _optimise(lp, seed, guess=None, gain_floor=None):
+def _optimise(lp, seed, guess, gain_floor=None, warm=False):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
     At most MAX_LPS linear programs are solved.  :func:`_converge` takes
     unchecked SLP steps to convergence and checks only their result (its
-    smooth solve is the check): from guess (n_var,) if given (a later
-    pass: seed is the last pass's durations, feasible, and guess its
-    solution; gain_floor: see there), else from the first feasible seed
-    durations.  If that check fails, the checked route follows from the
-    feasible point: :func:`_leap` takes the large first steps without
-    checking each (not from a guess: it is near its optimum already), then
+    smooth solve is the check).  guess (n_var,): the states to start from
+    at the durations seed: a later pass's (gain_floor not None: seed is
+    the last pass's durations, feasible, and guess its solution; see
+    :func:`_converge`) or the fast plan's.  A first pass starts from the
+    first feasible seed durations (SEED_SCALES, a feasibility LP each);
+    with warm, first from guess itself (its states satisfy the dynamics at
+    seed where fast has the phases; unchecked steps need no feasible
+    start), and from the feasible seed, with a budget of its own, only if
+    that check fails.  (Measured on bench/motion.py's suite: on the
+    touching zig-zags the warm start takes 39 LPs for 58 and 10,036
+    simplex iterations for 13,138, the motion within -0.10..+0.001 %; on
+    the other cases it saves about 10 % of the LPs and 18 % of the
+    iterations but lands in another local optimum, up to 0.5 % slower on
+    seven_points_3d, so it is kept to point junctions.)  If the check
+    fails, the checked route follows from the feasible point:
+    :func:`_leap` takes the large first steps without checking each (not
+    from a later pass's guess: it is near its optimum already), then
     :func:`_polish` the small last ones, each checked.  Every returned
     iterate is feasible.
     """
@@ -385,13 +396,18 @@ def _optimise(lp, seed, guess=None, gain_floor=None):
         budget[0] -= 1
         return lp.solve_fixed(h)
 
-    if guess is not None:
+    if gain_floor is not None:
         found = _converge(lp, seed, guess, budget, gain_floor)
         if found is not None:
             return found
         # The converged point failed its check: polish from the feasible guess instead.
         h, x = _polish(lp, seed, guess, budget, fixed)
         return (h, x) if x is guess else _smooth(lp, h, x)
+    if warm:
+        found = _converge(lp, seed, guess, budget)
+        if found is not None:
+            return found
+        budget[0] = MAX_LPS
     x = None
     for scale in SEED_SCALES:
         h = seed * scale
@@ -627,7 +643,10 @@ def _solve_window(chain, window, h, states, gain_floor=None):
         guess[idx[3]] = states[p][3][first:last]
     guess[lp.n_state:] = h[glob]
     lp.guess_working_set(h[glob], guess)
-    found = _optimise(lp, h[glob], None if gain_floor is None else guess, gain_floor)
+    # A first pass over point junctions starts from fast's states (see _optimise).
+    warm = gain_floor is None and any(ph.kind == 'blend' and ph.start_point is not None
+                                      for ph in phases)
+    found = _optimise(lp, h[glob], guess, gain_floor, warm)
     if found is None:
         return False
     h[glob] = found[0]

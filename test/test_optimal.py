@@ -397,6 +397,42 @@ def test_zigzag_plan_takes_few_lps():
     assert 0 < lps <= 14 and iterations <= 1300, (lps, iterations)
 
 
+#: optimal on the 7-waypoint zig-zag of touching spheres from the seed's feasibility LP, s
+#: (measured on main at 38f975d).
+COLD_TOUCHING_7 = 0.70684
+
+
+def test_point_junctions_start_from_the_fast_plan(monkeypatch):
+    """
+    A first pass over touching spheres starts its SLP steps from fast's states, no seed LP.
+
+    Elsewhere the first LP of a window is the feasibility LP of the seed
+    durations; over point junctions the first is an SLP step linearised
+    around the fast plan's states (on bench/motion.py's zigzag-21x0.05: 12
+    LPs for 30, the motion 0.1 % shorter).  The plan is checked as always
+    and within 0.1 % of the cold start's (COLD_TOUCHING_7: measured 0.70701 s
+    against it).
+    """
+    kinds = {}
+
+    class Kinds(phase_lp.ChainLP):
+        def solve_fixed(self, h, smooth=False):
+            kinds.setdefault(id(self), 'smooth' if smooth else 'fixed')
+            return super().solve_fixed(h, smooth)
+
+        def solve_step(self, h, x, rho):
+            kinds.setdefault(id(self), 'step')
+            return super().solve_step(h, x, rho)
+
+    monkeypatch.setattr(optimal, 'ChainLP', Kinds)
+    pts = _zigzag(7, 0.05)
+    radii = np.full(7, 0.5 * 0.05 * np.sqrt(2.0))
+    limits = Limits([1.0, 1.0], [10.0, 10.0], [100.0, 100.0])
+    _, warm = _both(pts, radii, limits)
+    assert list(kinds.values()) == ['step'], kinds
+    assert warm.duration <= COLD_TOUCHING_7 * (1.0 + 1e-3)
+
+
 def test_milp_fallback_plans_the_same(monkeypatch):
     """Without scipy's HiGHS binding (milp, cold starts) the zig-zag plans alike, checked."""
     fast, direct = _both(_zigzag(), np.full(7, 0.05), LIMITS_2D)

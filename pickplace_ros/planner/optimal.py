@@ -62,8 +62,9 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    Every accepted iterate is a feasible trajectory, so stopping early is
    safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
-   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`);
-   a later pass keeps a window whose first step gains little.  A section
+   in PASSES passes (PASSES_TOUCHING with point junctions) whose cuts
+   alternate (see :func:`_optimise_windows`); a later pass keeps a window
+   whose first step gains little.  A section
    with point junctions is one LP up to WHOLE_TOUCHING blends, else in
    windows of WINDOW_TOUCHING, which may be cut at a touching point.
 3. The solution is exactly piecewise cubic.  Junction states are then made
@@ -128,14 +129,20 @@ MAX_LPS = 24
 CONVERGED = 1e-3
 #: Blends of the longest chain solved as one LP; blends per LP window on longer paths;
 #: both for sections with point junctions (windows of 8 blends cost as much as one LP of
-#: about 35, measured); passes over the windows (cuts alternating).
+#: about 35, measured); passes over the windows (cuts alternating), both.  (On
+#: bench/motion.py's suite a second pass gains 0.3-1.2 % on the 7 cases that have one, a
+#: third 0.07 % on one of them and nothing on the others, for 3-10 LPs per case; on a run of
+#: touching spheres in windows a third pass gains 1.1 %: test_optimal_geometry.py.)
 #: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
-#: a chain that fits in one LP is better solved whole than in passes.)
+#: a chain that fits in one LP is better solved whole than in passes; measured on the 100
+#: waypoints of bench/optimal_speed.py, one LP over the 41 windows of an SLP step, block by
+#: block, takes about as many simplex iterations as the 41 but 1.5-2.4 times their time.)
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 WHOLE_TOUCHING = 24
 WINDOW_TOUCHING = 8
-PASSES = 3
+PASSES = 2
+PASSES_TOUCHING = 3
 SMOOTH = True
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
@@ -667,8 +674,8 @@ def _optimise_windows(chain, fast):
     windows of WINDOW_BLENDS blends, cut inside segments (at a boundary
     between two step groups) with the state there fixed: first at the fast
     plan's state, then, with the cuts moved by half a window, at the
-    previous pass's; PASSES passes in all (:func:`_section_windows`).  The
-    cost grows linearly with the path.  Every window's result is feasible
+    previous pass's; PASSES passes in all (PASSES_TOUCHING over point
+    junctions, :func:`_section_windows`).  The cost grows linearly with the path.  Every window's result is feasible
     and joins its neighbours at the shared cut states, so the chain stays
     feasible throughout.
     """
@@ -677,7 +684,7 @@ def _optimise_windows(chain, fast):
     h, cruise = _cruise_cuts(chain, states, h)
     bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
         (len(chain.phases) - 1, None)]
-    for number in range(PASSES):
+    for number in range(max(PASSES, PASSES_TOUCHING)):
         for first, last in zip(bounds[:-1], bounds[1:]):
             for window in _section_windows(chain, first, last, number, states):
                 found = _solve_window(chain, window, h, states,
@@ -695,7 +702,7 @@ def _section_windows(chain, first, last, number, states):
     section of up to WHOLE_BLENDS blends (WHOLE_TOUCHING if it has a point
     junction) is one window in the first pass and none after it; a longer
     one is cut every WINDOW_BLENDS (WINDOW_TOUCHING) blends, in a segment or
-    at a touching point (:func:`_cut_at`).
+    at a touching point (:func:`_cut_at`), in PASSES (PASSES_TOUCHING) passes.
     """
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
@@ -708,6 +715,8 @@ def _section_windows(chain, first, last, number, states):
                    else (WHOLE_BLENDS, WINDOW_BLENDS))
     if n_blends <= whole:
         return [(first[0], first[1], last[0], last[1])] if number == 0 else []
+    if number >= (PASSES_TOUCHING if touching else PASSES):
+        return []
     offset = (size // 2) * (number % 2)
     cuts = []
     # A cut every `size` blends, in the first segment there with two groups (or the first

@@ -62,7 +62,11 @@ to rest with zero acceleration, so the last part is a time-domain tail: from
 the last knot where s is still above TAIL_SPEED, s brakes to 0 by the 1-D
 time-optimal jerk-limited profile of :func:`.braking.axis_brakes` (s as the
 velocity, s' the acceleration) under a share TAIL_SHARE of the path
-direction's acceleration and jerk limits.  The result (a
+direction's acceleration and jerk limits.  That share ignores the terms
+x''' s^3 and 3 x'' s s', sound where the tail starts slow; where the LP's
+s falls to 0 within a knot or two the tail starts at s ~ 0.8, so where the
+dense check rejects it, a tail whose limits bound every term
+(:func:`_bounded_tail`) is tried from the knot that rests first.  The result (a
 :class:`PathCurve`) is then checked densely (the caller's check, the same
 as for a time-scaling) and, where a peak between the LP's rows exceeds a
 limit, re-planned with limits reduced by MARGINS.
@@ -102,6 +106,9 @@ B_FLOOR = 1e-6
 TAIL_SPEED = 0.05
 #: Share of the path direction's acceleration and jerk limits the tail's s' and s'' take.
 TAIL_SHARE = 0.5
+#: Fractions of the largest a_s that _bounded_tail tries (a larger a_s leaves less of the
+#: jerk limit to j_s).
+TAIL_CUTS = np.array([1.0, 0.5, 0.25])
 #: Limit factors tried in turn when the dense check finds a peak between the LP's rows.
 MARGINS = (0.999, 0.9, 0.75)
 #: Newton steps on a Hermite piece's duration (from length / mean speed).
@@ -119,6 +126,10 @@ SIMPLEX_LIMIT = 20000
 #: (Solving the rest of a margin cold after a failed warm LP cut it to 0.1 s, but made 187
 #: and 135, whose warm LPs fail quickly, slower; a higher B_FLOOR moved the crawl elsewhere.)
 WARM_SIMPLEX_LIMIT = 30
+#: The cap of a margin's warm linearisations once one of them failed: the one after it, from
+#: the cold basis, crawled through its 30 iterations in 129 ms on draw 156 (4 ms each); of
+#: the 15 such LPs over the 200 draws the others took 0-10 iterations but 2 (28, 29: draw 19).
+WARM_AFTER_FAIL_LIMIT = 10
 #: Knots from t_stop on whose b is within this of 1 follow the plan exactly (s = 1, s' = 0).
 FOLLOW_PRECISION = 1e-5
 
@@ -152,7 +163,10 @@ class PathCurve:
         self._lo = np.full(count, -np.inf)
         self._hi = np.full(count, np.inf)
         self.plan_knots = np.zeros(0)
+        #: Where the pieces tied to knots end (the last knot, plan time s), or None.
+        self.knot_end = None
         if knots is not None and len(knots) > 1:
+            self.knot_end = float(knots[-1])
             knots = np.asarray(knots, dtype=float)
             held = len(knots) - 1
             self._lo[:held] = knots[:-1]
@@ -293,15 +307,30 @@ class _RowBlock:
         self.cols = cols
         self.kept = kept
         self.n_var = n_var
+        # The rows' sparsity, the same for every weights: 3 ascending columns per row.
+        dim = kept.size // max(cols.shape[0], 1)
+        self._indices = np.repeat(cols[:, None, :], dim, axis=1).reshape(-1, 3)[kept].ravel()
 
     def rows(self, weights, per_axis=True):
         """Return the rows of weights (Q, D, 3) (the kept axes) or (Q, 1, 3) (per point)."""
-        q, dim = weights.shape[:2]
-        point_cols = np.repeat(self.cols[:, None, :], dim, axis=1)
-        rows_of = np.repeat(np.arange(q * dim), 3)
-        out = sparse.csr_array((weights.ravel(), (rows_of, point_cols.ravel())),
-                               shape=(q * dim, self.n_var))
-        return out[self.kept] if per_axis else out
+        if per_axis:
+            data, indices = weights.reshape(-1, 3)[self.kept].ravel(), self._indices
+        else:
+            data, indices = weights.ravel(), self.cols.ravel()
+        count = data.size // 3
+        return sparse.csr_array((data, indices, 3 * np.arange(count + 1)),
+                                shape=(count, self.n_var))
+
+
+def _stack(blocks):
+    """Return the csr rows of blocks (csr arrays of the same columns) one below the other."""
+    offsets = np.cumsum([0] + [block.nnz for block in blocks[:-1]])
+    indptr = np.concatenate([blocks[0].indptr[:1]]
+                            + [block.indptr[1:] + off for block, off in zip(blocks, offsets)])
+    return sparse.csr_array((np.concatenate([block.data for block in blocks]),
+                             np.concatenate([block.indices for block in blocks]), indptr),
+                            shape=(sum(block.shape[0] for block in blocks),
+                                   blocks[0].shape[1]))
 
 
 class _JerkRows:
@@ -337,8 +366,8 @@ class _JerkRows:
             return static.plain_jerk_rows(), -cap, cap
         cap = (1.5 * self.jmax[None, :] / root).ravel()[kept] + self.keep
         slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * static.wb[:, None, :]
-        rows = sparse.vstack([static.block.rows(static.jerk_w + slope),
-                              static.block.rows(slope - static.jerk_w)], format='csr')
+        rows = _stack([static.block.rows(static.jerk_w + slope),
+                       static.block.rows(slope - static.jerk_w)])
         return rows, np.full(2 * cap.size, -np.inf), np.concatenate([cap, cap])
 
 
@@ -437,6 +466,7 @@ class PathBrakeLP:
         self.k = np.concatenate([k, kb, kb])
         self.f = np.concatenate([f, fb, fb])
         sigma = np.concatenate([sigma, inner, _left(inner)])
+        self.sigma = sigma
         self.rates = [np.asarray(r, dtype=float) for r in traj.rates(sigma)]
         self._static = None
         self.speed_max = float(np.max(np.abs(self.rates[0]) / self.vmax)) if n else 0.0
@@ -466,6 +496,7 @@ class PathBrakeLP:
         b_bar = np.ones(q)
         x = None
         basis = parts.basis.get(tangent)
+        warm_limit = WARM_SIMPLEX_LIMIT
         for step in range(ITERATIONS):
             rows, jerk_lo, jerk_hi = jerk.at(b_bar)
             blocks = [(rows, jerk_lo, jerk_hi),
@@ -477,15 +508,17 @@ class PathBrakeLP:
             # found in this order violates that order's rows by 3e-14).
             if tangent:
                 blocks.reverse()
-            A = sparse.vstack(parts.head + [blk[0] for blk in blocks], format='csr')
+            A = _stack(parts.head + [blk[0] for blk in blocks])
             lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).
             args = (parts.cost, A, lo, hi, parts.lb, ub)
-            solved = None
-            if basis is not None:
-                solved, basis = lp_solver.solve(*args, WARM_SIMPLEX_LIMIT, basis=basis)
+            solved, warm = None, basis is not None
+            if warm:
+                solved, basis = lp_solver.solve(*args, warm_limit, basis=basis)
             if solved is None:
+                if warm:
+                    warm_limit = WARM_AFTER_FAIL_LIMIT
                 solved, basis = lp_solver.solve(*args, SIMPLEX_LIMIT)
             if solved is None:
                 break
@@ -499,7 +532,7 @@ class PathBrakeLP:
             return None
         return np.maximum(x[col_b], 0.0), x[col_d], x[col_c]
 
-    def curve(self, b, d, c, factor=1.0):
+    def curve(self, b, d, c, factor=1.0, bounded=False):
         """
         Return the PathCurve of the LP's solution with its time-domain tail, or None.
 
@@ -507,7 +540,9 @@ class PathBrakeLP:
 
         The tail (see the module docstring) starts at the last knot before s
         first falls to TAIL_SPEED (or an earlier one, from which s can brake
-        monotonically to 0).
+        monotonically to 0).  bounded: instead the tail of _bounded_tail,
+        whose limits bound every term of y'' and y''' (for where that one
+        starts at a speed s far above TAIL_SPEED, its terms in s then large).
         """
         # Until braking starts the plan itself, exactly (the LP's b = 1 holds to its tolerance).
         follow = int(np.argmax(np.append(b < 1.0 - FOLLOW_PRECISION, True)))
@@ -516,26 +551,135 @@ class PathBrakeLP:
         s, ds = np.sqrt(b), 0.5 * d
         # s'' = s b_ss / 2 on either side of every knot (b_ss jumps there).
         dds_right, dds_left = 0.5 * s[:-1] * c, 0.5 * s[1:] * c
-        # The tail's limits for s', s'': every axis's |y''| ~ |x'| |s'|, |y'''| ~ |x'| |s''|
-        # (the other terms carry a factor s <= TAIL_SPEED), |x'| its largest over the horizon.
-        top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
-        a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
-        j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
         below = np.flatnonzero(s <= TAIL_SPEED)
         if below.size == 0 or below[0] == 0:
             return None
-        m = int(below[0]) - 1
-        while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
-            m -= 1
-        pieces = []
-        for i in range(m):
-            piece = hermite_piece(self.h[i], ((s[i], ds[i], dds_right[i]),
-                                              (s[i + 1], ds[i + 1], dds_left[i])))
-            if piece is None:
+        if bounded:
+            # Every Hermite piece before the first knot below TAIL_SPEED: the tail may start
+            # at any of those knots, the one resting first is taken.
+            pieces = _hermite_pieces(self.h, s, ds, dds_right, dds_left, int(below[0]) - 1)
+            elapsed = np.concatenate(([0.0], np.cumsum([p[0] for p in pieces])))
+            tail = _bounded_tail(self, s, ds, elapsed, factor)
+            if tail is None:
                 return None
-            pieces.append(piece)
+            m, a_s, j_s = tail
+            pieces = pieces[:m]
+        else:
+            # The tail's limits for s', s'': every axis's |y''| ~ |x'| |s'|, |y'''| ~ |x'|
+            # |s''| (the other terms carry a factor s <= TAIL_SPEED), |x'| its largest over
+            # the horizon.
+            top = np.maximum(np.abs(self.rates[0]).max(axis=0), 1e-12)
+            a_s = TAIL_SHARE * factor * float(np.min(self.amax / top))
+            j_s = TAIL_SHARE * factor * float(np.min(self.jmax / top))
+            m = int(below[0]) - 1
+            while m > 0 and not (ds[m] <= 0.0 and s[m] - ds[m] * ds[m] / (2.0 * j_s) >= 0.0):
+                m -= 1
+            pieces = _hermite_pieces(self.h, s, ds, dds_right, dds_left, m)
+            if len(pieces) < m:
+                return None
         pieces.extend(tail_pieces(s[m], ds[m], a_s, j_s))
         return PathCurve([p[0] for p in pieces], [p[1] for p in pieces], self.knots[:m + 1])
+
+
+def _hermite_pieces(h, s, ds, dds_right, dds_left, count):
+    """
+    Return [(T s, coeffs (6,))] of the first count intervals' quintics, to the first that fails.
+
+    h: (N,) the intervals (s of plan time); s, ds: (N + 1,) at the knots;
+    dds_right, dds_left: (N,) s'' at each interval's start and end.
+    """
+    pieces = []
+    for i in range(count):
+        piece = hermite_piece(h[i], ((s[i], ds[i], dds_right[i]),
+                                     (s[i + 1], ds[i + 1], dds_left[i])))
+        if piece is None:
+            break
+        pieces.append(piece)
+    return pieces
+
+
+def _suffix_peaks(lp):
+    """Return (V1, V2, V3) (N, D): per knot k the largest |x'|, |x''|, |x'''| at points >= k."""
+    out = []
+    for rate in lp.rates:
+        peak = np.zeros((lp.n, rate.shape[1]))
+        np.maximum.at(peak, lp.k, np.abs(rate))
+        out.append(np.maximum.accumulate(peak[::-1], axis=0)[::-1])
+    return out
+
+
+def _window_peaks(lp, start, length):
+    """Return (V1, V2, V3) (M, D): the largest |x'|, |x''|, |x'''| at points in each window."""
+    sigma = lp.sigma[None, :]
+    inside = (sigma >= start[:, None]) & (sigma <= (start + length)[:, None])
+    return [np.max(np.where(inside[:, :, None], np.abs(rate)[None], 0.0), axis=1)
+            for rate in lp.rates]
+
+
+def _tail_limits(lp, s0, d0, peaks, factor):
+    """
+    Return (ok, a_s, j_s) (M, C): the bounded tails from (s0, d0) (M,) per TAIL_CUTS.
+
+    peaks: (V1, V2, V3) (M, D) over the part of the path each tail covers
+    (see _bounded_tail).
+    """
+    v1, v2, v3 = peaks
+    s0, d0 = s0[:, None], np.abs(d0)[:, None]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv = np.where(v1 > 0.0, 1.0 / v1, np.inf)
+        a_s = np.min((factor * lp.amax - v2 * s0 * s0) * inv, axis=1)[:, None] * TAIL_CUTS
+        top = np.maximum(a_s, d0)[:, :, None]
+        s3 = s0[:, :, None]
+        j_s = np.min((factor * lp.jmax - v3[:, None, :] * s3 ** 3
+                      - 3.0 * v2[:, None, :] * s3 * top) * inv[:, None, :], axis=2)
+    ok = ((a_s > 0.0) & (j_s > 0.0) & np.isfinite(a_s) & np.isfinite(j_s)
+          & (2.0 * s0 * j_s >= d0 * d0))
+    return ok, np.where(ok, a_s, 1.0), np.where(ok, j_s, 1.0)
+
+
+def _bounded_tail(lp, s, ds, elapsed, factor):
+    """
+    Return (m, a_s, j_s) of the tail resting first whose limits bound every term, or None.
+
+    s, ds: (N + 1,) s and s' at the knots; elapsed: (M + 1,) s, the time of
+    the curve at knots 0..M (the tail may start at any of them where s
+    falls, s' <= 0).  From knot m on (s <= s0 = s[m], |s'| <= D, |s''| <=
+    j_s), with V1, V2, V3 each axis's largest |x'|, |x''|, |x'''| over the
+    sigma the tail covers: |y''| <= V2 s0^2 + V1 D and |y'''| <= V3 s0^3 +
+    3 V2 s0 D + V1 j_s, so a_s (D = max(a_s, |s'(m)|), the brake holding
+    an s' beyond a_s) and j_s are the largest keeping factor times the
+    limits (TAIL_CUTS of that a_s tried); s must reach rest without turning
+    back, s0 >= s'(m)^2 / (2 j_s).  The peaks are first those from knot m
+    to the horizon, then those over sigma(m) + s0 T (T that tail's
+    duration: the tail covers less, s <= s0), whose tail is faster still.
+    """
+    m = np.flatnonzero((ds[:elapsed.size] <= 0.0) & (s[:elapsed.size] < 1.0)
+                       & (s[:elapsed.size] > 0.0))
+    if m.size == 0:
+        return None
+    cuts = TAIL_CUTS.size
+    best = None
+    peaks = [peak[np.minimum(m, lp.n - 1)] for peak in _suffix_peaks(lp)]
+    for _ in range(2):
+        ok, a_s, j_s = _tail_limits(lp, s[m], ds[m], peaks, factor)
+        durations = axis_brakes(np.repeat(s[m], cuts), np.repeat(ds[m], cuts),
+                                np.full(m.size * cuts, math.inf), a_s.ravel(),
+                                j_s.ravel())[0].sum(axis=1).reshape(m.size, cuts)
+        durations = np.where(ok, durations, np.inf)
+        rest = elapsed[m][:, None] + durations
+        pick = np.unravel_index(int(np.argmin(rest)), rest.shape)
+        if not np.isfinite(rest[pick]):
+            break
+        if best is None or rest[pick] < best[0]:
+            best = (rest[pick], int(m[pick[0]]), float(a_s[pick]), float(j_s[pick]))
+        # The second pass: each tail's peaks over the sigma it covers at most (its fastest).
+        length = s[m] * np.min(durations, axis=1)
+        keep = np.isfinite(length)
+        m, length = m[keep], length[keep]
+        if m.size == 0:
+            break
+        peaks = _window_peaks(lp, lp.knots[m], length)
+    return None if best is None else best[1:]
 
 
 def path_brake(problem, t_stop, budget, brake_duration):
@@ -546,46 +690,85 @@ def path_brake(problem, t_stop, budget, brake_duration):
     budget: a rest later than t_stop + budget s is of no use;
     brake_duration: the per-axis brake's time (s), the horizon's scale.
     Where the LPs on the thinned knots find no rest at all, once more at
-    RETRY_HORIZONS with FINE_KNOT_GAP and the tangent jerk rows (not where
-    they found one too late or rejected by the dense check: the stops a
-    time-scaling wins, where a retry was a slow stop's largest cost).
+    RETRY_HORIZONS with FINE_KNOT_GAP, the tangent jerk rows, else the
+    plain ones (not where they found one too late or rejected by the dense
+    check: the stops a time-scaling wins, where a retry was a slow stop's
+    largest cost).
     """
     curve, found = _path_brake(problem, t_stop, budget, brake_duration, HORIZONS, KNOT_GAP,
-                               False)
+                               (False,))
     if not found:
+        # HiGHS's presolve may call a tangent LP infeasible whose plan itself (b = 1 to the
+        # horizon) is feasible (node-stop draw 189 0.114 s after its instant, where the plain
+        # rows on the same knots find a rest): those first, then these.
         curve = _path_brake(problem, t_stop, budget, brake_duration, RETRY_HORIZONS,
-                            FINE_KNOT_GAP, True)[0]
+                            FINE_KNOT_GAP, (True, False))[0]
     return curve
 
 
-def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, tangent):
+def _path_brake(problem, t_stop, budget, brake_duration, horizons, knot_gap, kinds):
     """
-    Return (curve or None, found): path_brake over horizons with knot_gap and tangent.
+    Return (curve or None, found): path_brake over horizons with knot_gap.
 
+    kinds: the jerk rows tried in turn at each horizon (tangent or not);
     found: whether an LP found a rest within a horizon (the curve may
     still be None: too long for the budget, or rejected by the dense check).
+    The first horizon whose LP finds a rest is kept, unless a margin's LP
+    finds none there (then the next horizon, where a longer one may).
     """
     traj = problem.traj
+    found = False
     for horizon in horizons:
         end = min(float(traj.duration), t_stop + max(horizon * brake_duration, 1e-3))
         if not end > t_stop:
-            return None, False
-        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
-        solved = lp.solve(MARGINS[0], tangent)
-        if solved is not None:
             break
+        lp = PathBrakeLP(traj, t_stop, end, problem.limits, problem.bounds, knot_gap)
+        for tangent in kinds:
+            solved = lp.solve(MARGINS[0], tangent)
+            if solved is not None:
+                found = True
+                curve, infeasible = _margins(problem, lp, t_stop, budget, solved,
+                                             (tangent,) + tuple(k for k in kinds if k != tangent))
+                if curve is not None or not infeasible:
+                    return curve, True
+                break
         if end >= traj.duration:
-            return None, False
-    if solved is None:
-        return None, False
+            break
+    return None, found
+
+
+def _margins(problem, lp, t_stop, budget, solved, kinds):
+    """
+    Return (curve or None, infeasible): the first of MARGINS whose curve the dense check keeps.
+
+    solved: the LP's solution at MARGINS[0]; kinds: the jerk rows of each
+    later margin's LP, tried in turn (draw 189 0.264 s after its instant:
+    its tangent LP at 0.9 called infeasible); infeasible: a margin's LP
+    found no rest (with any of kinds).
+    """
     for factor in MARGINS:
         if factor != MARGINS[0]:
-            solved = lp.solve(factor, tangent)
+            for tangent in kinds:
+                solved = lp.solve(factor, tangent)
+                if solved is not None:
+                    break
         if solved is None:
             return None, True
-        curve = lp.curve(*solved, factor=factor)
-        if curve is None or curve.duration >= budget:
-            return None, True
-        if problem.feasible(t_stop, curve, problem.rate):
-            return curve, True
-    return None, True
+        # The usual tail first, then the bounded one: the usual tail, its limits from the
+        # terms in s' and s'' alone, exceeds the jerk limit where it starts fast (s ~ 0.8,
+        # the LP's s' at the knot before rest too large for a tail from a slower knot; pose
+        # and helix draws 173, 80, 107 of bench/stopping.py, up to 1.75 J at every margin).
+        # Where a check fails before both tails start (between the LP's rows: their curves
+        # are the same there) the other is not checked.
+        curves = [lp.curve(*solved, factor=factor, bounded=bounded) for bounded in (False, True)]
+        curves = [curve for curve in curves if curve is not None and curve.duration < budget]
+        if not curves:
+            return None, False
+        shared = min(t_stop if curve.knot_end is None else curve.knot_end for curve in curves)
+        for curve in curves:
+            failed = problem.violation(t_stop, curve, problem.rate)
+            if failed is None:
+                return curve, False
+            if failed < shared:
+                break
+    return None, False

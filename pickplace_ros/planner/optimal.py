@@ -62,10 +62,12 @@ Method (a time-domain LP over phase windows, :mod:`.phase_lp`):
    Every accepted iterate is a feasible trajectory, so stopping early is
    safe.  Paths of more than WHOLE_BLENDS blends are optimised in
    windows of WINDOW_BLENDS, cut inside segments with the state there fixed,
-   in PASSES passes whose cuts alternate (see :func:`_optimise_windows`);
-   a later pass keeps a window whose first step gains little.  A section
-   with point junctions is one LP up to WHOLE_TOUCHING blends, else in
-   windows of WINDOW_TOUCHING, which may be cut at a touching point.
+   in PASSES passes (PASSES_TOUCHING with point junctions) whose cuts
+   alternate (see :func:`_optimise_windows`); a later pass keeps a window
+   whose first step gains little.  A section with point junctions is one
+   LP up to WHOLE_TOUCHING blends, else in windows of WINDOW_TOUCHING,
+   which may be cut at a touching point; its first pass starts from the
+   fast plan's states instead of a feasible seed (:func:`_optimise`).
 3. The solution is exactly piecewise cubic.  Junction states are then made
    exact (a least-norm jerk correction per phase, of the order of the LP
    tolerance, :mod:`.phase_motion`), the peaks of velocity between knots are found analytically and
@@ -91,15 +93,25 @@ from the previous one's optimal basis (:mod:`.lp_solver`; the LP budget is
 a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
 (``bench/optimal_speed.py`` measures it).  Where the time goes, on its 100
-waypoints (41 sections split where fast cruises, each one window; 535 LPs
-of 440 rows on average, 33 simplex iterations each): about 60 % in
-:func:`.lp_solver.solve` (HiGHS's run, and about 1.5 ms per LP around
-it: the HiGHS object, the model, mapping the basis's statuses), 9 %
+waypoints (41 sections split where fast cruises, each one window, no later
+pass; 537 LPs of 440 rows on average, 17,839 simplex iterations): about
+60 % in :func:`.lp_solver.solve` (HiGHS's run, and about 1.5 ms per LP
+around it: the HiGHS object, the model, mapping the basis's statuses), 9 %
 assembling the rows, 8 % building the windows' LPs, 8 % the working-set
-checks, 10 % the fast plan's states and the final motion and checks.
-An LP of a few tens of iterations costs about 3 ms in all, so the
-count of LPs (about 13 per window: the seed, 7 unchecked steps, their
-working-set re-solves, the smooth check) sets the time.
+checks, 10 % the fast plan's states and the final motion and checks.  Per
+window about 13 LPs: the seed's feasibility LP (2.8 with its working-set
+rounds), 7 unchecked steps (9.2), the smooth check (1.1).  Fewer LPs mostly
+move the simplex iterations to the next LP (measured on the same paths
+against this method, each alone): one working-set round per unchecked step
+(violated rows only joining the next step's set) 8 % fewer LPs and 22 %
+more iterations; stopping the steps at a gain under 1e-4 (3e-4) 7 % fewer
+LPs and 12 % (36 %) more iterations (the smooth check starts further off);
+the first LP over all rows 12 % fewer LPs and 13 % more iterations; one
+block-diagonal LP over the 41 windows of a step about as many iterations
+in 1.5-2.4 times the time; starting every first pass from the fast plan's
+states (kept at point junctions, :func:`_optimise`) 11 % fewer LPs and 18 %
+fewer iterations, but another local optimum on some paths (up to 0.5 %
+slower).  What remains is HiGHS's work per iteration and per LP.
 """
 
 import copy
@@ -123,14 +135,20 @@ MAX_LPS = 24
 CONVERGED = 1e-3
 #: Blends of the longest chain solved as one LP; blends per LP window on longer paths;
 #: both for sections with point junctions (windows of 8 blends cost as much as one LP of
-#: about 35, measured); passes over the windows (cuts alternating).
+#: about 35, measured); passes over the windows (cuts alternating), both.  (On
+#: bench/motion.py's suite a second pass gains 0.3-1.2 % on the 7 cases that have one, a
+#: third 0.07 % on one of them and nothing on the others, for 3-10 LPs per case; on a run of
+#: touching spheres in windows a third pass gains 1.1 %: test_optimal_geometry.py.)
 #: (An LP's cost grows faster than its size: small windows are cheaper per blend, but
-#: a chain that fits in one LP is better solved whole than in passes.)
+#: a chain that fits in one LP is better solved whole than in passes; measured on the 100
+#: waypoints of bench/optimal_speed.py, one LP over the 41 windows of an SLP step, block by
+#: block, takes about as many simplex iterations as the 41 but 1.5-2.4 times their time.)
 WHOLE_BLENDS = 8
 WINDOW_BLENDS = 4
 WHOLE_TOUCHING = 24
 WINDOW_TOUCHING = 8
-PASSES = 3
+PASSES = 2
+PASSES_TOUCHING = 3
 SMOOTH = True
 #: Relative tolerance of "cruising" (at the track speed, zero acceleration) in the fast plan,
 #: and the least distance of a cruise cut from a segment's ends, in rest-to-cruise ramps.
@@ -155,18 +173,29 @@ CONVERGE_FIRST = 2e-3
 GEOMETRY_TOL = 1e-9
 
 
-def _optimise(lp, seed, guess=None, gain_floor=None):
+def _optimise(lp, seed, guess, gain_floor=None, warm=False):
     """
     Return (h, x) of the shortest feasible durations found, or None.
 
     At most MAX_LPS linear programs are solved.  :func:`_converge` takes
     unchecked SLP steps to convergence and checks only their result (its
-    smooth solve is the check): from guess (n_var,) if given (a later
-    pass: seed is the last pass's durations, feasible, and guess its
-    solution; gain_floor: see there), else from the first feasible seed
-    durations.  If that check fails, the checked route follows from the
-    feasible point: :func:`_leap` takes the large first steps without
-    checking each (not from a guess: it is near its optimum already), then
+    smooth solve is the check).  guess (n_var,): the states to start from
+    at the durations seed: a later pass's (gain_floor not None: seed is
+    the last pass's durations, feasible, and guess its solution; see
+    :func:`_converge`) or the fast plan's.  A first pass starts from the
+    first feasible seed durations (SEED_SCALES, a feasibility LP each);
+    with warm, first from guess itself (its states satisfy the dynamics at
+    seed where fast has the phases; unchecked steps need no feasible
+    start), and from the feasible seed, with a budget of its own, only if
+    that check fails.  (Measured on bench/motion.py's suite: on the
+    touching zig-zags the warm start takes 39 LPs for 58 and 10,036
+    simplex iterations for 13,138, the motion within -0.10..+0.001 %; on
+    the other cases it saves about 10 % of the LPs and 18 % of the
+    iterations but lands in another local optimum, up to 0.5 % slower on
+    seven_points_3d, so it is kept to point junctions.)  If the check
+    fails, the checked route follows from the feasible point:
+    :func:`_leap` takes the large first steps without checking each (not
+    from a later pass's guess: it is near its optimum already), then
     :func:`_polish` the small last ones, each checked.  Every returned
     iterate is feasible.
     """
@@ -176,13 +205,18 @@ def _optimise(lp, seed, guess=None, gain_floor=None):
         budget[0] -= 1
         return lp.solve_fixed(h)
 
-    if guess is not None:
+    if gain_floor is not None:
         found = _converge(lp, seed, guess, budget, gain_floor)
         if found is not None:
             return found
         # The converged point failed its check: polish from the feasible guess instead.
         h, x = _polish(lp, seed, guess, budget, fixed)
         return (h, x) if x is guess else _smooth(lp, h, x)
+    if warm:
+        found = _converge(lp, seed, guess, budget)
+        if found is not None:
+            return found
+        budget[0] = MAX_LPS
     x = None
     for scale in SEED_SCALES:
         h = seed * scale
@@ -418,7 +452,10 @@ def _solve_window(chain, window, h, states, gain_floor=None):
         guess[idx[3]] = states[p][3][first:last]
     guess[lp.n_state:] = h[glob]
     lp.guess_working_set(h[glob], guess)
-    found = _optimise(lp, h[glob], None if gain_floor is None else guess, gain_floor)
+    # A first pass over point junctions starts from fast's states (see _optimise).
+    warm = gain_floor is None and any(ph.kind == 'blend' and ph.start_point is not None
+                                      for ph in phases)
+    found = _optimise(lp, h[glob], guess, gain_floor, warm)
     if found is None:
         return False
     h[glob] = found[0]
@@ -439,17 +476,17 @@ def _optimise_windows(chain, fast):
     windows of WINDOW_BLENDS blends, cut inside segments (at a boundary
     between two step groups) with the state there fixed: first at the fast
     plan's state, then, with the cuts moved by half a window, at the
-    previous pass's; PASSES passes in all (:func:`_section_windows`).  The
-    cost grows linearly with the path.  Every window's result is feasible
-    and joins its neighbours at the shared cut states, so the chain stays
-    feasible throughout.
+    previous pass's; PASSES passes in all (PASSES_TOUCHING over point
+    junctions, :func:`_section_windows`).  The cost grows linearly with the
+    path.  Every window's result is feasible and joins its neighbours at
+    the shared cut states, so the chain stays feasible throughout.
     """
     h = chain.seed.copy()
     states = _fast_states(chain, fast, h)
     h, cruise = _cruise_cuts(chain, states, h)
     bounds = [(0, None)] + [(p, (knot, _knot_state(states, p, knot))) for p, knot in cruise] + [
         (len(chain.phases) - 1, None)]
-    for number in range(PASSES):
+    for number in range(max(PASSES, PASSES_TOUCHING)):
         for first, last in zip(bounds[:-1], bounds[1:]):
             for window in _section_windows(chain, first, last, number, states):
                 found = _solve_window(chain, window, h, states,
@@ -467,7 +504,7 @@ def _section_windows(chain, first, last, number, states):
     section of up to WHOLE_BLENDS blends (WHOLE_TOUCHING if it has a point
     junction) is one window in the first pass and none after it; a longer
     one is cut every WINDOW_BLENDS (WINDOW_TOUCHING) blends, in a segment or
-    at a touching point (:func:`_cut_at`).
+    at a touching point (:func:`_cut_at`), in PASSES (PASSES_TOUCHING) passes.
     """
     phases = chain.phases
     blends_before = np.cumsum([0] + [ph.kind == 'blend' for ph in phases])
@@ -480,6 +517,8 @@ def _section_windows(chain, first, last, number, states):
                    else (WHOLE_BLENDS, WINDOW_BLENDS))
     if n_blends <= whole:
         return [(first[0], first[1], last[0], last[1])] if number == 0 else []
+    if number >= (PASSES_TOUCHING if touching else PASSES):
+        return []
     offset = (size // 2) * (number % 2)
     cuts = []
     # A cut every `size` blends, in the first segment there with two groups (or the first

@@ -51,8 +51,8 @@ DIGEST_OPTIMAL = ('path 0', 'poses 1')
 #: d53085f, numpy 2.4.6, before the 6-D speed work of issue 13; recorded again on 17 December
 #: 2026 after rotation.jacobian_coefficients' series went from a power table to Horner: pose
 #: plans moved by <= 1e-13 relative, 174 of 324 pose plans of four modes in at least one bit,
-#: the path plans not at all).  A change of any bit of any plan changes these; `bench/compare_planning.py REV --digests` compares more plans with
-#: any revision.
+#: the path plans not at all).  A change of any bit of any plan changes these;
+#: `bench/compare_planning.py REV --digests` compares more plans with any revision.
 MAIN_DIGESTS = {
     'fast': '25297a5e6461c114a7df61652a3f5bcabd4288a9126feeb81fa9bc1abe06b09e',
     'normal': '93e995b829a904556e6a1ab298884ebf4b81943062aa452219fb3986b88d24b0',

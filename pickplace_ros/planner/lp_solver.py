@@ -83,14 +83,23 @@ class Basis:
     makes an object per entry, a third of a warm LP's time around HiGHS's
     run, measured), so they are kept too, as codes from numpy arrays
     (:func:`_statuses`): status (col (n_col,), row (r,)) int8 codes of
-    HighsBasisStatus.
+    HighsBasisStatus.  status may be given as a function returning them,
+    called once when they are first needed (most bases are handed back
+    unchanged in the path brake, which never needs them).
     """
 
     def __init__(self, rows, n_col, highs_basis, status):
         self.rows = np.asarray(rows, dtype=int)
         self.n_col = n_col
         self.highs_basis = highs_basis
-        self.status = status
+        self._status = status
+
+    @property
+    def status(self):
+        """Return (col (n_col,), row (r,)) int8 status codes."""
+        if callable(self._status):
+            self._status = self._status()
+        return self._status
 
     def on(self, rows, n_col, lb=None, start=None):
         """
@@ -133,23 +142,21 @@ class Basis:
         return out
 
 
-def _statuses(highs, solution, x, lb, ub, lo, hi):
+def _statuses(basic, x, r, lb, ub, lo, hi):
     """
     Return the (col, row) int8 status codes of HiGHS's optimal basis, from numpy arrays.
 
-    The basic variables come from HiGHS's list of them; a nonbasic one is
-    at its nearer bound (kLower, kUpper; kZero if free) and, fixed, at
-    kUpper where its dual says so (a column's < 0, a row's > 0), as HiGHS
-    reports it (checked entry by entry against getBasis on the bench suite).
+    basic: HiGHS's basic variables (getBasicVariables: a column j >= 0, a
+    row i as -1 - i); x (n,) the columns' values, r (m,) the rows' (A x).
+    A nonbasic variable is at its nearer bound (kLower, kUpper; kZero if
+    free), a fixed one at kLower (its two bounds tie).  (HiGHS reports a
+    fixed one at kUpper where its dual is negative; the plans are the same
+    bits either way, measured on the bench's paths of 10-100 waypoints,
+    and reading the duals costs a sixth of these statuses.)
     """
-    _, basic = highs.getBasicVariables()
     out = []
-    for value, low, high, dual in ((x, lb, ub, np.array(solution.col_dual)),
-                                   (np.array(solution.row_value), lo, hi,
-                                    -np.array(solution.row_dual))):
+    for value, low, high in ((x, lb, ub), (r, lo, hi)):
         code = np.where(np.abs(value - low) <= np.abs(value - high), _LOWER, _UPPER)
-        code[(low == high) & (dual < 0.0)] = _UPPER
-        code[(low == high) & (dual >= 0.0)] = _LOWER
         code[np.isinf(low) & np.isinf(high)] = _ZERO
         out.append(code.astype(np.int8))
     out[0][basic[basic >= 0]] = _BASIC
@@ -175,33 +182,28 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
     if not DIRECT:
         return _milp(cost, A, lo, hi, lb, ub, iteration_limit), None
     rows = np.arange(A.shape[0]) if rows is None else np.asarray(rows, dtype=int)
-    highs = _highs_object()
-    options = (('simplex_strategy', _DUAL), ('output_flag', False),
-               ('primal_feasibility_tolerance', PRIMAL_TOLERANCE),
-               ('dual_feasibility_tolerance', DUAL_TOLERANCE),
-               ('simplex_iteration_limit', int(iteration_limit)),
-               # HiGHS's unscaled clean-up is not bounded by the iteration limit (measured:
-               # 20 s and 216 iterations on a warm-started LP of 2619 rows at point junctions
-               # of `optimal`, 0.1 s without it); the path brake keeps it (without it one
-               # stop of bench/stopping.py took 713 ms instead of 233).
-               ('simplex_unscaled_solution_strategy', 1 if clean_up else 0))
-    for name, value in options:
-        highs.setOptionValue(name, value)
+    highs, options = _highs_object()
     first = None if basis is None else basis.on(rows, A.shape[1], lb, start)
     primal = first is not None and start is not None and A.shape[1] > basis.n_col
     # Presolve would discard a starting basis (from scratch it halves the time); Devex
-    # starts from unit weights where steepest edge would first compute its own.
-    highs.setOptionValue('presolve', 'on' if first is None else 'off')
-    highs.setOptionValue('simplex_dual_edge_weight_strategy',
-                         _STEEPEST_EDGE if first is None else _DEVEX)
+    # starts from unit weights where steepest edge would first compute its own.  HiGHS's
+    # unscaled clean-up is not bounded by the iteration limit (measured: 20 s and 216
+    # iterations on a warm-started LP of 2619 rows at point junctions of `optimal`, 0.1 s
+    # without it); the path brake keeps it (without it one stop of bench/stopping.py took
+    # 713 ms instead of 233).
+    want = {'simplex_strategy': _DUAL, 'simplex_iteration_limit': int(iteration_limit),
+            'simplex_unscaled_solution_strategy': 1 if clean_up else 0,
+            'presolve': 'on' if first is None else 'off',
+            'simplex_dual_edge_weight_strategy': _STEEPEST_EDGE if first is None else _DEVEX}
     if primal:
         # A feasible smooth LP takes the primal simplex 0.3-3.5 iterations per new
         # column from the start, an infeasible one (a back-off that fails) thousands in
         # its phase 1 where the dual simplex proves it in tens: past PRIMAL_PER_COLUMN
         # the dual one takes over.
-        highs.setOptionValue('simplex_strategy', _PRIMAL)
-        highs.setOptionValue('simplex_iteration_limit', min(
-            int(iteration_limit), PRIMAL_PER_COLUMN * (A.shape[1] - basis.n_col) + 50))
+        want['simplex_strategy'] = _PRIMAL
+        want['simplex_iteration_limit'] = min(
+            int(iteration_limit), PRIMAL_PER_COLUMN * (A.shape[1] - basis.n_col) + 50)
+    _set_options(highs, options, want)
     A = sparse.csr_array(A)
     inf = _core.kHighsInf
     # The bounds as HiGHS holds them (infinities at its kHighsInf): the model's and the
@@ -213,43 +215,58 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
                     A.indices.astype(np.int32), A.data.astype(float),
                     np.zeros(A.shape[1], dtype=np.int32))
     if first is not None and highs.setBasis(first) != _core.HighsStatus.kOk:
-        highs.setOptionValue('presolve', 'on')
-        highs.setOptionValue('simplex_dual_edge_weight_strategy', _STEEPEST_EDGE)
-        highs.setOptionValue('simplex_strategy', _DUAL)
         primal = False
+        _set_options(highs, options, {'presolve': 'on', 'simplex_strategy': _DUAL,
+                                      'simplex_dual_edge_weight_strategy': _STEEPEST_EDGE})
     highs.run()
     COUNTS['lps'] += 1
     COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
     if primal and highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
         # The primal start did not get there (HiGHS left it unknown): the dual simplex
         # from the plain basis, as without a start.
-        highs.setOptionValue('simplex_strategy', _DUAL)
-        highs.setOptionValue('simplex_iteration_limit', int(iteration_limit))
+        _set_options(highs, options, {'simplex_strategy': _DUAL,
+                                      'simplex_iteration_limit': int(iteration_limit)})
         highs.setBasis(basis.on(rows, A.shape[1], lb))
         highs.run()
         COUNTS['lps'] += 1
         COUNTS['iterations'] += highs.getInfo().simplex_iteration_count
     if highs.getModelStatus() != _core.HighsModelStatus.kOptimal:
         return None, None
-    solution = highs.getSolution()
-    x = np.array(solution.col_value)
-    status = _statuses(highs, solution, x, *bounds)
-    return x, Basis(rows, A.shape[1], highs.getBasis(), status)
+    x = np.array(highs.getSolution().col_value)
+    # The basic variables now (the object's next model replaces them), the rest when a
+    # later LP needs them (Basis.on).
+    basic, kept = np.asarray(highs.getBasicVariables()[1]), x.copy()
+    return x, Basis(rows, A.shape[1], highs.getBasis(),
+                    lambda: _statuses(basic, kept, A @ kept, *bounds))
+
+
+def _set_options(highs, options, want):
+    """Set the options of want (name: value) on highs that differ from options, its record."""
+    for name, value in want.items():
+        if options.get(name) != value:
+            highs.setOptionValue(name, value)
+            options[name] = value
 
 
 def _highs_object():
     """
-    Return this thread's HiGHS object (every option that solve uses is set again per LP).
+    Return (this thread's HiGHS object, the record of the options solve set on it).
 
     Making one costs 0.4 ms, an eighth of a warm LP (measured); passModel
     replaces the model and its basis, and the plans are bit-identical to
     those with a new object per LP (the bench suite).  One per thread: the
-    node may plan in several.
+    node may plan in several.  The options persist on the object, so solve
+    sets only those that change (each call costs microseconds, a few
+    percent of a warm LP's time around HiGHS's run).
     """
     highs = getattr(_LOCAL, 'highs', None)
     if highs is None:
         highs = _LOCAL.highs = _core._Highs()
-    return highs
+        _LOCAL.options = {}
+        _set_options(highs, _LOCAL.options, {
+            'output_flag': False, 'primal_feasibility_tolerance': PRIMAL_TOLERANCE,
+            'dual_feasibility_tolerance': DUAL_TOLERANCE})
+    return highs, _LOCAL.options
 
 
 def _milp(cost, A, lo, hi, lb, ub, iteration_limit):

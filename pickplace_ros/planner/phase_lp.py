@@ -64,7 +64,7 @@ import numpy as np
 from scipy import sparse
 
 from . import lp_solver
-from .phase_rows import ChainLayout, DynamicRows, StaticRows
+from .phase_rows import ChainLayout, CsrPattern, DynamicRows, StaticRows, take_rows
 
 
 class SegmentPhase:
@@ -189,6 +189,7 @@ class ChainLP:
         self._basis = None          # the last optimal basis (lp_solver.Basis), a warm start
         self._x = None              # the last solution (n_var,), the smooth solve's start
         self._primal = True         # whether the smooth solve starts primal (until one fails)
+        self._patterns = {}         # the CsrPattern of the rows, plain (False), linearised
 
     def _rows(self, h, x_bar=None, h_poly=None):
         """Return (A csr, lo, hi) of all rows at durations h (linearised with x_bar)."""
@@ -196,10 +197,13 @@ class ChainLP:
         static = self._static.coo
         h_poly = h if h_poly is None else h_poly
         steps = [h_poly[ph.groups] for ph in self.phases]
-        shape = (self._static.count + self._dynamic.count, self.n_var)
-        A = sparse.csr_array((np.concatenate([static[2], coo[2]]),
-                              (np.concatenate([static[0], coo[0]]),
-                               np.concatenate([static[1], coo[1]]))), shape=shape)
+        linear = x_bar is not None
+        if linear not in self._patterns:
+            # The entries' positions depend only on whether the rows are linearised.
+            self._patterns[linear] = CsrPattern(
+                np.concatenate([static[0], coo[0]]), np.concatenate([static[1], coo[1]]),
+                (self._static.count + self._dynamic.count, self.n_var))
+        A = self._patterns[linear].matrix(np.concatenate([static[2], coo[2]]))
         return (A, np.concatenate([self._static.lo, dlo]),
                 np.concatenate([self._static.hi_for(steps), dhi]))
 
@@ -230,7 +234,7 @@ class ChainLP:
         scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
         for attempt in range(LAZY_ROUNDS):
             rows = np.flatnonzero(active)
-            x, basis = _highs(cost, A[rows], lo[rows], hi[rows], lb, ub, rows, self._basis,
+            x, basis = _highs(cost, take_rows(A, rows), lo[rows], hi[rows], lb, ub, rows, self._basis,
                               start if attempt == 0 else None)
             if x is None:
                 return None

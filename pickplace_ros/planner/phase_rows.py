@@ -27,6 +27,7 @@ an equality).  The phases and the polygon are :mod:`.phase_lp`'s.
 """
 
 import numpy as np
+from scipy import sparse
 
 #: Where inside each step the velocity limits are imposed too (fractions of the step):
 #: between check points a gap g leaves a peak of at most j (g h / 2)^2 / 2.
@@ -35,6 +36,60 @@ CHECK_FRACTIONS = (0.25, 0.5, 0.75)
 JUNCTION_MARGIN = 1e-5
 #: Static row entries below this are rounding noise of exact zeros (the entries are O(1)).
 ROUNDING = 1e-12
+
+
+class CsrPattern:
+    """
+    The CSR layout of COO entries whose positions stay while their values change.
+
+    rows, cols (k,): the entries' positions (repeats are summed), shape
+    (m, n).  :meth:`matrix` turns the values (k,) of those entries into the
+    csr_array scipy would build from (vals, (rows, cols)), the same bits:
+    the entries sorted by row and column once, so a matrix is one take of
+    the values (measured: a tenth of scipy's COO to CSR conversion, which
+    sorts every time).  Where no position repeats more than twice the sums
+    have scipy's bits (two terms add in either order alike); with more
+    repeats :meth:`matrix` leaves the conversion to scipy.
+    """
+
+    def __init__(self, rows, cols, shape):
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        self.shape = shape
+        self._rows, self._cols = rows, cols
+        self._order = np.lexsort((cols, rows))
+        r, c = rows[self._order], cols[self._order]
+        first = np.ones(len(r), dtype=bool)
+        first[1:] = (r[1:] != r[:-1]) | (c[1:] != c[:-1])
+        self._starts = np.flatnonzero(first)
+        self._repeats = bool(len(self._starts) < len(r))
+        self._scipy = bool(np.any(np.diff(np.append(self._starts, len(r))) > 2))
+        self._indices = c[first].astype(np.int32)
+        self._indptr = np.searchsorted(r[first], np.arange(shape[0] + 1)).astype(np.int32)
+
+    def matrix(self, vals):
+        """Return the csr_array (m, n) of the entries with values vals (k,)."""
+        if self._scipy:
+            return sparse.csr_array((vals, (self._rows, self._cols)), shape=self.shape)
+        data = vals[self._order]
+        if self._repeats:
+            data = np.add.reduceat(data, self._starts)
+        return sparse.csr_array((data, self._indices, self._indptr), shape=self.shape)
+
+
+def take_rows(A, rows):
+    """
+    Return the csr_array of rows (r,) of a csr_array A (m, n): A[rows], the same bits.
+
+    rows: sorted, distinct (a working set); one gather of A's arrays,
+    without scipy's checks of the indices (a few times faster).
+    """
+    rows = np.asarray(rows)
+    start, end = A.indptr[rows], A.indptr[rows + 1]
+    count = end - start
+    indptr = np.zeros(len(rows) + 1, dtype=A.indptr.dtype)
+    np.cumsum(count, out=indptr[1:])
+    take = np.arange(indptr[-1]) + np.repeat(start - indptr[:-1], count)
+    return sparse.csr_array((A.data[take], A.indices[take], indptr), shape=(len(rows), A.shape[1]))
 
 
 class RowBlocks:

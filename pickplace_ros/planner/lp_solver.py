@@ -204,15 +204,16 @@ def solve(cost, A, lo, hi, lb, ub, iteration_limit, rows=None, basis=None, clean
         want['simplex_iteration_limit'] = min(
             int(iteration_limit), PRIMAL_PER_COLUMN * (A.shape[1] - basis.n_col) + 50)
     _set_options(highs, options, want)
-    A = sparse.csr_array(A)
+    if not (sparse.issparse(A) and A.format == 'csr'):
+        A = sparse.csr_array(A)     # (a CSR matrix is taken as it is: scipy would check it)
     inf = _core.kHighsInf
     # The bounds as HiGHS holds them (infinities at its kHighsInf): the model's and the
     # statuses' (_statuses) alike.
     bounds = (np.maximum(lb, -inf), np.minimum(ub, inf), np.maximum(lo, -inf),
               np.minimum(hi, inf))
     highs.passModel(A.shape[1], A.shape[0], A.nnz, _ROWWISE, _MINIMIZE, 0.0,
-                    np.asarray(cost, dtype=float), *bounds, A.indptr.astype(np.int32),
-                    A.indices.astype(np.int32), A.data.astype(float),
+                    np.asarray(cost, dtype=float), *bounds, A.indptr.astype(np.int32, copy=False),
+                    A.indices.astype(np.int32, copy=False), A.data.astype(float, copy=False),
                     np.zeros(A.shape[1], dtype=np.int32))
     if first is not None and highs.setBasis(first) != _core.HighsStatus.kOk:
         primal = False

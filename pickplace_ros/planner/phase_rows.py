@@ -107,15 +107,18 @@ class RowBlocks:
 
     def add(self, cols, vals, lo, hi):
         """Append rows; return the index of the first one."""
-        cols = np.atleast_2d(np.asarray(cols, dtype=int))
+        cols = np.asarray(cols, dtype=int)
+        if cols.ndim < 2:
+            cols = cols.reshape(1, -1)
         r = cols.shape[0]
-        vals = np.broadcast_to(np.asarray(vals, dtype=float), cols.shape)
         first = self.count
         self._rows.append(np.repeat(first + np.arange(r), cols.shape[1]))
         self._cols.append(cols.ravel())
-        self._vals.append(vals.ravel())
-        self._lo.append(np.broadcast_to(np.asarray(lo, dtype=float), (r,)))
-        self._hi.append(np.broadcast_to(np.asarray(hi, dtype=float), (r,)))
+        # (Multiplying by ones broadcasts with the bits, -0.0 included, where np.broadcast_to
+        # costs more than the rest of this call.)
+        self._vals.append(np.multiply(np.ones(cols.shape), vals).ravel())
+        self._lo.append(np.multiply(np.ones(r), lo))
+        self._hi.append(np.multiply(np.ones(r), hi))
         self.count += r
         return first
 

@@ -26,8 +26,8 @@ import os
 
 import numpy as np
 from pickplace_ros.cli import load_problem
-from pickplace_ros.planner import (Limits, lp_solver, optimal, phase_lp, phase_motion, plan,
-                                   plan_poses)
+from pickplace_ros.planner import (Limits, lp_solver, optimal, phase_lp, phase_motion,
+                                   phase_rows, plan, plan_poses)
 import pytest
 from scipy import sparse
 import trajcheck
@@ -378,6 +378,63 @@ def test_basis_carries_over_to_appended_columns():
     warm, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100, np.arange(4), basis)
     cold, _ = lp_solver.solve(cost, A, lo, hi, lb, ub, 100)
     assert np.allclose(warm, [0.5, 0.5, 0.0]) and np.allclose(cold, warm)
+
+
+def test_statuses_are_highs_own():
+    """
+    The statuses kept from numpy arrays are those of HiGHS's own basis (getBasis).
+
+    An LP with a free column, a fixed one, a ranged row at its upper bound,
+    an equality and a free row: every entry's code is HiGHS's, except a
+    fixed one that HiGHS reports at kUpper (its dual negative), kept at
+    kLower (both bounds).
+    """
+    cost = np.array([-1.0, -1.0, 0.5, 2.0, -1.0])
+    A = sparse.csr_array([[1.0, 1.0, 0.0, 0.0, 1.0], [1.0, -1.0, 1.0, 0.0, 0.0],
+                          [0.0, 1.0, 1.0, 1.0, 0.0], [1.0, 0.0, 0.0, -1.0, 1.0],
+                          [0.0, 0.0, 1.0, 1.0, 1.0]])
+    lo = np.array([1.0, -2.0, 0.5, 0.3, -np.inf])
+    hi = np.array([4.0, 2.0, 0.5, np.inf, np.inf])
+    lb = np.array([0.0, 0.0, -np.inf, 0.7, -1.0])
+    ub = np.array([3.0, 1.5, np.inf, 0.7, 5.0])
+    x, basis = lp_solver.solve(cost, A, lo, hi, lb, ub, 100)
+    assert x is not None
+    code = {status: i for i, status in enumerate(lp_solver._STATUS)}
+    for mine, theirs, low, high in ((basis.status[0], basis.highs_basis.col_status, lb, ub),
+                                    (basis.status[1], basis.highs_basis.row_status, lo, hi)):
+        theirs = np.array([code[s] for s in theirs])
+        fixed_upper = (low == high) & (theirs == lp_solver._UPPER)
+        assert np.array_equal(mine[~fixed_upper], theirs[~fixed_upper]), (mine, theirs)
+        assert np.all(mine[fixed_upper] == lp_solver._LOWER)
+    # Row 0 (x0 + x1 + x4 <= 4) binds at its upper bound; the equality row 2 (kUpper in
+    # HiGHS's basis) is kept at kLower.
+    assert basis.status[1][0] == lp_solver._UPPER and basis.status[1][2] == lp_solver._LOWER
+    assert lp_solver._BASIC in basis.status[0] and lp_solver._BASIC in basis.status[1]
+
+
+def test_csr_pattern_has_scipys_bits():
+    """CsrPattern and take_rows give scipy's CSR arrays bit for bit (repeated entries too)."""
+    rng = np.random.default_rng(3)
+    rows, cols = rng.integers(0, 40, 300), rng.integers(0, 25, 300)
+    # Entries repeated once (the linearised rows' duration columns), then twice.
+    for repeats in ((np.arange(30), ), (np.arange(30), np.arange(10))):
+        r = np.concatenate([rows] + [rows[i] for i in repeats])
+        c = np.concatenate([cols] + [cols[i] for i in repeats])
+        pattern = phase_rows.CsrPattern(r, c, (40, 25))
+        for _ in range(2):
+            vals = rng.normal(size=len(r)) * 10.0 ** rng.integers(-8, 8, len(r))
+            ours = pattern.matrix(vals)
+            theirs = sparse.csr_array((vals, (r, c)), shape=(40, 25))
+            theirs.sum_duplicates()
+            for a, b in ((ours.indptr, theirs.indptr), (ours.indices, theirs.indices),
+                         (ours.data, theirs.data)):
+                assert np.array_equal(a, b)
+            take = np.sort(rng.choice(40, 17, replace=False))
+            part, want = phase_rows.take_rows(ours, take), theirs[take]
+            assert part.shape == want.shape
+            for a, b in ((part.indptr, want.indptr), (part.indices, want.indices),
+                         (part.data, want.data)):
+                assert np.array_equal(a, b)
 
 
 def test_zigzag_plan_takes_few_lps():

@@ -139,6 +139,14 @@ class Basis:
         out.col_status = _STATUS[col_status].tolist()
         out.row_status = _STATUS[row_status].tolist()
         out.valid = True
+        # HiGHS factors an "alien" basis in setBasis to complete it where it is singular
+        # (an LU thrown away, a tenth of a warm LP).  Rows added with their slacks basic
+        # keep the last optimal basis nonsingular but for its changed coefficients: on
+        # bench/motion.py's suite and bench/optimal_speed.py's paths the plans have the
+        # same motion times to 1e-7 % (17 of 21 the same bits) without the LU; new
+        # columns (the smooth LP's start: up to 37 of its basic columns singular) or rows
+        # dropped keep it.
+        out.alien = bool(n_col > self.n_col or not kept.all())
         return out
 
 

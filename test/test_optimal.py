@@ -413,7 +413,7 @@ def test_statuses_are_highs_own():
 
 
 def test_csr_pattern_has_scipys_bits():
-    """CsrPattern and take_rows give scipy's CSR arrays bit for bit (repeated entries too)."""
+    """CsrPattern, take_rows and stack_rows give scipy's CSR arrays bit for bit."""
     rng = np.random.default_rng(3)
     rows, cols = rng.integers(0, 40, 300), rng.integers(0, 25, 300)
     # Entries repeated once (the linearised rows' duration columns), then twice.
@@ -435,6 +435,15 @@ def test_csr_pattern_has_scipys_bits():
             for a, b in ((part.indptr, want.indptr), (part.indices, want.indices),
                          (part.data, want.data)):
                 assert np.array_equal(a, b)
+    # The smooth solve's rows under the LP's, the LP's columns padded.
+    extra = sparse.csr_array(sparse.random(9, 31, density=0.2, random_state=4))
+    ours = phase_rows.stack_rows(theirs, extra)
+    want = sparse.vstack([sparse.hstack([theirs, sparse.csr_array((40, 6))]), extra],
+                         format='csr')
+    assert ours.shape == want.shape == (49, 31)
+    for a, b in ((ours.indptr, want.indptr), (ours.indices, want.indices),
+                 (ours.data, want.data)):
+        assert np.array_equal(a, b)
 
 
 def test_zigzag_plan_takes_few_lps():

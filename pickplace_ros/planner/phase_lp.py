@@ -64,7 +64,8 @@ import numpy as np
 from scipy import sparse
 
 from . import lp_solver
-from .phase_rows import ChainLayout, CsrPattern, DynamicRows, StaticRows, take_rows
+from .phase_rows import (ChainLayout, CsrPattern, DynamicRows, stack_rows, StaticRows,
+                         take_rows)
 
 
 class SegmentPhase:
@@ -190,6 +191,7 @@ class ChainLP:
         self._x = None              # the last solution (n_var,), the smooth solve's start
         self._primal = True         # whether the smooth solve starts primal (until one fails)
         self._patterns = {}         # the CsrPattern of the rows, plain (False), linearised
+        self._smooth_rows = None    # the smooth solve's rows t >= |u| (csr), built once
 
     def _rows(self, h, x_bar=None, h_poly=None):
         """Return (A csr, lo, hi) of all rows at durations h (linearised with x_bar)."""
@@ -274,13 +276,12 @@ class ChainLP:
             # t >= |u| per coordinate-step: u - t <= 0 and -u - t <= 0.
             n, u = self._dynamic.n_cs, self._dynamic.jerk
             t = self.n_var + np.arange(n)
-            extra = sparse.csr_array((np.concatenate([np.ones(n), -np.ones(n), -np.ones(n),
-                                                      -np.ones(n)]),
-                                      (np.concatenate([np.arange(n), np.arange(n, 2 * n)] * 2),
-                                       np.concatenate([u, u, t, t]))),
-                                     shape=(2 * n, self.n_var + n))
-            A = sparse.vstack([sparse.hstack([A, sparse.csr_array((A.shape[0], n))]), extra],
-                              format='csr')
+            if self._smooth_rows is None:
+                self._smooth_rows = sparse.csr_array(
+                    (np.concatenate([np.ones(n), -np.ones(n), -np.ones(n), -np.ones(n)]),
+                     (np.concatenate([np.arange(n), np.arange(n, 2 * n)] * 2),
+                      np.concatenate([u, u, t, t]))), shape=(2 * n, self.n_var + n))
+            A = stack_rows(A, self._smooth_rows)
             lo = np.concatenate([lo, np.full(2 * n, -np.inf)])
             hi = np.concatenate([hi, np.zeros(2 * n)])
             lb = np.concatenate([lb, np.zeros(n)])

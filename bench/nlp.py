@@ -154,6 +154,16 @@ def _fd_check(times, pos, vel, acc, limits, jump=0.0):
     }
 
 
+def _cubic(t, p, v, a, j):
+    """
+    Return (p, v, a) after time t (s) at the constant jerk j from (p, v, a).
+
+    numpy arrays or CasADi expressions of broadcasting shapes: every
+    interval of the shooting grids, the fixed path's path parameter as well.
+    """
+    return (p + v * t + a * t ** 2 / 2 + j * t ** 3 / 6, v + a * t + j * t ** 2 / 2, a + j * t)
+
+
 def _position_defect(duration, p, v, a, j):
     """
     Return the largest shooting defect of one phase's positions, m.
@@ -161,8 +171,7 @@ def _position_defect(duration, p, v, a, j):
     duration: the phase's T (s); p, v, a: its nodes (n+1, D); j: (n, D).
     The defect of interval k: |p[k+1] - the cubic of node k at its end|.
     """
-    h = duration / len(j)
-    ends = p[:-1] + v[:-1] * h + a[:-1] * h ** 2 / 2 + j * h ** 3 / 6
+    ends = _cubic(duration / len(j), p[:-1], v[:-1], a[:-1], j)[0]
     return float(np.max(np.abs(p[1:] - ends)))
 
 
@@ -261,9 +270,7 @@ class FixedPathSolution:
     def _at(self, k, tl):
         """Return (q, v, a, j) (K, D) at local times tl (K,) of intervals k (K,)."""
         sd0, sdd0, u = self.sd[k], self.sdd[k], self.u[k]
-        tau = self.s[k] + sd0 * tl + sdd0 * tl ** 2 / 2 + u * tl ** 3 / 6
-        tau_d = sd0 + sdd0 * tl + u * tl ** 2 / 2
-        tau_dd = sdd0 + u * tl
+        tau, tau_d, tau_dd = _cubic(tl, self.s[k], sd0, sdd0, u)
         piece = self.which[k]
         uu = (tau - self.pieces.t0[piece]) / self.pieces.dur[piece]
         q, q1, q2, q3 = self.pieces.evaluate(piece, uu)
@@ -353,9 +360,7 @@ def fixed_path(traj, total=GRIDS[0], warm=None):
     d_end = pieces.evaluate(which, u_end)
     # Midpoint in time of each interval.
     hm = h / 2
-    sdm = sd0 + sdd0 * hm + u * hm ** 2 / 2
-    sddm = sdd0 + u * hm
-    taum = ca.DM(s[:-1]) + sd0 * hm + sdd0 * hm ** 2 / 2 + u * hm ** 3 / 6
+    taum, sdm, sddm = _cubic(hm, ca.DM(s[:-1]), sd0, sdd0, u)
     um = (taum - ca.DM(pieces.t0[which])) / ca.DM(pieces.dur[which])
     g.append(sdm)
     lb.append(np.zeros(n))
@@ -454,9 +459,8 @@ class FreeGeometrySolution:
             k = np.repeat(np.arange(n), per_interval)
             tl = np.tile(theta, n)[:, None] * h
             out[0].append(start + k * h + tl[:, 0])
-            out[1].append(p[k] + v[k] * tl + a[k] * tl ** 2 / 2 + j[k] * tl ** 3 / 6)
-            out[2].append(v[k] + a[k] * tl + j[k] * tl ** 2 / 2)
-            out[3].append(a[k] + j[k] * tl)
+            for into, x in zip(out[1:4], _cubic(tl, p[k], v[k], a[k], j[k])):
+                into.append(x)
             out[4].append(j[k])
             out[5].append(np.full(len(k), number))
             start += T
@@ -474,9 +478,8 @@ class FreeGeometrySolution:
             tt = np.clip(t[sel] - starts[i], 0.0, T)
             k = np.clip((tt / h).astype(int), 0, n - 1)
             tl = (tt - k * h)[:, None]
-            out[0][sel] = p[k] + v[k] * tl + a[k] * tl ** 2 / 2 + j[k] * tl ** 3 / 6
-            out[1][sel] = v[k] + a[k] * tl + j[k] * tl ** 2 / 2
-            out[2][sel] = a[k] + j[k] * tl
+            for into, x in zip(out, _cubic(tl, p[k], v[k], a[k], j[k])):
+                into[sel] = x
         return out
 
     def peaks(self):
@@ -514,10 +517,7 @@ class FreeGeometrySolution:
         p_jump = max(_position_defect(*phase[1:]) for phase in self.phases)
         pairs = zip(self.phases[:-1], self.phases[1:])
         for (_, T0, p0, v0, a0, j0), (_, _, p1, v1, a1, _) in pairs:
-            h = T0 / len(j0)
-            pe = p0[-2] + v0[-2] * h + a0[-2] * h ** 2 / 2 + j0[-1] * h ** 3 / 6
-            ve = v0[-2] + a0[-2] * h + j0[-1] * h ** 2 / 2
-            ae = a0[-2] + j0[-1] * h
+            pe, ve, ae = _cubic(T0 / len(j0), p0[-2], v0[-2], a0[-2], j0[-1])
             p_jump = max(p_jump, float(np.max(np.abs(pe - p1[0]))))
             jump = max(jump, p_jump,
                        float(np.max(np.abs(ve - v1[0]) / pb.limits.velocity)),
@@ -681,9 +681,7 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
             as_ = A * ca.repmat(ca.DM(lim.acceleration), 1, n + 1)
             js = U * ca.repmat(ca.DM(lim.jerk), 1, n)
         p0, v0, a0 = ps[:, :-1], vs[:, :-1], as_[:, :-1]
-        pe = p0 + v0 * h + a0 * h ** 2 / 2 + js * h ** 3 / 6
-        ve = v0 + a0 * h + js * h ** 2 / 2
-        ae = a0 + js * h
+        pe, ve, ae = _cubic(h, p0, v0, a0, js)
         # Rows normalised by the scales: position by the segment's length or the radius.
         if phase.kind == 'segment':
             pscale, vscale, ascale = scale[0], scale[1], scale[2]
@@ -695,8 +693,7 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
         rows((ve - vs[:, 1:]) / vscale, 0.0, 0.0)
         rows((ae - as_[:, 1:]) / ascale, 0.0, 0.0)
         hm = h / 2
-        pm = p0 + v0 * hm + a0 * hm ** 2 / 2 + js * hm ** 3 / 6
-        vm = v0 + a0 * hm + js * hm ** 2 / 2
+        pm, vm, _ = _cubic(hm, p0, v0, a0, js)
         rows(vm / vscale, -1.0, 1.0)
         if phase.kind == 'segment':
             rows(pm / pscale, 0.0, 1.0)

@@ -750,7 +750,7 @@ def check_pose_braking(stop, traj):
 #: at every margin on 38f975d: the tail, its limits from the terms in s' and s'' alone,
 #: started at s ~ 0.8 (the LP's s' at the knots before rest too steep for a tail from there)
 #: and took 1.5-1.75 times a jerk limit (angular z, linear y), so a time-scaling stopped them.
-#: The tail bounding every term (path_brake._bounded_tail) brakes them on the path, earlier.
+#: The tail bounding every term (brake_tail._bounded_tail) brakes them on the path, earlier.
 STEEP_TAILS = (80, 107)
 
 

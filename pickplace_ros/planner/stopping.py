@@ -277,7 +277,7 @@ class _Problem:
 
     def violation(self, t_b, curve, rate):
         """Return the least plan time (s) where braking from t_b along curve fails, or None."""
-        sigma, ok = self._checked([(t_b, curve)], rate)
+        sigma, ok, _ = self._checked([(t_b, curve)], rate)
         return None if ok.all() else float(sigma[~ok].min())
 
     def feasible_each(self, brakes, rate):
@@ -287,23 +287,25 @@ class _Problem:
         Checked at rate (Hz), the plan sampled once for all (its per-call
         cost is most of a short check's).
         """
-        sizes = []
-        _, ok = self._checked(brakes, rate, sizes)
+        _, ok, sizes = self._checked(brakes, rate)
         ends = np.cumsum(sizes)
         return [bool(ok[end - size:end].all()) for end, size in zip(ends.tolist(), sizes)]
 
-    def _checked(self, brakes, rate, sizes=None):
-        """Return (sigma (K,) s, ok (K,)) at every check point of brakes; sizes: their counts."""
+    def _checked(self, brakes, rate):
+        """
+        Return (sigma (K,) s, ok (K,), sizes [int]) at every check point of brakes.
+
+        sizes: how many of the K points are each brake's, in order.
+        """
         parts = []
         for t_b, curve in brakes:
             points, left = self.check_points(t_b, curve, rate)
             parts.append(points if left is None else points + [left])
-        if sizes is not None:
-            sizes.extend(sum(p[0].size for p in points) for points in parts)
+        sizes = [sum(p[0].size for p in points) for points in parts]
         flat = [p for points in parts for p in points]
         sigma = np.concatenate([p[0] for p in flat])
         s, ds, dds = (np.concatenate([p[k] for p in flat]) for k in (1, 2, 3))
-        return sigma, self.within(_compose(self.traj.rates(sigma), s, ds, dds))
+        return sigma, self.within(_compose(self.traj.rates(sigma), s, ds, dds)), sizes
 
     def scale_base(self, xv):
         """Return (A0, J0) in 1/s, 1/s^2: the straight-line stop at velocity xv (D,)."""

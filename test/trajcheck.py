@@ -531,10 +531,15 @@ class PosePath:
         The distance is at least the one to the position segment; the
         orientation exp(lam w) q_k is lam |w| from q_k and (1 - lam) |w| from
         q_k+1, so by the triangle inequality of the rotation angle the angle
-        is at least (a_k + a_k+1 - |w|) / 2.  Dead segments: inf.
+        is at least (a_k + a_k+1 - |w|) / 2.  Dead segments: inf.  The
+        distances are the screened ones (_screened_squares) less their
+        rounding slack: lower bounds still, a little weaker than the exact
+        ones and without their (K, N, D) arrays (the scores are exact).
         """
         ang = 0.5 * (angles[:, :-1] + angles[:, 1:] - np.sqrt(self.arc2))
-        lower = np.maximum(segment_distances(p, self.positions), ang)
+        slack = SCREEN_SLACK * (1.0 + max(np.abs(self.positions).max(), np.abs(p).max())) ** 2
+        near = np.sqrt(np.maximum(_screened_squares(p, self.positions) - slack, 0.0))
+        lower = np.maximum(near, ang)
         lower[:, ~self.live] = np.inf
         return lower
 

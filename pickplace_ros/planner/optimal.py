@@ -94,11 +94,16 @@ a count of LPs and of simplex iterations, never a time, so a plan does not
 depend on the machine's load): far slower than the closed-form modes
 (``bench/optimal_speed.py`` measures it).  Where the time goes, on its 100
 waypoints (41 sections split where fast cruises, each one window, no later
-pass; 537 LPs of 440 rows on average, 17,839 simplex iterations): about
-60 % in :func:`.lp_solver.solve` (HiGHS's run, and about 1.5 ms per LP
-around it: the HiGHS object, the model, mapping the basis's statuses), 9 %
-assembling the rows, 8 % building the windows' LPs, 8 % the working-set
-checks, 10 % the fast plan's states and the final motion and checks.  Per
+pass; 537 LPs of 440 rows on average, 17,812 simplex iterations; CPU of one
+plan, measured by wrapping the calls): 44 % in HiGHS's run, of which about
+0.7 ms per LP is fixed (the same LP from its optimal basis, 0 iterations:
+scaling, INVERT, the solution's checks) and the rest its simplex
+iterations (about 50 us each); 5 % passModel and setBasis (the LU of an
+alien basis, kept only where columns are new or rows dropped); 10 % the
+rest of :func:`.lp_solver.solve` (the basis's statuses both ways, the
+solution's copies); 9 % assembling the rows; 8 % building the windows'
+LPs; 8 % the working-set checks; 15 % the fast plan's states, the final
+motion and checks and the SLP's own Python.  Per
 window about 13 LPs: the seed's feasibility LP (2.8 with its working-set
 rounds), 7 unchecked steps (9.2), the smooth check (1.1).  Fewer LPs mostly
 move the simplex iterations to the next LP (measured on the same paths

@@ -236,8 +236,8 @@ class ChainLP:
         scale = 1.0 + np.abs(np.where(np.isfinite(hi), hi, np.where(np.isfinite(lo), lo, 0.0)))
         for attempt in range(LAZY_ROUNDS):
             rows = np.flatnonzero(active)
-            x, basis = _highs(cost, take_rows(A, rows), lo[rows], hi[rows], lb, ub, rows, self._basis,
-                              start if attempt == 0 else None)
+            x, basis = _highs(cost, take_rows(A, rows), lo[rows], hi[rows], lb, ub, rows,
+                              self._basis, start if attempt == 0 else None)
             if x is None:
                 return None
             # The next LP (nearby durations, the same or more rows) starts from here.

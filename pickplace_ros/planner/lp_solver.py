@@ -143,7 +143,7 @@ class Basis:
         # (an LU thrown away, a tenth of a warm LP).  Rows added with their slacks basic
         # keep the last optimal basis nonsingular but for its changed coefficients: without
         # the LU the plans of bench/motion.py's 21 paths have their motion times within
-        # 3e-10 % (17 the same bits; 22 more simplex iterations in 70,000), those of
+        # 3e-10 % (17 the same bits; 19 more simplex iterations in 60,330), those of
         # bench/optimal_speed.py's 10 and 30 waypoints the same bits, of its 100 the same
         # motion time to 1e-6 s.  New columns (the smooth LP's start: up to 37 of its
         # basic columns singular, measured) or dropped rows keep it.

@@ -437,10 +437,17 @@ def test_csr_pattern_has_scipys_bits():
                 assert np.array_equal(a, b)
     # The smooth solve's rows under the LP's, the LP's columns padded.
     extra = sparse.csr_array(sparse.random(9, 31, density=0.2, random_state=4))
-    ours = phase_rows.stack_rows(theirs, extra)
+    ours = phase_rows.stack_rows([theirs, extra])
     want = sparse.vstack([sparse.hstack([theirs, sparse.csr_array((40, 6))]), extra],
                          format='csr')
     assert ours.shape == want.shape == (49, 31)
+    for a, b in ((ours.indptr, want.indptr), (ours.indices, want.indices),
+                 (ours.data, want.data)):
+        assert np.array_equal(a, b)
+    # A stop's rows: three blocks of the same columns, one of them empty.
+    blocks = [theirs, sparse.csr_array((3, 25)), theirs[7:19]]
+    ours, want = phase_rows.stack_rows(blocks), sparse.vstack(blocks, format='csr')
+    assert ours.shape == want.shape == (55, 25)
     for a, b in ((ours.indptr, want.indptr), (ours.indices, want.indices),
                  (ours.data, want.data)):
         assert np.array_equal(a, b)

@@ -66,6 +66,7 @@ import numpy as np
 from scipy import sparse
 
 from . import brake_tail, lp_solver
+from .phase_rows import stack_rows
 from .tolerances import LEFT_SIDE_PRECISION
 
 #: Uniform grid intervals over the horizon (the plan's piece boundaries are added as knots).
@@ -261,19 +262,6 @@ class _RowBlock:
                                 shape=(count, self.n_var))
 
 
-def _stack(blocks):
-    """Return the csr rows of blocks (csr arrays of the same columns) one below the other."""
-    # sparse.vstack would go through COO and sort again; csr blocks of the same columns only
-    # need their arrays joined (once per linearisation: a stop's LP rows).
-    offsets = np.cumsum([0] + [block.nnz for block in blocks[:-1]])
-    indptr = np.concatenate([blocks[0].indptr[:1]]
-                            + [block.indptr[1:] + off for block, off in zip(blocks, offsets)])
-    return sparse.csr_array((np.concatenate([block.data for block in blocks]),
-                             np.concatenate([block.indices for block in blocks]), indptr),
-                            shape=(sum(block.shape[0] for block in blocks),
-                                   blocks[0].shape[1]))
-
-
 class _JerkRows:
     """
     The jerk rows of one linearisation at b_bar (Q,): s |row| <= J as linear rows.
@@ -307,8 +295,8 @@ class _JerkRows:
             return static.plain_jerk_rows(), -cap, cap
         cap = (1.5 * self.jmax[None, :] / root).ravel()[kept] + self.keep
         slope = (self.jmax[None, :] / (2.0 * root ** 3))[:, :, None] * static.wb[:, None, :]
-        rows = _stack([static.block.rows(static.jerk_w + slope),
-                       static.block.rows(slope - static.jerk_w)])
+        rows = stack_rows([static.block.rows(static.jerk_w + slope),
+                           static.block.rows(slope - static.jerk_w)])
         return rows, np.full(2 * cap.size, -np.inf), np.concatenate([cap, cap])
 
 
@@ -449,7 +437,7 @@ class PathBrakeLP:
             # found in this order violates that order's rows by 3e-14).
             if tangent:
                 blocks.reverse()
-            A = _stack(parts.head + [blk[0] for blk in blocks])
+            A = stack_rows(parts.head + [blk[0] for blk in blocks])
             lo = np.concatenate([np.zeros(2 * self.n), -acc_lim] + [blk[1] for blk in blocks])
             hi = np.concatenate([np.zeros(2 * self.n), acc_lim] + [blk[2] for blk in blocks])
             # Each linearisation starts from the last one's basis (the same rows).

@@ -281,7 +281,7 @@ class ChainLP:
                     (np.concatenate([np.ones(n), -np.ones(n), -np.ones(n), -np.ones(n)]),
                      (np.concatenate([np.arange(n), np.arange(n, 2 * n)] * 2),
                       np.concatenate([u, u, t, t]))), shape=(2 * n, self.n_var + n))
-            A = stack_rows(A, self._smooth_rows)
+            A = stack_rows([A, self._smooth_rows])
             lo = np.concatenate([lo, np.full(2 * n, -np.inf)])
             hi = np.concatenate([hi, np.zeros(2 * n)])
             lb = np.concatenate([lb, np.zeros(n)])

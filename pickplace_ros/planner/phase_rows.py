@@ -92,17 +92,24 @@ def take_rows(A, rows):
     return sparse.csr_array((A.data[take], A.indices[take], indptr), shape=(len(rows), A.shape[1]))
 
 
-def stack_rows(A, B):
+def stack_rows(blocks):
     """
-    Return the csr_array of A's rows (m, n) over B's (k, n + c), A padded with c zero columns.
+    Return the csr_array of the csr blocks' rows one below the other.
 
-    scipy's vstack of hstack([A, zeros]) and B, the same arrays, in one
-    concatenation of their CSR arrays (a tenth of scipy's time).
+    Each block (m_i, n_i) is padded with zero columns to the widest n
+    (padding a CSR block on the right changes none of its arrays). The
+    same arrays as scipy's vstack of the padded blocks, by joining their
+    CSR arrays: vstack goes through COO and sorts again (ten times the
+    time; once per LP).
     """
-    indptr = np.concatenate([A.indptr, A.indptr[-1] + B.indptr[1:]]).astype(np.int32)
-    return sparse.csr_array((np.concatenate([A.data, B.data]),
-                             np.concatenate([A.indices, B.indices]).astype(np.int32), indptr),
-                            shape=(A.shape[0] + B.shape[0], B.shape[1]))
+    offsets = np.cumsum([0] + [block.nnz for block in blocks[:-1]])
+    indptr = np.concatenate([blocks[0].indptr[:1]]
+                            + [block.indptr[1:] + off for block, off in zip(blocks, offsets)])
+    return sparse.csr_array((np.concatenate([block.data for block in blocks]),
+                             np.concatenate([block.indices for block in blocks]).astype(np.int32),
+                             indptr.astype(np.int32)),
+                            shape=(sum(block.shape[0] for block in blocks),
+                                   max(block.shape[1] for block in blocks)))
 
 
 class RowBlocks:

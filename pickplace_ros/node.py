@@ -43,7 +43,6 @@ goal's phases, a stream's end) come from a thread of their own.
 """
 
 import gc
-import os
 import sys
 import threading
 import traceback
@@ -59,6 +58,7 @@ from pickplace_ros.requests import make_plan
 from pickplace_ros.requests import parse_request
 from pickplace_ros.requests import RequestError
 from pickplace_ros.requests import summary
+from pickplace_ros.spinning import exit_now
 from pickplace_ros.spinning import ShutdownRequest
 from pickplace_ros.spinning import spin_until_shutdown
 from pickplace_ros.views import Views
@@ -200,21 +200,6 @@ def main(args=None):
     gc.set_threshold(*gc.get_threshold()[:2], GC_FULL_AFTER)
     spin_until_shutdown(node, shutdown, THREADS, node.motion.halt)
     exit_now(0)  # the console script's sys.exit(main()) would tear the interpreter down
-
-
-def exit_now(status):
-    """
-    End the process with status at once, the node being shut down: no interpreter teardown.
-
-    The teardown frees every object one by one: after a 10,000-waypoint
-    plan (the latched views and the last answer hold some two million) that
-    took 1.9 s of the exit.  Nothing is left to do by then (the setpoint
-    publisher ended with the context, the log is written through); only
-    Python's own buffers are flushed.
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(status)
 
 
 if __name__ == '__main__':

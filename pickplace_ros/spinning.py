@@ -21,11 +21,16 @@ included: a second Ctrl-C during shutdown (``ros2 launch`` forwards one
 itself) ended the node with a traceback.  Here rclpy is initialised without
 its handlers; ShutdownRequest's handler only sets a flag, and the main loop
 checks it between spins.  The shutdown that follows is plain code that no
-signal interrupts.
+signal interrupts.  It has a deadline (:class:`ShutdownDeadline`): a
+shutdown stuck past it (once in a clean-clone CI run: a node Ctrl-C'd under
+load was still there 15 s later, when ``ros2 launch`` killed it) says at
+which step and ends the process, the motion having been halted first.
 """
 
 from concurrent.futures import ThreadPoolExecutor
+import os
 import signal
+import sys
 import threading
 
 import rclpy
@@ -36,28 +41,61 @@ from rclpy.executors import TimeoutException
 
 #: How often the main loop looks at the shutdown flag, s (the longest a signal waits).
 POLL_PERIOD = 0.1
+#: Longest shutdown, s, from the request to the exit; then the process ends at once.  Under
+#: ``ros2 launch``'s 5 s between its SIGINT and its SIGTERM (a shutdown takes 0.5-1.2 s on
+#: the 2-core machine with four nodes ending at once and the machine loaded).
+SHUTDOWN_DEADLINE = 4.0
 
 
 class ShutdownRequest:
-    """SIGINT and SIGTERM set a flag (any number of times, at any moment); nothing else."""
+    """
+    SIGINT and SIGTERM set a flag (any number of times, at any moment) and start the deadline.
+
+    deadline: s from the first signal (or request()) to the process's end
+    (see ShutdownDeadline); ``watchdog`` is its ShutdownDeadline once armed.
+    """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self):
+    def __init__(self, deadline=SHUTDOWN_DEADLINE):
         self._event = threading.Event()
+        self._deadline = deadline
+        self._lock = threading.Lock()
+        self.watchdog = None
 
     def install(self):
         """Handle SIGINT and SIGTERM from now on (main thread only); return self."""
         for sig in self.SIGNALS:
             signal.signal(sig, self._on_signal)
+        # Python runs a handler only between the main thread's bytecodes; its C handler also
+        # writes the signal's number to this pipe, so a thread reading it starts the deadline
+        # even while the main thread is stuck in C code.
+        read, write = os.pipe()
+        os.set_blocking(write, False)
+        signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, args=(read,), name='shutdown signals',
+                         daemon=True).start()
         return self
 
     def _on_signal(self, signum, frame):
+        # Only the flag: the handler may run inside arm(), in the main thread (its lock).
         self._event.set()
+
+    def _watch(self, fd):
+        while os.read(fd, 64):
+            self.request()
 
     def request(self):
         """Ask for the shutdown, as a signal does."""
         self._event.set()
+        self.arm()
+
+    def arm(self):
+        """Start the deadline if it has not started; return the watchdog."""
+        with self._lock:
+            if self.watchdog is None:
+                self.watchdog = ShutdownDeadline(self._deadline)
+            return self.watchdog
 
     def ignore(self):
         """
@@ -74,6 +112,52 @@ class ShutdownRequest:
     def requested(self):
         """Return True once a signal arrived (or request() was called)."""
         return self._event.is_set()
+
+
+def exit_now(status):
+    """
+    End the process with status at once, the node being shut down: no interpreter teardown.
+
+    The teardown frees every object one by one: after a 10,000-waypoint
+    plan (the latched views and the last answer hold some two million) that
+    took 1.9 s of the exit.  Nothing is left to do by then (the setpoint
+    publisher ended with the context, the log is written through); only
+    Python's own buffers are flushed.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+class ShutdownDeadline:
+    """
+    A watchdog over the shutdown's steps: past deadline s, report the step and exit(status).
+
+    step(name) names the step under way; done() disarms it.  The exit is
+    exit_now, from the watchdog's thread.  The motion is halted first, and
+    where that step is the one stuck the setpoint publisher process stops
+    anyway: it ends at the end of file on its commands, once the node is
+    gone.  Status 0: the node was asked to end, and it did.
+    """
+
+    def __init__(self, deadline=SHUTDOWN_DEADLINE, status=0):
+        self._step = 'in the main loop, before the shutdown'
+        self._timer = threading.Timer(deadline, self._overdue, args=(deadline, status))
+        self._timer.daemon = True
+        self._timer.start()
+
+    def step(self, name):
+        """Name the step under way (reported if the deadline passes during it)."""
+        self._step = name
+
+    def done(self):
+        """Disarm the watchdog: the shutdown is complete."""
+        self._timer.cancel()
+
+    def _overdue(self, deadline, status):
+        sys.stderr.write(f'shutdown not done after {deadline:g} s (stuck {self._step}): '
+                         'ending the process now\n')
+        exit_now(status)
 
 
 class DrainingExecutor(Executor):
@@ -124,7 +208,9 @@ def spin_until_shutdown(node, request, num_threads, before_drain):
     """
     Spin node until request is set; then end it: before_drain(), drain, destroy, shut down.
 
-    Signals are ignored from then on: the process only has to exit.
+    Signals are ignored from then on: the process only has to exit.  A
+    shutdown not done by request's deadline ends the process with status 0
+    (see ShutdownDeadline).
 
     before_drain() must make every running callback return (a goal's execute
     callback waits for its motion).
@@ -139,8 +225,14 @@ def spin_until_shutdown(node, request, num_threads, before_drain):
             except Exception as exc:  # noqa: B902 (keep serving; the loop ends on a signal)
                 log.error(f'executor error, still serving: {type(exc).__name__}: {exc}')
     finally:
+        watchdog = request.arm()
+        watchdog.step('halting the motion')
         before_drain()
+        watchdog.step('draining the callbacks')
         executor.shutdown()
+        watchdog.step('destroying the node')
         node.destroy_node()
+        watchdog.step('shutting rclpy down')
         rclpy.try_shutdown()
         request.ignore()
+        watchdog.done()

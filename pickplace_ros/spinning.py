@@ -28,6 +28,7 @@ which step and ends the process, the motion having been halted first.
 """
 
 from concurrent.futures import ThreadPoolExecutor
+import faulthandler
 import os
 import signal
 import sys
@@ -156,7 +157,10 @@ class ShutdownDeadline:
 
     def _overdue(self, deadline, status):
         sys.stderr.write(f'shutdown not done after {deadline:g} s (stuck {self._step}): '
-                         'ending the process now\n')
+                         'ending the process now; its threads:\n')
+        sys.stderr.flush()
+        # Where each thread is: what held the shutdown up, for the report.
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         exit_now(status)
 
 

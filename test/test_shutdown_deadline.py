@@ -78,4 +78,5 @@ def test_stuck_shutdown_ends_at_its_deadline(ros_env, case):
     assert proc.returncode == 0, (proc.returncode, err)
     assert took >= DEADLINE, took
     assert f'shutdown not done after {DEADLINE:g} s ({step}): ending the process now' in err, err
+    assert '(most recent call first)' in err, err     # where the threads were
     assert 'returned' not in out and 'Traceback' not in err, (out, err)

@@ -698,15 +698,13 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
         if phase.kind == 'segment':
             rows(pm / pscale, 0.0, 1.0)
         else:
-            # A node joined to a segment is pinned by the junction rows to a point at
+            # An end node joined to a segment is pinned by the junction rows to a point at
             # distance r: its sphere row would be active and a combination of those rows,
             # a degenerate constraint whose multipliers IPOPT drove to 1e19 (long-s1).
-            nodes = np.arange(n + 1)
-            joined = [ph is not None and ph.kind == 'segment' for ph in (
-                problem.phases[number - 1] if number > 0 else None,
-                problem.phases[number + 1] if number + 1 < len(problem.phases) else None)]
-            nodes = nodes[int(joined[0]):n + 1 - int(joined[1])]
-            rows(ca.sum1(P[:, nodes.tolist()] ** 2), -np.inf, 1.0)
+            kinds = [ph.kind for ph in problem.phases]
+            first = 1 if number > 0 and kinds[number - 1] == 'segment' else 0
+            last = n if number + 1 < len(kinds) and kinds[number + 1] == 'segment' else n + 1
+            rows(ca.sum1(P[:, first:last] ** 2), -np.inf, 1.0)
             rows(ca.sum1((pm / r) ** 2), -np.inf, 1.0)
         syms.append((phase, T, P, V, A, U, ps, vs, as_, js))
     _link_phases(problem, syms, rows)

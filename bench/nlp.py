@@ -634,6 +634,7 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
         lbg.append(np.broadcast_to(lo, (size,)).astype(float))
         ubg.append(np.broadcast_to(hi, (size,)).astype(float))
 
+    kinds = [phase.kind for phase in problem.phases]
     for number, (phase, n) in enumerate(zip(problem.phases, counts)):
         phase.n = int(n)
         guess = _phase_guess(problem, phase, n, warm, number)
@@ -701,7 +702,6 @@ def free_geometry(problem, total=GRIDS[0], warm=None):
             # An end node joined to a segment is pinned by the junction rows to a point at
             # distance r: its sphere row would be active and a combination of those rows,
             # a degenerate constraint whose multipliers IPOPT drove to 1e19 (long-s1).
-            kinds = [ph.kind for ph in problem.phases]
             first = 1 if number > 0 and kinds[number - 1] == 'segment' else 0
             last = n if number + 1 < len(kinds) and kinds[number + 1] == 'segment' else n + 1
             rows(ca.sum1(P[:, first:last] ** 2), -np.inf, 1.0)

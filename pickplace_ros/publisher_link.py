@@ -36,8 +36,11 @@ import numpy as np
 READY_TIMEOUT = 60.0
 #: Longest wait for the publisher's answer to a command, s (a dead process, not a slow one).
 ANSWER_TIMEOUT = 10.0
-#: Longest wait for the publisher process to end at close(), s (then it is killed).
-EXIT_TIMEOUT = 5.0
+#: Longest wait for the publisher process to end at close(), s (then it is killed): well
+#: inside the node's shutdown deadline (spinning.SHUTDOWN_DEADLINE, 4 s), so that a publisher
+#: stuck in its exit is killed before the node ends (the node's whole shutdown took 0.5-1.2 s
+#: with four nodes ending at once on the loaded 2-core machine).
+EXIT_TIMEOUT = 2.0
 #: Mask of the published count in the shared counter (the stream id above it).
 COUNT_MASK = (1 << 32) - 1
 

@@ -53,7 +53,7 @@ class ShutdownRequest:
     SIGINT and SIGTERM set a flag (any number of times, at any moment) and start the deadline.
 
     deadline: s from the first signal (or request()) to the process's end
-    (see ShutdownDeadline); ``watchdog`` is its ShutdownDeadline once armed.
+    (see ShutdownDeadline).
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -62,7 +62,7 @@ class ShutdownRequest:
         self._event = threading.Event()
         self._deadline = deadline
         self._lock = threading.Lock()
-        self.watchdog = None
+        self._watchdog = None
 
     def install(self):
         """Handle SIGINT and SIGTERM from now on (main thread only); return self."""
@@ -94,9 +94,9 @@ class ShutdownRequest:
     def arm(self):
         """Start the deadline if it has not started; return the watchdog."""
         with self._lock:
-            if self.watchdog is None:
-                self.watchdog = ShutdownDeadline(self._deadline)
-            return self.watchdog
+            if self._watchdog is None:
+                self._watchdog = ShutdownDeadline(self._deadline)
+            return self._watchdog
 
     def ignore(self):
         """
@@ -132,7 +132,7 @@ def exit_now(status):
 
 class ShutdownDeadline:
     """
-    A watchdog over the shutdown's steps: past deadline s, report the step and exit(status).
+    A watchdog over the shutdown's steps: past deadline s, report the step and exit with 0.
 
     step(name) names the step under way; done() disarms it.  The exit is
     exit_now, from the watchdog's thread.  The motion is halted first, and
@@ -141,9 +141,10 @@ class ShutdownDeadline:
     gone.  Status 0: the node was asked to end, and it did.
     """
 
-    def __init__(self, deadline=SHUTDOWN_DEADLINE, status=0):
+    def __init__(self, deadline=SHUTDOWN_DEADLINE):
         self._step = 'in the main loop, before the shutdown'
-        self._timer = threading.Timer(deadline, self._overdue, args=(deadline, status))
+        self._deadline = deadline
+        self._timer = threading.Timer(deadline, self._overdue)
         self._timer.daemon = True
         self._timer.start()
 
@@ -155,13 +156,13 @@ class ShutdownDeadline:
         """Disarm the watchdog: the shutdown is complete."""
         self._timer.cancel()
 
-    def _overdue(self, deadline, status):
-        sys.stderr.write(f'shutdown not done after {deadline:g} s (stuck {self._step}): '
+    def _overdue(self):
+        sys.stderr.write(f'shutdown not done after {self._deadline:g} s (stuck {self._step}): '
                          'ending the process now; its threads:\n')
         sys.stderr.flush()
         # Where each thread is: what held the shutdown up, for the report.
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
-        exit_now(status)
+        exit_now(0)
 
 
 class DrainingExecutor(Executor):
